@@ -1,0 +1,53 @@
+//! The environment interface the agents train on, in Gymnasium's shapes.
+//!
+//! `reset(seed) -> obs` and `step(a) -> (obs, reward, terminated, truncated)`, with the observation written
+//! into a caller-owned slice so nothing allocates and any observation length fits one trait.
+
+use crate::Real;
+
+/// The outcome of one [`Environment::step`], as Gymnasium's tuple minus the observation and `info`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct Step<T> {
+    /// Reward for the transition just taken.
+    pub reward: T,
+    /// The episode reached a terminal state of the MDP (pole fell, goal or hole reached).
+    pub terminated: bool,
+    /// The episode was cut short by a time limit; the state is not terminal (bootstrapping continues).
+    pub truncated: bool,
+}
+
+/// Why an environment refused a call.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum EnvError {
+    /// The action index is not below [`Environment::action_count`].
+    InvalidAction {
+        /// The action that was passed.
+        action: usize,
+        /// The number of actions the environment has.
+        count: usize,
+    },
+    /// The observation buffer's length is not [`Environment::observation_len`].
+    ObservationLength {
+        /// The buffer length passed.
+        got: usize,
+        /// The length the environment writes.
+        expected: usize,
+    },
+    /// `step` was called after the episode ended, before `reset`.
+    EpisodeOver,
+}
+
+/// A discrete-action environment with Gymnasium's semantics.
+pub trait Environment<T: Real> {
+    /// Length of the observation vector.
+    fn observation_len(&self) -> usize;
+    /// Number of discrete actions, `0..action_count()`.
+    fn action_count(&self) -> usize;
+    /// Starts an episode and writes the first observation. `Some(seed)` re-seeds the environment's own RNG
+    /// (Gymnasium's `reset(seed=…)`); `None` continues its stream.
+    fn reset(&mut self, seed: Option<u64>, obs: &mut [T]) -> Result<(), EnvError>;
+    /// Applies `action` and writes the next observation.
+    fn step(&mut self, action: usize, obs: &mut [T]) -> Result<Step<T>, EnvError>;
+}
