@@ -2,9 +2,36 @@
 #![deny(missing_docs)]
 //! decohere-core: noisy variational quantum circuits simulated exactly, differentiated exactly, and trained
 //! as deep-Q agents, without allocation.
+//!
+//! Qubit 0 is the most significant bit of a basis index (Cirq's order); channels follow Cirq's conventions.
 
+pub mod channel;
+pub mod circuit;
+pub mod complex;
+pub mod density_matrix;
+pub mod encoding;
 pub mod env;
+pub mod error;
+pub mod gate;
+pub mod noise;
+pub mod pauli;
 pub mod real;
+pub mod reupload;
+pub mod rng;
+pub mod simulate;
+pub mod state;
+pub mod statevector;
+pub mod trajectory;
 
+pub use channel::Channel;
+pub use circuit::{Angle, Circuit, Op};
+pub use density_matrix::DensityMatrix;
+pub use encoding::Encoding;
 pub use env::{EnvError, Environment, Step};
+pub use error::{Error, Result};
+pub use gate::{Gate, GateKind};
+pub use noise::NoiseModel;
+pub use pauli::PauliString;
 pub use real::Real;
+pub use state::QuantumState;
+pub use statevector::StateVector;

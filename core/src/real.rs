@@ -8,7 +8,7 @@ pub trait Real: Float + FloatConst + Debug + Default + Send + Sync + 'static {
     /// Converts an `f64` constant or configuration value (rounding for `f32`).
     fn of(x: f64) -> Self;
     /// Widens to `f64` for reporting and comparisons.
-    fn to_f64(self) -> f64;
+    fn as_f64(self) -> f64;
     /// Machine epsilon scaled for validation tolerances (normalisation checks).
     fn tolerance() -> Self;
 }
@@ -19,7 +19,7 @@ impl Real for f64 {
         x
     }
     #[inline(always)]
-    fn to_f64(self) -> f64 {
+    fn as_f64(self) -> f64 {
         self
     }
     fn tolerance() -> Self {
@@ -33,7 +33,7 @@ impl Real for f32 {
         x as f32
     }
     #[inline(always)]
-    fn to_f64(self) -> f64 {
+    fn as_f64(self) -> f64 {
         self as f64
     }
     fn tolerance() -> Self {

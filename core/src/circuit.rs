@@ -1,0 +1,330 @@
+//! Circuits of fixed capacity: moments of gates whose angles are constants, trainable parameters, or encoded
+//! inputs. Built like Cirq's `append` with `InsertStrategy.EARLIEST`, with an explicit new-moment barrier
+//! (Cirq's `circuit += cirq.Circuit(…)`).
+
+use crate::complex::{mat2_unitarity_defect, Mat2};
+use crate::encoding::Encoding;
+use crate::error::{Error, Result};
+use crate::gate::{Gate, GateKind};
+use crate::Real;
+
+/// The most qubits a circuit can have (masks and per-qubit bookkeeping are sized for it).
+pub const MAX_QUBITS: usize = 16;
+/// The most general (`U`) gates one circuit can hold; their matrices live beside the operations.
+pub const MAX_UNITARIES: usize = 32;
+
+/// Where a gate's angle comes from when the circuit runs.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Angle<T> {
+    /// A constant.
+    Fixed(T),
+    /// `params[index]`.
+    Param(u16),
+    /// `encoding(params[scale] · inputs[input])`: data re-uploading with a trainable input scaling λ.
+    Encoded {
+        /// Index into the input (observation) vector.
+        input: u16,
+        /// Index into the parameter vector of the scaling λ.
+        scale: u16,
+        /// The squashing function.
+        encoding: Encoding,
+    },
+}
+
+impl<T: Real> Default for Angle<T> {
+    fn default() -> Self {
+        Angle::Fixed(T::zero())
+    }
+}
+
+/// One gate of a circuit, placed in a moment.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Op<T> {
+    /// The gate.
+    pub kind: GateKind,
+    /// Its qubits (the second is unused by one-qubit gates).
+    pub qubits: [u8; 2],
+    /// Its angle, for gates that take one.
+    pub angle: Angle<T>,
+    /// The moment it is in.
+    pub moment: u16,
+    /// For `U` gates, the index of its matrix.
+    pub unitary: u8,
+}
+
+impl<T: Real> Default for Op<T> {
+    fn default() -> Self {
+        Op {
+            kind: GateKind::Cz,
+            qubits: [0, 1],
+            angle: Angle::default(),
+            moment: 0,
+            unitary: 0,
+        }
+    }
+}
+
+impl<T: Real> Op<T> {
+    /// The qubits as indices.
+    #[inline(always)]
+    pub fn qubit_pair(&self) -> [usize; 2] {
+        [self.qubits[0] as usize, self.qubits[1] as usize]
+    }
+}
+
+/// A circuit of at most `CAP` gates on `n ≤ 16` qubits. Operations are kept ordered by moment, so running is
+/// a single forward scan.
+#[derive(Clone, Debug)]
+pub struct Circuit<T, const CAP: usize> {
+    n: usize,
+    ops: [Op<T>; CAP],
+    len: usize,
+    moments: usize,
+    floor: usize,
+    /// For each qubit, one past the last moment that touches it (0: untouched).
+    next_free: [u16; MAX_QUBITS],
+    n_params: usize,
+    n_inputs: usize,
+    unitaries: [Mat2<T>; MAX_UNITARIES],
+    n_unitaries: usize,
+}
+
+impl<T: Real, const CAP: usize> Circuit<T, CAP> {
+    /// An empty circuit on `qubits` qubits.
+    pub fn new(qubits: usize) -> Result<Self> {
+        if qubits == 0 || qubits > MAX_QUBITS {
+            return Err(Error::TooManyQubits {
+                qubits,
+                max: MAX_QUBITS,
+            });
+        }
+        let z = crate::complex::zero();
+        Ok(Circuit {
+            n: qubits,
+            ops: [Op::default(); CAP],
+            len: 0,
+            moments: 0,
+            floor: 0,
+            next_free: [0; MAX_QUBITS],
+            n_params: 0,
+            n_inputs: 0,
+            unitaries: [[[z; 2]; 2]; MAX_UNITARIES],
+            n_unitaries: 0,
+        })
+    }
+
+    /// Number of qubits.
+    pub fn qubits(&self) -> usize {
+        self.n
+    }
+    /// Number of moments.
+    pub fn moments(&self) -> usize {
+        self.moments
+    }
+    /// The operations, ordered by moment.
+    pub fn ops(&self) -> &[Op<T>] {
+        &self.ops[..self.len]
+    }
+    /// Length the parameter vector must have (highest index used + 1).
+    pub fn param_len(&self) -> usize {
+        self.n_params
+    }
+    /// Length the input vector must have.
+    pub fn input_len(&self) -> usize {
+        self.n_inputs
+    }
+
+    /// Ends the current moment: later gates go into new moments even where their qubits are free earlier.
+    pub fn new_moment(&mut self) {
+        self.floor = self.moments;
+    }
+
+    /// Appends a gate in the earliest moment after the last one touching its qubits (and not before the
+    /// last [`Circuit::new_moment`]).
+    pub fn append(&mut self, kind: GateKind, qubits: &[usize], angle: Angle<T>) -> Result<()> {
+        if kind == GateKind::U {
+            return Err(Error::UnsupportedChannel);
+        }
+        self.push(kind, qubits, angle, 0)
+    }
+
+    /// Appends a general single-qubit unitary, checked to be unitary within the scalar's tolerance.
+    pub fn append_unitary(&mut self, qubit: usize, u: Mat2<T>) -> Result<()> {
+        if u.iter()
+            .flatten()
+            .any(|z| !z.re.is_finite() || !z.im.is_finite())
+        {
+            return Err(Error::NonFinite);
+        }
+        if mat2_unitarity_defect(&u) > T::tolerance() {
+            return Err(Error::NotNormalisable);
+        }
+        if self.n_unitaries >= MAX_UNITARIES {
+            return Err(Error::CapacityExceeded {
+                capacity: MAX_UNITARIES,
+            });
+        }
+        let idx = self.n_unitaries;
+        self.push(GateKind::U, &[qubit], Angle::Fixed(T::zero()), idx as u8)?;
+        self.unitaries[idx] = u;
+        self.n_unitaries += 1;
+        Ok(())
+    }
+
+    /// Appends every gate of a moment-closed block: `new_moment`, then the gates.
+    pub fn append_moment(&mut self, gates: &[(GateKind, [usize; 2], Angle<T>)]) -> Result<()> {
+        self.new_moment();
+        for (k, q, a) in gates {
+            self.append(*k, &q[..k.arity()], *a)?;
+        }
+        Ok(())
+    }
+
+    fn push(
+        &mut self,
+        kind: GateKind,
+        qubits: &[usize],
+        angle: Angle<T>,
+        unitary: u8,
+    ) -> Result<()> {
+        let q = crate::state::check_qubits(qubits, kind.arity(), self.n)?;
+        if self.len >= CAP {
+            return Err(Error::CapacityExceeded { capacity: CAP });
+        }
+        let (mut np, mut ni) = (self.n_params, self.n_inputs);
+        match angle {
+            Angle::Fixed(a) => {
+                if !a.is_finite() {
+                    return Err(Error::NonFinite);
+                }
+            }
+            Angle::Param(i) => np = np.max(i as usize + 1),
+            Angle::Encoded { input, scale, .. } => {
+                np = np.max(scale as usize + 1);
+                ni = ni.max(input as usize + 1);
+            }
+        }
+        let touched = &q[..kind.arity()];
+        let m = touched
+            .iter()
+            .map(|&x| self.next_free[x] as usize)
+            .max()
+            .unwrap_or(0)
+            .max(self.floor);
+        if m >= u16::MAX as usize {
+            return Err(Error::CapacityExceeded {
+                capacity: u16::MAX as usize,
+            });
+        }
+        // Keep ops sorted by moment: insert after every op of moments ≤ m.
+        let pos = self.ops[..self.len]
+            .iter()
+            .position(|o| o.moment as usize > m)
+            .unwrap_or(self.len);
+        self.ops.copy_within(pos..self.len, pos + 1);
+        self.ops[pos] = Op {
+            kind,
+            qubits: [q[0] as u8, q[1] as u8],
+            angle,
+            moment: m as u16,
+            unitary,
+        };
+        self.len += 1;
+        for &x in touched {
+            self.next_free[x] = (m + 1) as u16;
+        }
+        self.moments = self.moments.max(m + 1);
+        self.n_params = np;
+        self.n_inputs = ni;
+        Ok(())
+    }
+
+    /// Checks that parameter and input vectors are long enough for this circuit.
+    pub fn check_lengths(&self, params: &[T], inputs: &[T]) -> Result<()> {
+        if params.len() < self.n_params {
+            return Err(Error::LengthMismatch {
+                got: params.len(),
+                expected: self.n_params,
+            });
+        }
+        if inputs.len() < self.n_inputs {
+            return Err(Error::LengthMismatch {
+                got: inputs.len(),
+                expected: self.n_inputs,
+            });
+        }
+        Ok(())
+    }
+
+    /// The numeric angle of `op`. Indices were range-checked by [`Circuit::check_lengths`].
+    #[inline]
+    pub fn angle_of(&self, op: &Op<T>, params: &[T], inputs: &[T]) -> T {
+        match op.angle {
+            Angle::Fixed(a) => a,
+            Angle::Param(i) => params[i as usize],
+            Angle::Encoded {
+                input,
+                scale,
+                encoding,
+            } => encoding.apply(params[scale as usize] * inputs[input as usize]),
+        }
+    }
+
+    /// The matrix of a `U` op (meaningless for other kinds).
+    #[inline(always)]
+    pub(crate) fn unitary_of(&self, op: &Op<T>) -> &Mat2<T> {
+        &self.unitaries[op.unitary as usize]
+    }
+
+    /// The resolved gate of `op`.
+    #[inline]
+    pub fn gate_of(&self, op: &Op<T>, params: &[T], inputs: &[T]) -> Gate<T> {
+        let a = self.angle_of(op, params, inputs);
+        op.kind.resolve(a, &self.unitaries[op.unitary as usize])
+    }
+
+    /// Index ranges of the ops of each moment, first to last.
+    pub fn moment_ranges(&self) -> MomentRanges<'_, T> {
+        MomentRanges {
+            ops: self.ops(),
+            start: 0,
+            end: self.len,
+        }
+    }
+}
+
+/// Iterator over the op-index ranges of a circuit's moments (both directions).
+pub struct MomentRanges<'a, T> {
+    ops: &'a [Op<T>],
+    start: usize,
+    end: usize,
+}
+
+impl<T> Iterator for MomentRanges<'_, T> {
+    type Item = core::ops::Range<usize>;
+    fn next(&mut self) -> Option<Self::Item> {
+        if self.start >= self.end {
+            return None;
+        }
+        let m = self.ops[self.start].moment;
+        let s = self.start;
+        while self.start < self.end && self.ops[self.start].moment == m {
+            self.start += 1;
+        }
+        Some(s..self.start)
+    }
+}
+
+impl<T> DoubleEndedIterator for MomentRanges<'_, T> {
+    fn next_back(&mut self) -> Option<Self::Item> {
+        if self.start >= self.end {
+            return None;
+        }
+        let m = self.ops[self.end - 1].moment;
+        let e = self.end;
+        while self.end > self.start && self.ops[self.end - 1].moment == m {
+            self.end -= 1;
+        }
+        Some(self.end..e)
+    }
+}

@@ -1,0 +1,281 @@
+//! Mixed states: `DensityMatrix<T, D>`, the exact representation of noisy circuits.
+
+use crate::complex::{zero, Mat2, C};
+use crate::error::{Error, Result};
+use crate::pauli::{i_power, PauliString};
+use crate::state::{bit, pauli_phase, qubits_of, QuantumState};
+use crate::statevector::StateVector;
+use crate::Real;
+
+/// A density matrix of `n = log2(D)` qubits, `ρ[row][col]`, qubit 0 the most significant bit.
+///
+/// The same storage also holds the Hermitian adjoint operators of reverse-mode gradients (`Λ`), which are not
+/// states: the crate's kernels are linear and do not care.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DensityMatrix<T, const D: usize> {
+    pub(crate) m: [[C<T>; D]; D],
+}
+
+impl<T: Real, const D: usize> DensityMatrix<T, D> {
+    /// Number of qubits (a compile-time error unless `D` is a power of two).
+    pub const QUBITS: usize = qubits_of(D);
+
+    /// |0…0⟩⟨0…0|.
+    pub fn new() -> Self {
+        let mut s = Self::zeroed();
+        s.m[0][0] = C::new(T::one(), T::zero());
+        s
+    }
+
+    /// The all-zero operator (not a state): the starting point of adjoints and accumulators.
+    pub fn zeroed() -> Self {
+        let _ = Self::QUBITS;
+        DensityMatrix {
+            m: [[zero(); D]; D],
+        }
+    }
+
+    /// |index⟩⟨index|.
+    pub fn basis(index: usize) -> Result<Self> {
+        if index >= D {
+            return Err(Error::IndexOutOfRange { index, len: D });
+        }
+        let mut s = Self::zeroed();
+        s.m[index][index] = C::new(T::one(), T::zero());
+        Ok(s)
+    }
+
+    /// I/D, the maximally mixed state.
+    pub fn maximally_mixed() -> Self {
+        let mut s = Self::zeroed();
+        let v = T::one() / T::of(D as f64);
+        for (i, row) in s.m.iter_mut().enumerate() {
+            row[i] = C::new(v, T::zero());
+        }
+        s
+    }
+
+    /// |ψ⟩⟨ψ|.
+    pub fn from_statevector(psi: &StateVector<T, D>) -> Self {
+        let mut s = Self::zeroed();
+        let a = psi.amplitudes();
+        for (i, row) in s.m.iter_mut().enumerate() {
+            for (j, e) in row.iter_mut().enumerate() {
+                *e = a[i] * a[j].conj();
+            }
+        }
+        s
+    }
+
+    /// A density matrix from entries, checked to be finite, Hermitian and of unit trace within the scalar's
+    /// tolerance (positivity is the caller's promise: checking it needs an eigen solver).
+    pub fn from_entries(m: [[C<T>; D]; D]) -> Result<Self> {
+        let s = DensityMatrix { m };
+        let tol = T::tolerance();
+        for i in 0..D {
+            for j in 0..D {
+                let e = s.m[i][j];
+                if !e.re.is_finite() || !e.im.is_finite() {
+                    return Err(Error::NonFinite);
+                }
+                if (e - s.m[j][i].conj()).norm() > tol {
+                    return Err(Error::NotNormalisable);
+                }
+            }
+        }
+        if (s.trace().re - T::one()).abs() > tol {
+            return Err(Error::NotNormalisable);
+        }
+        Ok(s)
+    }
+
+    /// The entries.
+    pub fn entries(&self) -> &[[C<T>; D]; D] {
+        &self.m
+    }
+
+    /// Tr ρ.
+    pub fn trace(&self) -> C<T> {
+        (0..D).fold(zero(), |acc, i| acc + self.m[i][i])
+    }
+
+    /// Tr(ρ²): 1 for pure states, 1/D for the maximally mixed one.
+    pub fn purity(&self) -> T {
+        // ρ is Hermitian, so Tr(ρ²) = Σ |ρ_ij|².
+        self.m
+            .iter()
+            .flat_map(|r| r.iter())
+            .fold(T::zero(), |acc, e| acc + e.norm_sqr())
+    }
+
+    /// Largest |ρ_ij − conj(ρ_ji)|.
+    pub fn hermiticity_defect(&self) -> T {
+        let mut worst = T::zero();
+        for i in 0..D {
+            for j in 0..D {
+                worst = worst.max((self.m[i][j] - self.m[j][i].conj()).norm());
+            }
+        }
+        worst
+    }
+
+    /// Tr(A·B) for Hermitian `A` (an adjoint Λ) and `B` (a state): `Σ_ij A_ij B_ji`.
+    pub fn trace_product(&self, other: &Self) -> C<T> {
+        let mut acc = zero();
+        for i in 0..D {
+            for j in 0..D {
+                acc = acc + self.m[i][j] * other.m[j][i];
+            }
+        }
+        acc
+    }
+
+    /// Sets `self = Σ_k w_k P_k`: the adjoint seed for the loss `Σ_k w_k ⟨P_k⟩`.
+    pub fn set_weighted_paulis(&mut self, paulis: &[PauliString], weights: &[T]) {
+        self.m = [[zero(); D]; D];
+        for (p, &w) in paulis.iter().zip(weights) {
+            if w == T::zero() {
+                continue;
+            }
+            let (xm, zm) = p.basis_masks(Self::QUBITS);
+            let (r, i) = i_power(p.y_count());
+            let base = (T::of(r as f64), T::of(i as f64));
+            // P = Σ_j c(j) |j⊕x⟩⟨j|.
+            for j in 0..D {
+                let (pr, pi) = pauli_phase(j, zm, base);
+                self.m[j ^ xm][j] = self.m[j ^ xm][j] + C::new(pr * w, pi * w);
+            }
+        }
+    }
+
+    /// Two distinct rows, mutably: `i < j`.
+    #[inline(always)]
+    pub(crate) fn row_pair(&mut self, i: usize, j: usize) -> (&mut [C<T>; D], &mut [C<T>; D]) {
+        let (top, bottom) = self.m.split_at_mut(j);
+        (&mut top[i], &mut bottom[0])
+    }
+}
+
+impl<T: Real, const D: usize> Default for DensityMatrix<T, D> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl<T: Real, const D: usize> QuantumState<T> for DensityMatrix<T, D> {
+    fn qubits(&self) -> usize {
+        Self::QUBITS
+    }
+
+    fn reset(&mut self) {
+        self.m = [[zero(); D]; D];
+        self.m[0][0] = C::new(T::one(), T::zero());
+    }
+
+    fn single_raw(&mut self, q: usize, u: &Mat2<T>) {
+        let mask = bit(Self::QUBITS, q);
+        let [[u00, u01], [u10, u11]] = *u;
+        let (v00, v01, v10, v11) = (u00.conj(), u01.conj(), u10.conj(), u11.conj());
+        // ρ ← UρU† one 2×2 block at a time: rows (i, i|mask) × columns (c, c|mask), a single pass over memory.
+        for rb in (0..D).step_by(2 * mask) {
+            for i in rb..rb + mask {
+                let (ri, rj) = self.row_pair(i, i | mask);
+                for cb in (0..D).step_by(2 * mask) {
+                    for c in cb..cb + mask {
+                        let c2 = c | mask;
+                        let (a, b, cc, d) = (ri[c], ri[c2], rj[c], rj[c2]);
+                        let t00 = u00 * a + u01 * cc;
+                        let t01 = u00 * b + u01 * d;
+                        let t10 = u10 * a + u11 * cc;
+                        let t11 = u10 * b + u11 * d;
+                        ri[c] = t00 * v00 + t01 * v01;
+                        ri[c2] = t00 * v10 + t01 * v11;
+                        rj[c] = t10 * v00 + t11 * v01;
+                        rj[c2] = t10 * v10 + t11 * v11;
+                    }
+                }
+            }
+        }
+    }
+
+    fn diagonal_raw(&mut self, q: usize, d0: C<T>, d1: C<T>) {
+        let mask = bit(Self::QUBITS, q);
+        // ρ_rc ← d(r)·conj(d(c))·ρ_rc; the four products depend only on the two bits.
+        let f = [
+            [d0 * d0.conj(), d0 * d1.conj()],
+            [d1 * d0.conj(), d1 * d1.conj()],
+        ];
+        for (r, row) in self.m.iter_mut().enumerate() {
+            let fr = &f[(r & mask != 0) as usize];
+            for block in row.chunks_exact_mut(2 * mask) {
+                let (lo, hi) = block.split_at_mut(mask);
+                for e in lo.iter_mut() {
+                    *e = *e * fr[0];
+                }
+                for e in hi.iter_mut() {
+                    *e = *e * fr[1];
+                }
+            }
+        }
+    }
+
+    fn controlled_phase_raw(&mut self, a: usize, b: usize, phase: C<T>) {
+        let m = bit(Self::QUBITS, a) | bit(Self::QUBITS, b);
+        let pc = phase.conj();
+        for (r, row) in self.m.iter_mut().enumerate() {
+            let rin = r & m == m;
+            for (c, e) in row.iter_mut().enumerate() {
+                let cin = c & m == m;
+                match (rin, cin) {
+                    (true, false) => *e = *e * phase,
+                    (false, true) => *e = *e * pc,
+                    // Both inside: phase·conj(phase) = 1.
+                    _ => {}
+                }
+            }
+        }
+    }
+
+    fn cnot_raw(&mut self, c: usize, t: usize) {
+        let cm = bit(Self::QUBITS, c);
+        let tm = bit(Self::QUBITS, t);
+        for j in 0..D {
+            if j & cm != 0 && j & tm == 0 {
+                self.m.swap(j, j | tm);
+            }
+        }
+        for row in self.m.iter_mut() {
+            for j in 0..D {
+                if j & cm != 0 && j & tm == 0 {
+                    row.swap(j, j | tm);
+                }
+            }
+        }
+    }
+
+    fn expectation_raw(&self, p: &PauliString) -> T {
+        let (xm, zm) = p.basis_masks(Self::QUBITS);
+        let (r, i) = i_power(p.y_count());
+        let base = (T::of(r as f64), T::of(i as f64));
+        // Tr(ρP) = Σ_j c(j) ρ_{j, j⊕x} with P|j⟩ = c(j)|j⊕x⟩.
+        let mut acc = zero();
+        for j in 0..D {
+            let (pr, pi) = pauli_phase(j, zm, base);
+            acc = acc + self.m[j][j ^ xm] * C::new(pr, pi);
+        }
+        acc.re
+    }
+
+    fn probabilities_raw(&self, out: &mut [T]) {
+        for (i, o) in out.iter_mut().enumerate().take(D) {
+            *o = self.m[i][i].re;
+        }
+    }
+
+    fn probability_one_raw(&self, q: usize) -> T {
+        let mask = bit(Self::QUBITS, q);
+        (0..D)
+            .filter(|j| j & mask != 0)
+            .fold(T::zero(), |acc, j| acc + self.m[j][j].re)
+    }
+}

@@ -1,0 +1,130 @@
+//! The one error type of the core: every way a caller's input can be wrong, and nothing else.
+
+/// What was wrong with a call into the core. Small and `Copy`, so it costs nothing on the happy path.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum Error {
+    /// A probability-like channel parameter outside its range, e.g. depolarize p ∉ [0, 3/4].
+    ProbabilityOutOfRange {
+        /// Which parameter ("p", "gamma", "px", …).
+        name: &'static str,
+        /// The value passed.
+        value: f64,
+        /// The largest allowed value (the smallest is 0).
+        max: f64,
+    },
+    /// A qubit index not below the number of qubits.
+    QubitOutOfRange {
+        /// The index passed.
+        qubit: usize,
+        /// The number of qubits of the state or circuit.
+        qubits: usize,
+    },
+    /// A two-qubit gate named the same qubit twice.
+    RepeatedQubit {
+        /// The repeated index.
+        qubit: usize,
+    },
+    /// A fixed-capacity container is full.
+    CapacityExceeded {
+        /// Its capacity.
+        capacity: usize,
+    },
+    /// Amplitudes whose norm is zero, not finite, or (for `from_amplitudes`) not 1.
+    NotNormalisable,
+    /// A slice had the wrong length.
+    LengthMismatch {
+        /// Length passed.
+        got: usize,
+        /// Length expected.
+        expected: usize,
+    },
+    /// A parameter or input index beyond the parameter or input vector.
+    IndexOutOfRange {
+        /// The index.
+        index: usize,
+        /// The length of the vector it indexes.
+        len: usize,
+    },
+    /// A value that must be finite (angle, observation, reward) was NaN or infinite.
+    NonFinite,
+    /// A Pauli string that does not parse, e.g. "Q0" or "Z" without an index.
+    InvalidPauliString,
+    /// A channel used where it cannot be: a two-qubit channel as per-moment noise, or a trajectory of a
+    /// non-Pauli channel asked for a gradient.
+    UnsupportedChannel,
+    /// A sample of more items than a buffer holds.
+    NotEnoughSamples {
+        /// Items asked for.
+        requested: usize,
+        /// Items held.
+        available: usize,
+    },
+    /// A count that must be positive (shots, trajectories, batch size) was zero.
+    ZeroCount,
+    /// An operation needs more qubits than the state has (or a word of masks can hold).
+    TooManyQubits {
+        /// Qubits asked for.
+        qubits: usize,
+        /// The most allowed.
+        max: usize,
+    },
+}
+
+impl core::fmt::Display for Error {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match *self {
+            Error::ProbabilityOutOfRange { name, value, max } => {
+                write!(
+                    f,
+                    "{name} = {value} is outside the allowed range [0, {max}]"
+                )
+            }
+            Error::QubitOutOfRange { qubit, qubits } => {
+                write!(f, "qubit {qubit} does not exist: allowed are 0..{qubits}")
+            }
+            Error::RepeatedQubit { qubit } => write!(f, "qubit {qubit} is named twice in one gate"),
+            Error::CapacityExceeded { capacity } => write!(f, "capacity {capacity} exceeded"),
+            Error::NotNormalisable => write!(
+                f,
+                "amplitudes are not normalised (norm must be 1 and finite)"
+            ),
+            Error::LengthMismatch { got, expected } => {
+                write!(f, "length {got} given where {expected} is required")
+            }
+            Error::IndexOutOfRange { index, len } => {
+                write!(f, "index {index} out of range 0..{len}")
+            }
+            Error::NonFinite => write!(f, "a value is NaN or infinite"),
+            Error::InvalidPauliString => {
+                write!(f, "invalid Pauli string: expected letters X, Y, Z each followed by a qubit index, e.g. Z0Z1")
+            }
+            Error::UnsupportedChannel => write!(f, "channel not supported here"),
+            Error::NotEnoughSamples {
+                requested,
+                available,
+            } => {
+                write!(
+                    f,
+                    "asked for {requested} samples but only {available} are held"
+                )
+            }
+            Error::ZeroCount => write!(f, "a count must be at least 1"),
+            Error::TooManyQubits { qubits, max } => {
+                write!(f, "{qubits} qubits requested, at most {max} allowed")
+            }
+        }
+    }
+}
+
+/// Results of the core.
+pub type Result<T> = core::result::Result<T, Error>;
+
+/// Checks `0 ≤ value ≤ max` (NaN fails).
+pub(crate) fn check_probability(name: &'static str, value: f64, max: f64) -> Result<()> {
+    if (0.0..=max).contains(&value) {
+        Ok(())
+    } else {
+        Err(Error::ProbabilityOutOfRange { name, value, max })
+    }
+}

@@ -1,0 +1,199 @@
+//! Pure states: `StateVector<T, D>` with `D = 2^n` amplitudes, for noiseless runs and trajectories.
+
+use crate::complex::{zero, Mat2, C};
+use crate::error::{Error, Result};
+use crate::pauli::{i_power, PauliString};
+use crate::state::{bit, pauli_phase, qubits_of, QuantumState};
+use crate::Real;
+
+/// A pure state of `n = log2(D)` qubits; qubit 0 is the most significant bit of an amplitude's index.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StateVector<T, const D: usize> {
+    amps: [C<T>; D],
+}
+
+impl<T: Real, const D: usize> StateVector<T, D> {
+    /// Number of qubits (a compile-time error unless `D` is a power of two).
+    pub const QUBITS: usize = qubits_of(D);
+
+    /// |0…0⟩.
+    pub fn new() -> Self {
+        let _ = Self::QUBITS;
+        let mut amps = [zero(); D];
+        amps[0] = C::new(T::one(), T::zero());
+        StateVector { amps }
+    }
+
+    /// The basis state |index⟩.
+    pub fn basis(index: usize) -> Result<Self> {
+        if index >= D {
+            return Err(Error::IndexOutOfRange { index, len: D });
+        }
+        let mut s = Self::new();
+        s.amps[0] = zero();
+        s.amps[index] = C::new(T::one(), T::zero());
+        Ok(s)
+    }
+
+    /// A state from amplitudes whose squared norm is 1 within the scalar's tolerance.
+    pub fn from_amplitudes(amps: [C<T>; D]) -> Result<Self> {
+        let norm: T = amps.iter().fold(T::zero(), |acc, a| acc + a.norm_sqr());
+        if !norm.is_finite() || (norm - T::one()).abs() > T::tolerance() {
+            return Err(Error::NotNormalisable);
+        }
+        Ok(StateVector { amps })
+    }
+
+    /// A state from any non-zero finite amplitudes, normalised.
+    pub fn normalised(mut amps: [C<T>; D]) -> Result<Self> {
+        let norm: T = amps.iter().fold(T::zero(), |acc, a| acc + a.norm_sqr());
+        if !norm.is_finite() || norm <= T::zero() {
+            return Err(Error::NotNormalisable);
+        }
+        let s = T::one() / norm.sqrt();
+        for a in amps.iter_mut() {
+            *a = *a * s;
+        }
+        Ok(StateVector { amps })
+    }
+
+    /// The amplitudes.
+    pub fn amplitudes(&self) -> &[C<T>; D] {
+        &self.amps
+    }
+
+    /// Mutable amplitudes, for kernels in this crate (keeps the public type's invariant in our hands).
+    pub(crate) fn amps_mut(&mut self) -> &mut [C<T>; D] {
+        &mut self.amps
+    }
+
+    /// `⟨self|other⟩`.
+    pub fn inner(&self, other: &Self) -> C<T> {
+        self.amps
+            .iter()
+            .zip(other.amps.iter())
+            .fold(zero(), |acc, (a, b)| acc + a.conj() * *b)
+    }
+
+    /// `⟨self| P |other⟩` for a Pauli string (an overlap, used by adjoint gradients).
+    pub fn pauli_overlap(&self, p: &PauliString, other: &Self) -> C<T> {
+        let (xm, zm) = p.basis_masks(Self::QUBITS);
+        let (r, i) = i_power(p.y_count());
+        let base = (T::of(r as f64), T::of(i as f64));
+        let mut acc = zero();
+        for j in 0..D {
+            let (pr, pi) = pauli_phase(j, zm, base);
+            // P|j⟩ = c(j)|j⊕x⟩, so ⟨a|P|b⟩ = Σ_j c(j) conj(a_{j⊕x}) b_j.
+            acc = acc + self.amps[j ^ xm].conj() * other.amps[j] * C::new(pr, pi);
+        }
+        acc
+    }
+
+    /// Replaces `self` by `Σ_k w_k P_k |src⟩`: the adjoint seed of a weighted sum of observables.
+    pub fn set_weighted_paulis(&mut self, src: &Self, paulis: &[PauliString], weights: &[T]) {
+        self.amps = [zero(); D];
+        for (p, &w) in paulis.iter().zip(weights) {
+            if w == T::zero() {
+                continue;
+            }
+            let (xm, zm) = p.basis_masks(Self::QUBITS);
+            let (r, i) = i_power(p.y_count());
+            let base = (T::of(r as f64), T::of(i as f64));
+            for j in 0..D {
+                let (pr, pi) = pauli_phase(j, zm, base);
+                self.amps[j ^ xm] = self.amps[j ^ xm] + src.amps[j] * C::new(pr * w, pi * w);
+            }
+        }
+    }
+
+    /// Multiplies every amplitude by `s` (renormalisation after a quantum jump).
+    pub(crate) fn scale(&mut self, s: T) {
+        for a in self.amps.iter_mut() {
+            *a = *a * s;
+        }
+    }
+}
+
+impl<T: Real, const D: usize> Default for StateVector<T, D> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl<T: Real, const D: usize> QuantumState<T> for StateVector<T, D> {
+    fn qubits(&self) -> usize {
+        Self::QUBITS
+    }
+
+    fn reset(&mut self) {
+        self.amps = [zero(); D];
+        self.amps[0] = C::new(T::one(), T::zero());
+    }
+
+    #[inline]
+    fn single_raw(&mut self, q: usize, m: &Mat2<T>) {
+        let mask = bit(Self::QUBITS, q);
+        let [[m00, m01], [m10, m11]] = *m;
+        // Pairs (i, i|mask) lie in blocks of 2·mask: the low half and high half of each block.
+        for block in self.amps.chunks_exact_mut(2 * mask) {
+            let (lo, hi) = block.split_at_mut(mask);
+            for (a, b) in lo.iter_mut().zip(hi.iter_mut()) {
+                let (x, y) = (*a, *b);
+                *a = m00 * x + m01 * y;
+                *b = m10 * x + m11 * y;
+            }
+        }
+    }
+
+    #[inline]
+    fn diagonal_raw(&mut self, q: usize, d0: C<T>, d1: C<T>) {
+        let mask = bit(Self::QUBITS, q);
+        for block in self.amps.chunks_exact_mut(2 * mask) {
+            let (lo, hi) = block.split_at_mut(mask);
+            for a in lo.iter_mut() {
+                *a = *a * d0;
+            }
+            for b in hi.iter_mut() {
+                *b = *b * d1;
+            }
+        }
+    }
+
+    fn controlled_phase_raw(&mut self, a: usize, b: usize, phase: C<T>) {
+        let m = bit(Self::QUBITS, a) | bit(Self::QUBITS, b);
+        for (j, amp) in self.amps.iter_mut().enumerate() {
+            if j & m == m {
+                *amp = *amp * phase;
+            }
+        }
+    }
+
+    fn cnot_raw(&mut self, c: usize, t: usize) {
+        let cm = bit(Self::QUBITS, c);
+        let tm = bit(Self::QUBITS, t);
+        for j in 0..D {
+            if j & cm != 0 && j & tm == 0 {
+                self.amps.swap(j, j | tm);
+            }
+        }
+    }
+
+    fn expectation_raw(&self, p: &PauliString) -> T {
+        self.pauli_overlap(p, self).re
+    }
+
+    fn probabilities_raw(&self, out: &mut [T]) {
+        for (o, a) in out.iter_mut().zip(self.amps.iter()) {
+            *o = a.norm_sqr();
+        }
+    }
+
+    fn probability_one_raw(&self, q: usize) -> T {
+        let mask = bit(Self::QUBITS, q);
+        self.amps
+            .iter()
+            .enumerate()
+            .filter(|(j, _)| j & mask != 0)
+            .fold(T::zero(), |acc, (_, a)| acc + a.norm_sqr())
+    }
+}

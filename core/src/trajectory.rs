@@ -1,0 +1,136 @@
+//! Quantum trajectories: one stochastic statevector run per sample, each exact; their mean is the
+//! density-matrix result (TensorFlow Quantum's NoisyPQC estimator).
+//!
+//! Pauli channels become a randomly chosen Pauli; amplitude and phase damping become quantum jumps (a Kraus
+//! operator chosen with its Born probability, then renormalised).
+
+use crate::channel::Channel;
+use crate::circuit::Circuit;
+use crate::complex::{c, Mat2};
+use crate::error::Result;
+use crate::gate::{Gate, GateKind};
+use crate::noise::NoiseModel;
+use crate::rng::{below, uniform01, Rng};
+use crate::state::QuantumState;
+use crate::statevector::StateVector;
+use crate::Real;
+
+/// The Paulis a trajectory applied, two bits per qubit per moment (0 I, 1 X, 2 Y, 3 Z), so a gradient can
+/// undo them on the way back.
+pub type PauliRecord = [u32];
+
+/// Applies Pauli `k` (1 X, 2 Y, 3 Z) to qubit `q`.
+#[inline]
+pub(crate) fn apply_pauli<T: Real, S: QuantumState<T>>(s: &mut S, q: usize, k: u32) {
+    let kind = match k {
+        1 => GateKind::X,
+        2 => GateKind::Y,
+        3 => GateKind::Z,
+        _ => return,
+    };
+    let g: Gate<T> = kind.resolve(T::zero(), &[[c(T::zero(), T::zero()); 2]; 2]);
+    s.gate_raw(&g, [q, q]);
+}
+
+/// Draws a Pauli index from a single-qubit mixture's (I, X, Y, Z) probabilities.
+#[inline]
+fn draw_pauli<T: Real, R: Rng + ?Sized>(probs: &[T; 4], rng: &mut R) -> u32 {
+    let u = uniform01(rng);
+    let mut acc = 0.0;
+    for (k, p) in probs.iter().enumerate().skip(1) {
+        acc += p.as_f64();
+        if u < acc {
+            return k as u32;
+        }
+    }
+    0
+}
+
+impl<T: Real, const CAP: usize> Circuit<T, CAP> {
+    /// One trajectory from |0…0⟩. If `record` is given (length ≥ moments, ≤ 16 qubits), the Paulis drawn are
+    /// written into it. Fails on a record of the wrong length or an invalid noise model.
+    pub fn run_trajectory<const D: usize, R: Rng + ?Sized>(
+        &self,
+        psi: &mut StateVector<T, D>,
+        params: &[T],
+        inputs: &[T],
+        noise: &NoiseModel<T>,
+        rng: &mut R,
+        mut record: Option<&mut PauliRecord>,
+    ) -> Result<()> {
+        self.check_run(StateVector::<T, D>::QUBITS, params, inputs)?;
+        noise.validate()?;
+        if let Some(r) = record.as_deref() {
+            if r.len() < self.moments() {
+                return Err(crate::Error::LengthMismatch {
+                    got: r.len(),
+                    expected: self.moments(),
+                });
+            }
+        }
+        psi.reset();
+        let noisy = !noise.is_noiseless();
+        for (m, range) in self.moment_ranges().enumerate() {
+            self.gates_raw(psi, range.clone(), params, inputs, None);
+            let mut word = 0u32;
+            if noisy {
+                self.for_each_noise_site(range, noise, |ch, q| {
+                    jump(psi, ch, q, rng, &mut word);
+                });
+            }
+            if let Some(r) = record.as_deref_mut() {
+                r[m] = word;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Applies one stochastic realisation of `ch` on `q`, adding any Pauli drawn to `word`.
+fn jump<T: Real, const D: usize, R: Rng + ?Sized>(
+    psi: &mut StateVector<T, D>,
+    ch: &Channel<T>,
+    q: [usize; 2],
+    rng: &mut R,
+    word: &mut u32,
+) {
+    match *ch {
+        Channel::Depolarize2 { p } => {
+            // One of the 15 non-identity Pauli pairs, each with probability p/15.
+            if uniform01(rng) < p.as_f64() {
+                let k = below(rng, 15) as u32 + 1;
+                let (ka, kb) = (k / 4, k % 4);
+                apply_pauli(psi, q[0], ka);
+                apply_pauli(psi, q[1], kb);
+                *word |= (ka << (2 * q[0])) | (kb << (2 * q[1]));
+            }
+        }
+        Channel::AmplitudeDamp { gamma } | Channel::PhaseDamp { gamma } => {
+            let p1 = psi.probability_one_raw(q[0]);
+            let p_jump = gamma * p1;
+            let z = T::zero();
+            let k: Mat2<T> = if uniform01(rng) < p_jump.as_f64() {
+                let s = T::one() / p_jump.sqrt() * gamma.sqrt();
+                if matches!(ch, Channel::AmplitudeDamp { .. }) {
+                    [[c(z, z), c(s, z)], [c(z, z), c(z, z)]]
+                } else {
+                    [[c(z, z), c(z, z)], [c(z, z), c(s, z)]]
+                }
+            } else {
+                let norm = T::one() / (T::one() - p_jump).sqrt();
+                [
+                    [c(norm, z), c(z, z)],
+                    [c(z, z), c((T::one() - gamma).sqrt() * norm, z)],
+                ]
+            };
+            psi.single_raw(q[0], &k);
+        }
+        _ => {
+            if let Some(probs) = ch.pauli_probabilities() {
+                let k = draw_pauli(&probs, rng);
+                apply_pauli(psi, q[0], k);
+                *word |= k << (2 * q[0]);
+            }
+        }
+    }
+}
