@@ -107,10 +107,7 @@ impl<T: Real> Channel<T> {
 
     /// Whether the channel is a mixture of Pauli operators (so a trajectory of it is a random unitary circuit).
     pub fn is_pauli_mixture(&self) -> bool {
-        !matches!(
-            self,
-            Channel::AmplitudeDamp { .. } | Channel::PhaseDamp { .. }
-        )
+        !matches!(self, Channel::AmplitudeDamp { .. } | Channel::PhaseDamp { .. })
     }
 
     /// Probabilities of (I, X, Y, Z) of a single-qubit Pauli mixture.
@@ -143,17 +140,11 @@ impl<T: Real> Channel<T> {
             }
             Channel::AmplitudeDamp { gamma } => {
                 let s = (one - gamma).sqrt();
-                BlockMap {
-                    pop: [[one, gamma], [z, one - gamma]],
-                    coh: [[s, z], [z, s]],
-                }
+                BlockMap { pop: [[one, gamma], [z, one - gamma]], coh: [[s, z], [z, s]] }
             }
             Channel::PhaseDamp { gamma } => {
                 let s = (one - gamma).sqrt();
-                BlockMap {
-                    pop: [[one, z], [z, one]],
-                    coh: [[s, z], [z, s]],
-                }
+                BlockMap { pop: [[one, z], [z, one]], coh: [[s, z], [z, s]] }
             }
             Channel::Depolarize2 { .. } => return None,
         })
@@ -178,19 +169,13 @@ impl<T: Real> BlockMap<T> {
     /// The identity map.
     pub fn identity() -> Self {
         let (o, z) = (T::one(), T::zero());
-        BlockMap {
-            pop: [[o, z], [z, o]],
-            coh: [[o, z], [z, o]],
-        }
+        BlockMap { pop: [[o, z], [z, o]], coh: [[o, z], [z, o]] }
     }
 
     /// The Hilbert–Schmidt adjoint `E†` (Heisenberg picture), used to carry Λ backwards.
     pub fn adjoint(&self) -> Self {
         let t = |m: [[T; 2]; 2]| [[m[0][0], m[1][0]], [m[0][1], m[1][1]]];
-        BlockMap {
-            pop: t(self.pop),
-            coh: t(self.coh),
-        }
+        BlockMap { pop: t(self.pop), coh: t(self.coh) }
     }
 
     /// `self ∘ first`: apply `first`, then `self`.
@@ -204,10 +189,7 @@ impl<T: Real> BlockMap<T> {
             }
             r
         };
-        BlockMap {
-            pop: mul(self.pop, first.pop),
-            coh: mul(self.coh, first.coh),
-        }
+        BlockMap { pop: mul(self.pop, first.pop), coh: mul(self.coh, first.coh) }
     }
 
     /// Applies the map to qubit `q < n` of a density matrix (or adjoint operator).
@@ -244,12 +226,7 @@ impl<T: Real> BlockMap<T> {
 ///
 /// The sum over all 16 Pauli pairs `Σ PρP = 4·Tr_ab(ρ)⊗I`, so the 15 non-identity terms need no products.
 /// The map is self-adjoint (a Pauli mixture), so the same call carries adjoints backwards.
-pub(crate) fn depolarize2_raw<T: Real, const D: usize>(
-    rho: &mut DensityMatrix<T, D>,
-    a: usize,
-    b: usize,
-    p: T,
-) {
+pub(crate) fn depolarize2_raw<T: Real, const D: usize>(rho: &mut DensityMatrix<T, D>, a: usize, b: usize, p: T) {
     let n = DensityMatrix::<T, D>::QUBITS;
     let (ma, mb) = (bit(n, a), bit(n, b));
     let m = ma | mb;

@@ -54,13 +54,7 @@ pub struct Op<T> {
 
 impl<T: Real> Default for Op<T> {
     fn default() -> Self {
-        Op {
-            kind: GateKind::Cz,
-            qubits: [0, 1],
-            angle: Angle::default(),
-            moment: 0,
-            unitary: 0,
-        }
+        Op { kind: GateKind::Cz, qubits: [0, 1], angle: Angle::default(), moment: 0, unitary: 0 }
     }
 }
 
@@ -93,10 +87,7 @@ impl<T: Real, const CAP: usize> Circuit<T, CAP> {
     /// An empty circuit on `qubits` qubits.
     pub fn new(qubits: usize) -> Result<Self> {
         if qubits == 0 || qubits > MAX_QUBITS {
-            return Err(Error::TooManyQubits {
-                qubits,
-                max: MAX_QUBITS,
-            });
+            return Err(Error::TooManyQubits { qubits, max: MAX_QUBITS });
         }
         let z = crate::complex::zero();
         Ok(Circuit {
@@ -150,19 +141,14 @@ impl<T: Real, const CAP: usize> Circuit<T, CAP> {
 
     /// Appends a general single-qubit unitary, checked to be unitary within the scalar's tolerance.
     pub fn append_unitary(&mut self, qubit: usize, u: Mat2<T>) -> Result<()> {
-        if u.iter()
-            .flatten()
-            .any(|z| !z.re.is_finite() || !z.im.is_finite())
-        {
+        if u.iter().flatten().any(|z| !z.re.is_finite() || !z.im.is_finite()) {
             return Err(Error::NonFinite);
         }
         if mat2_unitarity_defect(&u) > T::tolerance() {
             return Err(Error::NotNormalisable);
         }
         if self.n_unitaries >= MAX_UNITARIES {
-            return Err(Error::CapacityExceeded {
-                capacity: MAX_UNITARIES,
-            });
+            return Err(Error::CapacityExceeded { capacity: MAX_UNITARIES });
         }
         let idx = self.n_unitaries;
         self.push(GateKind::U, &[qubit], Angle::Fixed(T::zero()), idx as u8)?;
@@ -180,13 +166,7 @@ impl<T: Real, const CAP: usize> Circuit<T, CAP> {
         Ok(())
     }
 
-    fn push(
-        &mut self,
-        kind: GateKind,
-        qubits: &[usize],
-        angle: Angle<T>,
-        unitary: u8,
-    ) -> Result<()> {
+    fn push(&mut self, kind: GateKind, qubits: &[usize], angle: Angle<T>, unitary: u8) -> Result<()> {
         let q = crate::state::check_qubits(qubits, kind.arity(), self.n)?;
         if self.len >= CAP {
             return Err(Error::CapacityExceeded { capacity: CAP });
@@ -205,30 +185,14 @@ impl<T: Real, const CAP: usize> Circuit<T, CAP> {
             }
         }
         let touched = &q[..kind.arity()];
-        let m = touched
-            .iter()
-            .map(|&x| self.next_free[x] as usize)
-            .max()
-            .unwrap_or(0)
-            .max(self.floor);
+        let m = touched.iter().map(|&x| self.next_free[x] as usize).max().unwrap_or(0).max(self.floor);
         if m >= u16::MAX as usize {
-            return Err(Error::CapacityExceeded {
-                capacity: u16::MAX as usize,
-            });
+            return Err(Error::CapacityExceeded { capacity: u16::MAX as usize });
         }
         // Keep ops sorted by moment: insert after every op of moments ≤ m.
-        let pos = self.ops[..self.len]
-            .iter()
-            .position(|o| o.moment as usize > m)
-            .unwrap_or(self.len);
+        let pos = self.ops[..self.len].iter().position(|o| o.moment as usize > m).unwrap_or(self.len);
         self.ops.copy_within(pos..self.len, pos + 1);
-        self.ops[pos] = Op {
-            kind,
-            qubits: [q[0] as u8, q[1] as u8],
-            angle,
-            moment: m as u16,
-            unitary,
-        };
+        self.ops[pos] = Op { kind, qubits: [q[0] as u8, q[1] as u8], angle, moment: m as u16, unitary };
         self.len += 1;
         for &x in touched {
             self.next_free[x] = (m + 1) as u16;
@@ -242,16 +206,10 @@ impl<T: Real, const CAP: usize> Circuit<T, CAP> {
     /// Checks that parameter and input vectors are long enough for this circuit.
     pub fn check_lengths(&self, params: &[T], inputs: &[T]) -> Result<()> {
         if params.len() < self.n_params {
-            return Err(Error::LengthMismatch {
-                got: params.len(),
-                expected: self.n_params,
-            });
+            return Err(Error::LengthMismatch { got: params.len(), expected: self.n_params });
         }
         if inputs.len() < self.n_inputs {
-            return Err(Error::LengthMismatch {
-                got: inputs.len(),
-                expected: self.n_inputs,
-            });
+            return Err(Error::LengthMismatch { got: inputs.len(), expected: self.n_inputs });
         }
         Ok(())
     }
@@ -262,11 +220,9 @@ impl<T: Real, const CAP: usize> Circuit<T, CAP> {
         match op.angle {
             Angle::Fixed(a) => a,
             Angle::Param(i) => params[i as usize],
-            Angle::Encoded {
-                input,
-                scale,
-                encoding,
-            } => encoding.apply(params[scale as usize] * inputs[input as usize]),
+            Angle::Encoded { input, scale, encoding } => {
+                encoding.apply(params[scale as usize] * inputs[input as usize])
+            }
         }
     }
 
@@ -285,11 +241,7 @@ impl<T: Real, const CAP: usize> Circuit<T, CAP> {
 
     /// Index ranges of the ops of each moment, first to last.
     pub fn moment_ranges(&self) -> MomentRanges<'_, T> {
-        MomentRanges {
-            ops: self.ops(),
-            start: 0,
-            end: self.len,
-        }
+        MomentRanges { ops: self.ops(), start: 0, end: self.len }
     }
 }
 

@@ -47,10 +47,7 @@ pub fn mat2_mul<T: Real>(a: &Mat2<T>, b: &Mat2<T>) -> Mat2<T> {
 
 /// Conjugate transpose.
 pub fn mat2_dagger<T: Real>(a: &Mat2<T>) -> Mat2<T> {
-    [
-        [a[0][0].conj(), a[1][0].conj()],
-        [a[0][1].conj(), a[1][1].conj()],
-    ]
+    [[a[0][0].conj(), a[1][0].conj()], [a[0][1].conj(), a[1][1].conj()]]
 }
 
 /// Largest entry-wise distance of `a·a†` from the identity: the unitarity defect.

@@ -30,9 +30,7 @@ impl<T: Real, const D: usize> DensityMatrix<T, D> {
     /// The all-zero operator (not a state): the starting point of adjoints and accumulators.
     pub fn zeroed() -> Self {
         let _ = Self::QUBITS;
-        DensityMatrix {
-            m: [[zero(); D]; D],
-        }
+        DensityMatrix { m: [[zero(); D]; D] }
     }
 
     /// |index⟩⟨index|.
@@ -102,10 +100,7 @@ impl<T: Real, const D: usize> DensityMatrix<T, D> {
     /// Tr(ρ²): 1 for pure states, 1/D for the maximally mixed one.
     pub fn purity(&self) -> T {
         // ρ is Hermitian, so Tr(ρ²) = Σ |ρ_ij|².
-        self.m
-            .iter()
-            .flat_map(|r| r.iter())
-            .fold(T::zero(), |acc, e| acc + e.norm_sqr())
+        self.m.iter().flat_map(|r| r.iter()).fold(T::zero(), |acc, e| acc + e.norm_sqr())
     }
 
     /// Largest |ρ_ij − conj(ρ_ji)|.
@@ -201,10 +196,7 @@ impl<T: Real, const D: usize> QuantumState<T> for DensityMatrix<T, D> {
     fn diagonal_raw(&mut self, q: usize, d0: C<T>, d1: C<T>) {
         let mask = bit(Self::QUBITS, q);
         // ρ_rc ← d(r)·conj(d(c))·ρ_rc; the four products depend only on the two bits.
-        let f = [
-            [d0 * d0.conj(), d0 * d1.conj()],
-            [d1 * d0.conj(), d1 * d1.conj()],
-        ];
+        let f = [[d0 * d0.conj(), d0 * d1.conj()], [d1 * d0.conj(), d1 * d1.conj()]];
         for (r, row) in self.m.iter_mut().enumerate() {
             let fr = &f[(r & mask != 0) as usize];
             for block in row.chunks_exact_mut(2 * mask) {
@@ -274,8 +266,6 @@ impl<T: Real, const D: usize> QuantumState<T> for DensityMatrix<T, D> {
 
     fn probability_one_raw(&self, q: usize) -> T {
         let mask = bit(Self::QUBITS, q);
-        (0..D)
-            .filter(|j| j & mask != 0)
-            .fold(T::zero(), |acc, j| acc + self.m[j][j].re)
+        (0..D).filter(|j| j & mask != 0).fold(T::zero(), |acc, j| acc + self.m[j][j].re)
     }
 }

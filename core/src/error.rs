@@ -75,20 +75,14 @@ impl core::fmt::Display for Error {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         match *self {
             Error::ProbabilityOutOfRange { name, value, max } => {
-                write!(
-                    f,
-                    "{name} = {value} is outside the allowed range [0, {max}]"
-                )
+                write!(f, "{name} = {value} is outside the allowed range [0, {max}]")
             }
             Error::QubitOutOfRange { qubit, qubits } => {
                 write!(f, "qubit {qubit} does not exist: allowed are 0..{qubits}")
             }
             Error::RepeatedQubit { qubit } => write!(f, "qubit {qubit} is named twice in one gate"),
             Error::CapacityExceeded { capacity } => write!(f, "capacity {capacity} exceeded"),
-            Error::NotNormalisable => write!(
-                f,
-                "amplitudes are not normalised (norm must be 1 and finite)"
-            ),
+            Error::NotNormalisable => write!(f, "amplitudes are not normalised (norm must be 1 and finite)"),
             Error::LengthMismatch { got, expected } => {
                 write!(f, "length {got} given where {expected} is required")
             }
@@ -100,14 +94,8 @@ impl core::fmt::Display for Error {
                 write!(f, "invalid Pauli string: expected letters X, Y, Z each followed by a qubit index, e.g. Z0Z1")
             }
             Error::UnsupportedChannel => write!(f, "channel not supported here"),
-            Error::NotEnoughSamples {
-                requested,
-                available,
-            } => {
-                write!(
-                    f,
-                    "asked for {requested} samples but only {available} are held"
-                )
+            Error::NotEnoughSamples { requested, available } => {
+                write!(f, "asked for {requested} samples but only {available} are held")
             }
             Error::ZeroCount => write!(f, "a count must be at least 1"),
             Error::TooManyQubits { qubits, max } => {

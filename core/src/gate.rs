@@ -47,10 +47,7 @@ impl GateKind {
 
     /// Whether the gate takes an angle.
     pub const fn has_angle(self) -> bool {
-        matches!(
-            self,
-            GateKind::Rx | GateKind::Ry | GateKind::Rz | GateKind::CPhase
-        )
+        matches!(self, GateKind::Rx | GateKind::Ry | GateKind::Rz | GateKind::CPhase)
     }
 }
 
@@ -90,31 +87,19 @@ impl GateKind {
         match self {
             GateKind::Rx => {
                 let (s, co) = half.sin_cos();
-                Gate::Single([
-                    [c(co, T::zero()), c(T::zero(), -s)],
-                    [c(T::zero(), -s), c(co, T::zero())],
-                ])
+                Gate::Single([[c(co, T::zero()), c(T::zero(), -s)], [c(T::zero(), -s), c(co, T::zero())]])
             }
             GateKind::Ry => {
                 let (s, co) = half.sin_cos();
-                Gate::Single([
-                    [c(co, T::zero()), c(-s, T::zero())],
-                    [c(s, T::zero()), c(co, T::zero())],
-                ])
+                Gate::Single([[c(co, T::zero()), c(-s, T::zero())], [c(s, T::zero()), c(co, T::zero())]])
             }
             GateKind::Rz => Gate::Diagonal(cis(-half), cis(half)),
             GateKind::H => {
                 let h = T::FRAC_1_SQRT_2();
-                Gate::Single([
-                    [c(h, T::zero()), c(h, T::zero())],
-                    [c(h, T::zero()), c(-h, T::zero())],
-                ])
+                Gate::Single([[c(h, T::zero()), c(h, T::zero())], [c(h, T::zero()), c(-h, T::zero())]])
             }
             GateKind::X => Gate::Single([[zero(), one()], [one(), zero()]]),
-            GateKind::Y => Gate::Single([
-                [zero(), c(T::zero(), -T::one())],
-                [c(T::zero(), T::one()), zero()],
-            ]),
+            GateKind::Y => Gate::Single([[zero(), c(T::zero(), -T::one())], [c(T::zero(), T::one()), zero()]]),
             GateKind::Z => Gate::Diagonal(one(), c(-T::one(), T::zero())),
             GateKind::S => Gate::Diagonal(one(), c(T::zero(), T::one())),
             GateKind::U => Gate::Single(*u),

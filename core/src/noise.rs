@@ -66,9 +66,7 @@ impl<T: Real> NoiseModel<T> {
         match self {
             NoiseModel::Noiseless => true,
             NoiseModel::PerMoment(c) => c.is_identity(),
-            NoiseModel::PerGate { single, pair } => {
-                single.is_identity() && pair.is_none_or(|p| p.is_identity())
-            }
+            NoiseModel::PerGate { single, pair } => single.is_identity() && pair.is_none_or(|p| p.is_identity()),
         }
     }
 
@@ -89,9 +87,7 @@ impl<T: Real> Channel<T> {
     pub fn is_identity(&self) -> bool {
         let z = T::zero();
         match *self {
-            Channel::Depolarize { p } | Channel::BitFlip { p } | Channel::Depolarize2 { p } => {
-                p == z
-            }
+            Channel::Depolarize { p } | Channel::BitFlip { p } | Channel::Depolarize2 { p } => p == z,
             Channel::AmplitudeDamp { gamma } | Channel::PhaseDamp { gamma } => gamma == z,
             Channel::Pauli { px, py, pz } => px == z && py == z && pz == z,
         }

@@ -22,10 +22,7 @@ impl PauliString {
 
     /// Z on one qubit.
     pub const fn z(qubit: usize) -> Self {
-        PauliString {
-            x: 0,
-            z: 1 << qubit,
-        }
+        PauliString { x: 0, z: 1 << qubit }
     }
 
     /// Z on every qubit in `qubits`.
@@ -33,10 +30,7 @@ impl PauliString {
         let mut z = 0u32;
         for &q in qubits {
             if q >= MAX_PAULI_QUBITS {
-                return Err(Error::TooManyQubits {
-                    qubits: q + 1,
-                    max: MAX_PAULI_QUBITS,
-                });
+                return Err(Error::TooManyQubits { qubits: q + 1, max: MAX_PAULI_QUBITS });
             }
             z |= 1 << q;
         }
@@ -68,10 +62,7 @@ impl PauliString {
                 return Err(Error::InvalidPauliString);
             }
             if q >= MAX_PAULI_QUBITS {
-                return Err(Error::TooManyQubits {
-                    qubits: q.saturating_add(1),
-                    max: MAX_PAULI_QUBITS,
-                });
+                return Err(Error::TooManyQubits { qubits: q.saturating_add(1), max: MAX_PAULI_QUBITS });
             }
             let bit = 1u32 << q;
             if (out.x | out.z) & bit != 0 {

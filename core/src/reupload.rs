@@ -71,10 +71,7 @@ impl Reupload {
         let n = self.qubits;
         let mut c = Circuit::new(n)?;
         let rot = |c: &mut Circuit<T, CAP>, l: usize| -> Result<()> {
-            for (k, kind) in [GateKind::Rx, GateKind::Ry, GateKind::Rz]
-                .into_iter()
-                .enumerate()
-            {
+            for (k, kind) in [GateKind::Rx, GateKind::Ry, GateKind::Rz].into_iter().enumerate() {
                 c.new_moment();
                 for q in 0..n {
                     c.append(kind, &[q], Angle::Param(self.theta_index(l, q, k) as u16))?;
@@ -94,11 +91,8 @@ impl Reupload {
             }
             c.new_moment();
             for q in 0..n {
-                let angle = Angle::Encoded {
-                    input: q as u16,
-                    scale: self.lambda_index(l, q) as u16,
-                    encoding: self.encoding,
-                };
+                let angle =
+                    Angle::Encoded { input: q as u16, scale: self.lambda_index(l, q) as u16, encoding: self.encoding };
                 c.append(GateKind::Rx, &[q], angle)?;
             }
         }
@@ -114,11 +108,7 @@ mod tests {
     #[test]
     fn moment_structure_matches_cirq() {
         for (n, l, moments) in [(4, 5, 43), (2, 3, 18), (3, 2, 17), (8, 5, 63)] {
-            let r = Reupload {
-                qubits: n,
-                layers: l,
-                encoding: Encoding::Tanh,
-            };
+            let r = Reupload { qubits: n, layers: l, encoding: Encoding::Tanh };
             let c: Circuit<f64, 512> = r.build().unwrap();
             assert_eq!(c.moments(), moments, "n={n} L={l}");
             assert_eq!(r.moment_count(), moments);
@@ -130,14 +120,7 @@ mod tests {
 
     #[test]
     fn too_small_capacity_is_an_error() {
-        let r = Reupload {
-            qubits: 4,
-            layers: 5,
-            encoding: Encoding::Tanh,
-        };
-        assert_eq!(
-            r.build::<f64, 16>().unwrap_err(),
-            Error::CapacityExceeded { capacity: 16 }
-        );
+        let r = Reupload { qubits: 4, layers: 5, encoding: Encoding::Tanh };
+        assert_eq!(r.build::<f64, 16>().unwrap_err(), Error::CapacityExceeded { capacity: 16 });
     }
 }

@@ -56,10 +56,7 @@ impl<T: Real, const CAP: usize> Circuit<T, CAP> {
     /// Checks the register size and vector lengths before a run.
     pub(crate) fn check_run(&self, state_qubits: usize, params: &[T], inputs: &[T]) -> Result<()> {
         if state_qubits != self.qubits() {
-            return Err(Error::LengthMismatch {
-                got: state_qubits,
-                expected: self.qubits(),
-            });
+            return Err(Error::LengthMismatch { got: state_qubits, expected: self.qubits() });
         }
         self.check_lengths(params, inputs)
     }
@@ -90,10 +87,9 @@ impl<T: Real, const CAP: usize> Circuit<T, CAP> {
         shift: Shift<T>,
     ) -> crate::gate::Gate<T> {
         match shift {
-            Some((i, delta)) if i == index => op.kind.resolve(
-                self.angle_of(op, params, inputs) + delta,
-                self.unitary_of(op),
-            ),
+            Some((i, delta)) if i == index => {
+                op.kind.resolve(self.angle_of(op, params, inputs) + delta, self.unitary_of(op))
+            }
             _ => self.gate_of(op, params, inputs),
         }
     }

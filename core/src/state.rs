@@ -8,10 +8,7 @@ use crate::Real;
 
 /// Number of qubits of a `D`-dimensional register; a compile-time error unless `D` is a power of two ≥ 2.
 pub const fn qubits_of(d: usize) -> usize {
-    assert!(
-        d.is_power_of_two() && d >= 2,
-        "the dimension D must be 2^n with n >= 1"
-    );
+    assert!(d.is_power_of_two() && d >= 2, "the dimension D must be 2^n with n >= 1");
     d.trailing_zeros() as usize
 }
 
@@ -45,9 +42,7 @@ pub trait QuantumState<T: Real> {
         match gate {
             Gate::Single(m) => self.single_raw(qubits[0], m),
             Gate::Diagonal(a, b) => self.diagonal_raw(qubits[0], *a, *b),
-            Gate::Cz => {
-                self.controlled_phase_raw(qubits[0], qubits[1], C::new(-T::one(), T::zero()))
-            }
+            Gate::Cz => self.controlled_phase_raw(qubits[0], qubits[1], C::new(-T::one(), T::zero())),
             Gate::CPhase(p) => self.controlled_phase_raw(qubits[0], qubits[1], *p),
             Gate::Cnot => self.cnot_raw(qubits[0], qubits[1]),
         }
@@ -67,10 +62,7 @@ pub trait QuantumState<T: Real> {
     /// `⟨P⟩` after checking that `P` fits in the register.
     fn expectation(&self, p: &PauliString) -> Result<T> {
         if p.min_qubits() > self.qubits() {
-            return Err(Error::QubitOutOfRange {
-                qubit: p.min_qubits() - 1,
-                qubits: self.qubits(),
-            });
+            return Err(Error::QubitOutOfRange { qubit: p.min_qubits() - 1, qubits: self.qubits() });
         }
         Ok(self.expectation_raw(p))
     }
@@ -79,10 +71,7 @@ pub trait QuantumState<T: Real> {
     fn probabilities(&self, out: &mut [T]) -> Result<()> {
         let d = 1usize << self.qubits();
         if out.len() != d {
-            return Err(Error::LengthMismatch {
-                got: out.len(),
-                expected: d,
-            });
+            return Err(Error::LengthMismatch { got: out.len(), expected: d });
         }
         self.probabilities_raw(out);
         Ok(())
@@ -92,17 +81,11 @@ pub trait QuantumState<T: Real> {
 /// Checks a gate's qubit list: the right count, each below `n`, distinct.
 pub fn check_qubits(qubits: &[usize], arity: usize, n: usize) -> Result<[usize; 2]> {
     if qubits.len() != arity {
-        return Err(Error::LengthMismatch {
-            got: qubits.len(),
-            expected: arity,
-        });
+        return Err(Error::LengthMismatch { got: qubits.len(), expected: arity });
     }
     for &q in qubits {
         if q >= n {
-            return Err(Error::QubitOutOfRange {
-                qubit: q,
-                qubits: n,
-            });
+            return Err(Error::QubitOutOfRange { qubit: q, qubits: n });
         }
     }
     if arity == 2 && qubits[0] == qubits[1] {

@@ -69,10 +69,7 @@ impl<T: Real, const D: usize> StateVector<T, D> {
 
     /// `⟨self|other⟩`.
     pub fn inner(&self, other: &Self) -> C<T> {
-        self.amps
-            .iter()
-            .zip(other.amps.iter())
-            .fold(zero(), |acc, (a, b)| acc + a.conj() * *b)
+        self.amps.iter().zip(other.amps.iter()).fold(zero(), |acc, (a, b)| acc + a.conj() * *b)
     }
 
     /// `⟨self| P |other⟩` for a Pauli string (an overlap, used by adjoint gradients).
@@ -190,10 +187,6 @@ impl<T: Real, const D: usize> QuantumState<T> for StateVector<T, D> {
 
     fn probability_one_raw(&self, q: usize) -> T {
         let mask = bit(Self::QUBITS, q);
-        self.amps
-            .iter()
-            .enumerate()
-            .filter(|(j, _)| j & mask != 0)
-            .fold(T::zero(), |acc, (_, a)| acc + a.norm_sqr())
+        self.amps.iter().enumerate().filter(|(j, _)| j & mask != 0).fold(T::zero(), |acc, (_, a)| acc + a.norm_sqr())
     }
 }

@@ -62,10 +62,7 @@ impl<T: Real, const CAP: usize> Circuit<T, CAP> {
         noise.validate()?;
         if let Some(r) = record.as_deref() {
             if r.len() < self.moments() {
-                return Err(crate::Error::LengthMismatch {
-                    got: r.len(),
-                    expected: self.moments(),
-                });
+                return Err(crate::Error::LengthMismatch { got: r.len(), expected: self.moments() });
             }
         }
         psi.reset();
@@ -118,10 +115,7 @@ fn jump<T: Real, const D: usize, R: Rng + ?Sized>(
                 }
             } else {
                 let norm = T::one() / (T::one() - p_jump).sqrt();
-                [
-                    [c(norm, z), c(z, z)],
-                    [c(z, z), c((T::one() - gamma).sqrt() * norm, z)],
-                ]
+                [[c(norm, z), c(z, z)], [c(z, z), c((T::one() - gamma).sqrt() * norm, z)]]
             };
             psi.single_raw(q[0], &k);
         }
