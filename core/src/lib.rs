@@ -13,6 +13,7 @@ pub mod encoding;
 pub mod env;
 pub mod error;
 pub mod gate;
+pub mod gradient;
 pub mod noise;
 pub mod pauli;
 pub mod real;

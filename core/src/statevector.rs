@@ -62,11 +62,6 @@ impl<T: Real, const D: usize> StateVector<T, D> {
         &self.amps
     }
 
-    /// Mutable amplitudes, for kernels in this crate (keeps the public type's invariant in our hands).
-    pub(crate) fn amps_mut(&mut self) -> &mut [C<T>; D] {
-        &mut self.amps
-    }
-
     /// `⟨self|other⟩`.
     pub fn inner(&self, other: &Self) -> C<T> {
         self.amps.iter().zip(other.amps.iter()).fold(zero(), |acc, (a, b)| acc + a.conj() * *b)
@@ -100,13 +95,6 @@ impl<T: Real, const D: usize> StateVector<T, D> {
                 let (pr, pi) = pauli_phase(j, zm, base);
                 self.amps[j ^ xm] = self.amps[j ^ xm] + src.amps[j] * C::new(pr * w, pi * w);
             }
-        }
-    }
-
-    /// Multiplies every amplitude by `s` (renormalisation after a quantum jump).
-    pub(crate) fn scale(&mut self, s: T) {
-        for a in self.amps.iter_mut() {
-            *a = *a * s;
         }
     }
 }

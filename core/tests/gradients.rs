@@ -1,0 +1,190 @@
+//! Every gradient against central finite differences (f64, 1e-7 relative), and parameter shift against the
+//! exact reverse mode (1e-10).
+
+use decohere_core::gradient::{parameter_shift_density, DensityTape, StateTape};
+use decohere_core::rng::{seeded, uniform};
+use decohere_core::{
+    Angle, Channel, Circuit, DensityMatrix, Encoding, GateKind, NoiseModel, PauliString, QuantumState,
+};
+
+const CAP: usize = 128;
+const N: usize = 3;
+const D: usize = 8;
+
+/// A circuit with every parametrised gate kind and every angle source, plus fixed gates between.
+fn circuit() -> (Circuit<f64, CAP>, Vec<f64>, Vec<f64>) {
+    let mut c = Circuit::new(N).unwrap();
+    let mut p = 0u16;
+    let mut next = || {
+        p += 1;
+        Angle::Param(p - 1)
+    };
+    for layer in 0..3 {
+        for q in 0..N {
+            c.append(GateKind::Rx, &[q], next()).unwrap();
+            c.append(GateKind::Ry, &[q], next()).unwrap();
+            c.append(GateKind::Rz, &[q], next()).unwrap();
+        }
+        c.append(GateKind::Cz, &[0, 1], Angle::Fixed(0.0)).unwrap();
+        c.append(GateKind::Cnot, &[1, 2], Angle::Fixed(0.0)).unwrap();
+        c.append(GateKind::CPhase, &[2, 0], next()).unwrap();
+        c.append(GateKind::H, &[1], Angle::Fixed(0.0)).unwrap();
+        c.append(GateKind::S, &[0], Angle::Fixed(0.0)).unwrap();
+        let enc = [Encoding::Tanh, Encoding::Arctan, Encoding::Identity][layer];
+        for q in 0..N {
+            c.append(
+                GateKind::Rx,
+                &[q],
+                Angle::Encoded { input: q as u16, scale: next_scale(layer, q), encoding: enc },
+            )
+            .unwrap();
+        }
+    }
+    let n_params = c.param_len();
+    let mut rng = seeded(7);
+    let params: Vec<f64> = (0..n_params).map(|_| uniform(&mut rng, -3.0, 3.0)).collect();
+    let inputs: Vec<f64> = (0..N).map(|_| uniform(&mut rng, -1.5, 1.5)).collect();
+    (c, params, inputs)
+}
+
+fn next_scale(layer: usize, q: usize) -> u16 {
+    (100 + layer * N + q) as u16
+}
+
+fn observables() -> Vec<PauliString> {
+    ["Z0", "Z0Z1", "X1Y2", "Y0Z2", "X0X1X2"].iter().map(|s| PauliString::parse(s).unwrap()).collect()
+}
+
+const WEIGHTS: [f64; 5] = [0.7, -1.3, 0.4, 1.1, -0.6];
+
+fn noise_models() -> Vec<(&'static str, NoiseModel<f64>)> {
+    vec![
+        ("noiseless", NoiseModel::Noiseless),
+        ("per_moment depolarize", NoiseModel::PerMoment(Channel::depolarize(0.05).unwrap())),
+        ("per_moment amplitude_damp", NoiseModel::PerMoment(Channel::amplitude_damp(0.07).unwrap())),
+        ("per_moment phase_damp", NoiseModel::PerMoment(Channel::phase_damp(0.09).unwrap())),
+        ("per_moment bit_flip", NoiseModel::PerMoment(Channel::bit_flip(0.04).unwrap())),
+        ("per_moment pauli", NoiseModel::PerMoment(Channel::pauli(0.02, 0.05, 0.03).unwrap())),
+        ("per_gate depolarize", NoiseModel::per_gate(Channel::depolarize(0.03).unwrap(), None).unwrap()),
+        (
+            "per_gate depolarize + depolarize2",
+            NoiseModel::per_gate(Channel::amplitude_damp(0.02).unwrap(), Some(Channel::depolarize2(0.06).unwrap()))
+                .unwrap(),
+        ),
+    ]
+}
+
+fn loss_density(c: &Circuit<f64, CAP>, params: &[f64], inputs: &[f64], noise: &NoiseModel<f64>) -> f64 {
+    let mut rho = DensityMatrix::<f64, D>::new();
+    c.run_density(&mut rho, params, inputs, noise).unwrap();
+    observables().iter().zip(WEIGHTS).map(|(o, w)| w * rho.expectation(o).unwrap()).sum()
+}
+
+fn finite_difference(params: &[f64], f: impl Fn(&[f64]) -> f64) -> Vec<f64> {
+    let h = 1e-5;
+    (0..params.len())
+        .map(|i| {
+            let mut p = params.to_vec();
+            p[i] += h;
+            let fp = f(&p);
+            p[i] -= 2.0 * h;
+            let fm = f(&p);
+            (fp - fm) / (2.0 * h)
+        })
+        .collect()
+}
+
+fn assert_close(what: &str, exact: &[f64], reference: &[f64], rel: f64) {
+    let scale = reference.iter().fold(1e-3f64, |m, x| m.max(x.abs()));
+    for (i, (a, b)) in exact.iter().zip(reference).enumerate() {
+        assert!((a - b).abs() <= rel * scale, "{what}: d/dp{i} exact {a} vs reference {b}");
+    }
+}
+
+fn density_gradient<const K: usize>(
+    c: &Circuit<f64, CAP>,
+    params: &[f64],
+    inputs: &[f64],
+    noise: &NoiseModel<f64>,
+) -> Vec<f64> {
+    let mut tape = Box::new(DensityTape::<f64, D, K>::new());
+    let mut out = [0.0; 5];
+    tape.forward(c, params, inputs, noise, &observables(), &mut out).unwrap();
+    let mut grad = vec![0.0; params.len()];
+    tape.backward(c, params, inputs, noise, &observables(), &WEIGHTS, &mut grad).unwrap();
+    grad
+}
+
+#[test]
+fn density_matrix_gradients_match_finite_differences() {
+    let (c, params, inputs) = circuit();
+    for (name, noise) in noise_models() {
+        let fd = finite_difference(&params, |p| loss_density(&c, p, &inputs, &noise));
+        // Every moment checkpointed, and few checkpoints (states recomputed between them): same result.
+        let full = density_gradient::<64>(&c, &params, &inputs, &noise);
+        let sparse = density_gradient::<3>(&c, &params, &inputs, &noise);
+        let one = density_gradient::<1>(&c, &params, &inputs, &noise);
+        assert_close(name, &full, &fd, 1e-7);
+        assert_close(name, &sparse, &full, 1e-12);
+        assert_close(name, &one, &full, 1e-12);
+    }
+}
+
+#[test]
+fn statevector_adjoint_matches_finite_differences() {
+    let (c, params, inputs) = circuit();
+    let fd = finite_difference(&params, |p| loss_density(&c, p, &inputs, &NoiseModel::Noiseless));
+    let mut tape = StateTape::<f64, D>::new();
+    let mut out = [0.0; 5];
+    tape.forward(&c, &params, &inputs, &observables(), &mut out).unwrap();
+    let mut grad = vec![0.0; params.len()];
+    tape.backward(&c, &params, &inputs, &observables(), &WEIGHTS, &mut grad).unwrap();
+    assert_close("statevector adjoint", &grad, &fd, 1e-7);
+}
+
+#[test]
+fn trajectory_gradient_is_exact_for_its_drawn_paulis() {
+    let (c, params, inputs) = circuit();
+    let noise =
+        NoiseModel::per_gate(Channel::depolarize(0.2).unwrap(), Some(Channel::depolarize2(0.3).unwrap())).unwrap();
+    // The same seed draws the same Paulis, so the loss of one trajectory is a smooth function of the params.
+    let loss = |p: &[f64]| {
+        let mut tape = StateTape::<f64, D>::new();
+        let mut out = [0.0; 5];
+        tape.forward_trajectory(&c, p, &inputs, &noise, &observables(), &mut seeded(11), &mut out).unwrap();
+        out.iter().zip(WEIGHTS).map(|(o, w)| o * w).sum::<f64>()
+    };
+    let fd = finite_difference(&params, loss);
+    let mut tape = StateTape::<f64, D>::new();
+    let mut out = [0.0; 5];
+    tape.forward_trajectory(&c, &params, &inputs, &noise, &observables(), &mut seeded(11), &mut out).unwrap();
+    let mut grad = vec![0.0; params.len()];
+    tape.backward(&c, &params, &inputs, &observables(), &WEIGHTS, &mut grad).unwrap();
+    assert_close("trajectory adjoint", &grad, &fd, 1e-7);
+}
+
+#[test]
+fn trajectory_gradient_refuses_non_pauli_noise() {
+    let (c, params, inputs) = circuit();
+    let noise = NoiseModel::PerMoment(Channel::amplitude_damp(0.1).unwrap());
+    let mut tape = StateTape::<f64, D>::new();
+    let mut out = [0.0; 5];
+    let r = tape.forward_trajectory(&c, &params, &inputs, &noise, &observables(), &mut seeded(1), &mut out);
+    assert_eq!(r, Err(decohere_core::Error::UnsupportedChannel));
+}
+
+#[test]
+fn parameter_shift_matches_exact_gradient() {
+    let (c, params, inputs) = circuit();
+    for (name, noise) in noise_models() {
+        let exact = density_gradient::<64>(&c, &params, &inputs, &noise);
+        let mut rho = DensityMatrix::<f64, D>::new();
+        let mut grad = vec![0.0; params.len()];
+        let obs = observables();
+        parameter_shift_density(&c, &params, &inputs, &noise, &mut rho, &mut grad, |r| {
+            obs.iter().zip(WEIGHTS).map(|(o, w)| w * r.expectation(o).unwrap()).sum()
+        })
+        .unwrap();
+        assert_close(name, &grad, &exact, 1e-10);
+    }
+}
