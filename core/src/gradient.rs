@@ -172,6 +172,11 @@ impl<T: Real, const D: usize, const K: usize> DensityTape<T, D, K> {
         &self.rho
     }
 
+    /// The working matrix, for passes that need one (parameter shift); overwrites the last forward's state.
+    pub fn scratch(&mut self) -> &mut DensityMatrix<T, D> {
+        &mut self.rho
+    }
+
     /// Runs the circuit from |0…0⟩ under `noise`, keeping checkpoints, and writes `⟨O_k⟩` to `out`.
     pub fn forward<const CAP: usize>(
         &mut self,
@@ -278,6 +283,7 @@ pub struct StateTape<T, const D: usize, const M: usize = 256> {
     scratch: StateVector<T, D>,
     record: [u32; M],
     recorded: bool,
+    replayable: bool,
 }
 
 impl<T: Real, const D: usize, const M: usize> StateTape<T, D, M> {
@@ -289,6 +295,7 @@ impl<T: Real, const D: usize, const M: usize> StateTape<T, D, M> {
             scratch: StateVector::new(),
             record: [0; M],
             recorded: false,
+            replayable: true,
         }
     }
 
@@ -316,8 +323,9 @@ impl<T: Real, const D: usize, const M: usize> StateTape<T, D, M> {
         Ok(())
     }
 
-    /// One trajectory of a Pauli noise model, recorded so that [`StateTape::backward`] replays it; writes
-    /// that trajectory's `⟨O_k⟩`.
+    /// One trajectory, recorded so that [`StateTape::backward`] replays it; writes that trajectory's `⟨O_k⟩`.
+    /// Only Pauli noise is replayable: after a trajectory of amplitude or phase damping, `backward` fails with
+    /// [`Error::UnsupportedChannel`].
     #[allow(clippy::too_many_arguments)]
     pub fn forward_trajectory<const CAP: usize, R: rand_core::Rng + ?Sized>(
         &mut self,
@@ -330,13 +338,10 @@ impl<T: Real, const D: usize, const M: usize> StateTape<T, D, M> {
         out: &mut [T],
     ) -> Result<()> {
         check_observables(circuit.qubits(), observables, out)?;
-        if !noise.is_pauli() {
-            return Err(Error::UnsupportedChannel);
-        }
-        if circuit.moments() > M {
-            return Err(Error::CapacityExceeded { capacity: M });
-        }
-        circuit.run_trajectory(&mut self.psi, params, inputs, noise, rng, Some(&mut self.record[..]))?;
+        // Quantum jumps (amplitude, phase damping) renormalise the state: not replayable, forward only.
+        self.replayable = noise.is_pauli() && circuit.moments() <= M;
+        let record = if self.replayable { Some(&mut self.record[..]) } else { None };
+        circuit.run_trajectory(&mut self.psi, params, inputs, noise, rng, record)?;
         self.recorded = true;
         for (o, p) in out.iter_mut().zip(observables) {
             *o = self.psi.expectation_raw(p);
@@ -359,6 +364,9 @@ impl<T: Real, const D: usize, const M: usize> StateTape<T, D, M> {
         check_observables(circuit.qubits(), observables, weights)?;
         if grad.len() < circuit.param_len() {
             return Err(Error::LengthMismatch { got: grad.len(), expected: circuit.param_len() });
+        }
+        if self.recorded && !self.replayable {
+            return Err(Error::UnsupportedChannel);
         }
         self.scratch.clone_from(&self.psi);
         self.lambda.set_weighted_paulis(&self.scratch, observables, weights);

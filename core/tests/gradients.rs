@@ -169,7 +169,9 @@ fn trajectory_gradient_refuses_non_pauli_noise() {
     let noise = NoiseModel::PerMoment(Channel::amplitude_damp(0.1).unwrap());
     let mut tape = StateTape::<f64, D>::new();
     let mut out = [0.0; 5];
-    let r = tape.forward_trajectory(&c, &params, &inputs, &noise, &observables(), &mut seeded(1), &mut out);
+    tape.forward_trajectory(&c, &params, &inputs, &noise, &observables(), &mut seeded(1), &mut out).unwrap();
+    let mut grad = vec![0.0; params.len()];
+    let r = tape.backward(&c, &params, &inputs, &observables(), &WEIGHTS, &mut grad);
     assert_eq!(r, Err(decohere_core::Error::UnsupportedChannel));
 }
 

@@ -1,0 +1,286 @@
+//! The VQC Q-function of seed 003 and the TensorFlow Quantum tutorial: a re-uploading circuit,
+//! `Q_a = (⟨O_a⟩ + 1)/2 · w_a`, evaluated and differentiated under noise with any estimator.
+
+use crate::circuit::Circuit;
+use crate::error::{Error, Result};
+use crate::estimator::Estimator;
+use crate::gradient::{parameter_shift_density, DensityTape, StateTape};
+use crate::measure::shot_estimate;
+use crate::noise::NoiseModel;
+use crate::pauli::PauliString;
+use crate::qfunction::{check_observation, ParamGroup, QFunction, MAX_OUTPUTS};
+use crate::reupload::Reupload;
+use crate::rng::{uniform, DefaultRng};
+use crate::state::QuantumState;
+use crate::Real;
+
+/// A VQC Q-function on `n = log2(D)` qubits with gate capacity `CAP` and `K` density-matrix checkpoints.
+///
+/// Parameters: λ (`L·n`, init 1), θ (`(L+1)·n·3`, init U(0, π)), w (one per observable, init 1) — the
+/// tutorial's three groups, in that order. The struct holds its simulation workspace (`(K + 3)·D²` complex
+/// numbers): keep big ones in a `Box` or a static.
+pub struct Vqc<T, const D: usize, const K: usize, const CAP: usize> {
+    shape: Reupload,
+    circuit: Circuit<T, CAP>,
+    observables: [PauliString; MAX_OUTPUTS],
+    outputs: usize,
+    noise: NoiseModel<T>,
+    estimator: Estimator,
+    groups: [ParamGroup; 3],
+    dm: DensityTape<T, D, K>,
+    sv: StateTape<T, D>,
+}
+
+impl<T: Real, const D: usize, const K: usize, const CAP: usize> Vqc<T, D, K, CAP> {
+    /// A VQC with the given circuit shape (qubits must be `log2(D)`), one observable per action, noise and
+    /// estimator.
+    pub fn new(
+        shape: Reupload,
+        observables: &[PauliString],
+        noise: NoiseModel<T>,
+        estimator: Estimator,
+    ) -> Result<Self> {
+        if shape.qubits != crate::state::qubits_of(D) {
+            return Err(Error::LengthMismatch { got: shape.qubits, expected: crate::state::qubits_of(D) });
+        }
+        if observables.is_empty() || observables.len() > MAX_OUTPUTS {
+            return Err(Error::CapacityExceeded { capacity: MAX_OUTPUTS });
+        }
+        for o in observables {
+            if o.min_qubits() > shape.qubits {
+                return Err(Error::QubitOutOfRange { qubit: o.min_qubits() - 1, qubits: shape.qubits });
+            }
+        }
+        noise.validate()?;
+        match estimator {
+            Estimator::Trajectories { count: 0 } | Estimator::Shots { count: 0, .. } => return Err(Error::ZeroCount),
+            Estimator::Shots { readout, .. } => crate::error::check_probability("readout", readout, 1.0)?,
+            _ => {}
+        }
+        let circuit = shape.build::<T, CAP>()?;
+        let mut obs = [PauliString::IDENTITY; MAX_OUTPUTS];
+        obs[..observables.len()].copy_from_slice(observables);
+        let (l, t) = (shape.lambda_len(), shape.theta_len());
+        Ok(Vqc {
+            shape,
+            circuit,
+            observables: obs,
+            outputs: observables.len(),
+            noise,
+            estimator,
+            groups: [
+                ParamGroup { name: "lambda", start: 0, end: l },
+                ParamGroup { name: "theta", start: l, end: l + t },
+                ParamGroup { name: "w", start: l + t, end: l + t + observables.len() },
+            ],
+            dm: DensityTape::new(),
+            sv: StateTape::new(),
+        })
+    }
+
+    /// The circuit shape.
+    pub fn shape(&self) -> &Reupload {
+        &self.shape
+    }
+    /// The circuit.
+    pub fn circuit(&self) -> &Circuit<T, CAP> {
+        &self.circuit
+    }
+    /// The observables, one per action.
+    pub fn observables(&self) -> &[PauliString] {
+        &self.observables[..self.outputs]
+    }
+    /// The noise model.
+    pub fn noise(&self) -> &NoiseModel<T> {
+        &self.noise
+    }
+    /// The estimator.
+    pub fn estimator(&self) -> Estimator {
+        self.estimator
+    }
+    /// Changes the noise model (evaluation under other noise than training).
+    pub fn set_noise(&mut self, noise: NoiseModel<T>) -> Result<()> {
+        noise.validate()?;
+        self.noise = noise;
+        Ok(())
+    }
+    /// Changes the estimator.
+    pub fn set_estimator(&mut self, estimator: Estimator) -> Result<()> {
+        if matches!(estimator, Estimator::Trajectories { count: 0 } | Estimator::Shots { count: 0, .. }) {
+            return Err(Error::ZeroCount);
+        }
+        self.estimator = estimator;
+        Ok(())
+    }
+
+    /// The expectations `⟨O_a⟩` for one observation under the model's noise and estimator.
+    pub fn expectations(&mut self, params: &[T], obs: &[T], out: &mut [T], rng: &mut DefaultRng) -> Result<()> {
+        self.check(params, obs, out)?;
+        let cp = &params[..self.circuit.param_len()];
+        let k = self.outputs;
+        let noiseless = self.noise.is_noiseless();
+        match self.estimator {
+            Estimator::Exact | Estimator::Shots { .. } if noiseless => {
+                self.sv.forward(&self.circuit, cp, obs, &self.observables[..k], &mut out[..k])?
+            }
+            Estimator::Exact | Estimator::Shots { .. } => {
+                self.dm.forward(&self.circuit, cp, obs, &self.noise, &self.observables[..k], &mut out[..k])?
+            }
+            Estimator::Trajectories { .. } if noiseless => {
+                self.sv.forward(&self.circuit, cp, obs, &self.observables[..k], &mut out[..k])?
+            }
+            Estimator::Trajectories { count } => {
+                let mut sum = [T::zero(); MAX_OUTPUTS];
+                let mut one = [T::zero(); MAX_OUTPUTS];
+                for _ in 0..count {
+                    self.sv.forward_trajectory(
+                        &self.circuit,
+                        cp,
+                        obs,
+                        &self.noise,
+                        &self.observables[..k],
+                        rng,
+                        &mut one[..k],
+                    )?;
+                    for a in 0..k {
+                        sum[a] = sum[a] + one[a];
+                    }
+                }
+                for a in 0..k {
+                    out[a] = sum[a] / T::of(count as f64);
+                }
+            }
+        }
+        if let Estimator::Shots { count, readout } = self.estimator {
+            for a in 0..k {
+                let p = self.observables[a];
+                out[a] = shot_estimate(out[a], (p.x | p.z).count_ones(), count, readout, rng)?;
+            }
+        }
+        Ok(())
+    }
+
+    fn check(&self, params: &[T], obs: &[T], out: &[T]) -> Result<()> {
+        if params.len() != self.param_len() {
+            return Err(Error::LengthMismatch { got: params.len(), expected: self.param_len() });
+        }
+        if out.len() < self.outputs {
+            return Err(Error::LengthMismatch { got: out.len(), expected: self.outputs });
+        }
+        check_observation(obs, self.shape.qubits)
+    }
+
+    fn w(&self, params: &[T], a: usize) -> T {
+        params[self.groups[2].start + a]
+    }
+}
+
+impl<T: Real, const D: usize, const K: usize, const CAP: usize> QFunction<T> for Vqc<T, D, K, CAP> {
+    fn input_len(&self) -> usize {
+        self.shape.qubits
+    }
+    fn output_len(&self) -> usize {
+        self.outputs
+    }
+    fn param_len(&self) -> usize {
+        self.groups[2].end
+    }
+    fn groups(&self) -> &[ParamGroup] {
+        &self.groups
+    }
+
+    fn init(&self, params: &mut [T], rng: &mut DefaultRng) -> Result<()> {
+        if params.len() != self.param_len() {
+            return Err(Error::LengthMismatch { got: params.len(), expected: self.param_len() });
+        }
+        for (g, range) in self.groups.iter().map(|g| (g.name, g.start..g.end)) {
+            for p in &mut params[range] {
+                *p = if g == "theta" { uniform(rng, 0.0, core::f64::consts::PI) } else { T::one() };
+            }
+        }
+        Ok(())
+    }
+
+    fn forward(&mut self, params: &[T], obs: &[T], out: &mut [T], rng: &mut DefaultRng) -> Result<()> {
+        self.expectations(params, obs, out, rng)?;
+        for a in 0..self.outputs {
+            out[a] = (out[a] + T::one()) * T::of(0.5) * self.w(params, a);
+        }
+        Ok(())
+    }
+
+    fn forward_vjp(
+        &mut self,
+        params: &[T],
+        obs: &[T],
+        out: &mut [T],
+        loss_grad: &mut dyn FnMut(&[T], &mut [T]),
+        grad: &mut [T],
+        rng: &mut DefaultRng,
+    ) -> Result<()> {
+        if grad.len() != self.param_len() {
+            return Err(Error::LengthMismatch { got: grad.len(), expected: self.param_len() });
+        }
+        let k = self.outputs;
+        let mut e = [T::zero(); MAX_OUTPUTS];
+        // Trajectories are replayed for the backward pass: remember where their random stream started.
+        let rng_start = rng.clone();
+        self.expectations(params, obs, &mut e[..k], rng)?;
+        for a in 0..k {
+            out[a] = (e[a] + T::one()) * T::of(0.5) * self.w(params, a);
+        }
+        let mut dout = [T::zero(); MAX_OUTPUTS];
+        loss_grad(&out[..k], &mut dout[..k]);
+        // dQ_a/dw_a = (⟨O_a⟩+1)/2 and dQ_a/d⟨O_a⟩ = w_a/2.
+        let mut weights = [T::zero(); MAX_OUTPUTS];
+        for a in 0..k {
+            grad[self.groups[2].start + a] = grad[self.groups[2].start + a] + dout[a] * (e[a] + T::one()) * T::of(0.5);
+            weights[a] = dout[a] * self.w(params, a) * T::of(0.5);
+        }
+        let np = self.circuit.param_len();
+        let (cp, cg) = (&params[..np], &mut grad[..np]);
+        let obs_k = &self.observables[..k];
+        let noiseless = self.noise.is_noiseless();
+        match self.estimator {
+            Estimator::Exact if noiseless => self.sv.backward(&self.circuit, cp, obs, obs_k, &weights[..k], cg),
+            Estimator::Trajectories { .. } if noiseless => {
+                self.sv.backward(&self.circuit, cp, obs, obs_k, &weights[..k], cg)
+            }
+            Estimator::Exact => self.dm.backward(&self.circuit, cp, obs, &self.noise, obs_k, &weights[..k], cg),
+            Estimator::Trajectories { count } => {
+                let mut replay = rng_start;
+                let scale = T::one() / T::of(count as f64);
+                for a in 0..k {
+                    weights[a] = weights[a] * scale;
+                }
+                let mut one = [T::zero(); MAX_OUTPUTS];
+                for _ in 0..count {
+                    self.sv.forward_trajectory(
+                        &self.circuit,
+                        cp,
+                        obs,
+                        &self.noise,
+                        obs_k,
+                        &mut replay,
+                        &mut one[..k],
+                    )?;
+                    self.sv.backward(&self.circuit, cp, obs, obs_k, &weights[..k], cg)?;
+                }
+                Ok(())
+            }
+            Estimator::Shots { count, readout } => {
+                let rho = self.dm.scratch();
+                parameter_shift_density(&self.circuit, cp, obs, &self.noise, rho, cg, |r| {
+                    let mut total = T::zero();
+                    for (p, w) in obs_k.iter().zip(&weights[..k]) {
+                        let exact = r.expectation_raw(p);
+                        // A failed draw cannot happen here: count ≥ 1 and readout were validated at construction.
+                        let est = shot_estimate(exact, (p.x | p.z).count_ones(), count, readout, rng).unwrap_or(exact);
+                        total = total + *w * est;
+                    }
+                    total
+                })
+            }
+        }
+    }
+}
