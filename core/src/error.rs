@@ -62,6 +62,8 @@ pub enum Error {
     },
     /// A count that must be positive (shots, trajectories, batch size) was zero.
     ZeroCount,
+    /// The environment refused a call.
+    Env(crate::env::EnvError),
     /// An operation needs more qubits than the state has (or a word of masks can hold).
     TooManyQubits {
         /// Qubits asked for.
@@ -98,6 +100,7 @@ impl core::fmt::Display for Error {
                 write!(f, "asked for {requested} samples but only {available} are held")
             }
             Error::ZeroCount => write!(f, "a count must be at least 1"),
+            Error::Env(e) => write!(f, "environment: {e:?}"),
             Error::TooManyQubits { qubits, max } => {
                 write!(f, "{qubits} qubits requested, at most {max} allowed")
             }
@@ -114,5 +117,11 @@ pub(crate) fn check_probability(name: &'static str, value: f64, max: f64) -> Res
         Ok(())
     } else {
         Err(Error::ProbabilityOutOfRange { name, value, max })
+    }
+}
+
+impl From<crate::env::EnvError> for Error {
+    fn from(e: crate::env::EnvError) -> Self {
+        Error::Env(e)
     }
 }

@@ -5,10 +5,12 @@
 //!
 //! Qubit 0 is the most significant bit of a basis index (Cirq's order); channels follow Cirq's conventions.
 
+pub mod adam;
 pub mod channel;
 pub mod circuit;
 pub mod complex;
 pub mod density_matrix;
+pub mod dqn;
 pub mod encoding;
 pub mod env;
 pub mod error;
@@ -16,10 +18,12 @@ pub mod estimator;
 pub mod gate;
 pub mod gradient;
 pub mod measure;
+pub mod mlp;
 pub mod noise;
 pub mod pauli;
 pub mod qfunction;
 pub mod real;
+pub mod replay;
 pub mod reupload;
 pub mod rng;
 pub mod simulate;
@@ -28,16 +32,23 @@ pub mod statevector;
 pub mod trajectory;
 pub mod vqc;
 
+pub use adam::{Adam, AdamConfig};
 pub use channel::Channel;
 pub use circuit::{Angle, Circuit, Op};
 pub use density_matrix::DensityMatrix;
+pub use dqn::{Dqn, DqnConfig, EpisodeStats, Exploration, Loss, TargetUpdate};
 pub use encoding::Encoding;
 pub use env::{EnvError, Environment, Step};
 pub use error::{Error, Result};
 pub use estimator::Estimator;
 pub use gate::{Gate, GateKind};
+pub use mlp::{Activation, Mlp, MlpShape};
 pub use noise::NoiseModel;
 pub use pauli::PauliString;
+pub use qfunction::{ParamGroup, QFunction};
 pub use real::Real;
+pub use replay::{ReplayBuffer, Transition};
+pub use reupload::Reupload;
 pub use state::QuantumState;
 pub use statevector::StateVector;
+pub use vqc::Vqc;

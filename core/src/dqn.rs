@@ -1,0 +1,485 @@
+//! Deep Q-learning with experience replay and a target network (Mnih et al.; the TensorFlow Quantum
+//! tutorial's training loop), generic over the Q-function and allocation-free.
+//!
+//! Every hyperparameter has one named default in [`DqnConfig::TFQ`]; read `act`, `observe` and `update` top to
+//! bottom for the whole algorithm.
+
+use crate::adam::{Adam, AdamConfig};
+use crate::env::Environment;
+use crate::error::{Error, Result};
+use crate::qfunction::{QFunction, MAX_OUTPUTS};
+use crate::replay::{ReplayBuffer, Transition};
+use crate::rng::{below, seeded, uniform01, DefaultRng};
+use crate::Real;
+
+/// The most samples in one update.
+pub const MAX_BATCH: usize = 256;
+
+/// How ε, the probability of a random action, falls.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(tag = "kind", rename_all = "snake_case"))]
+pub enum Exploration {
+    /// `ε ← max(ε·decay, floor)` after every episode (the tutorial: 1 → 0.01 by ×0.99).
+    Multiplicative {
+        /// ε at the start.
+        start: f64,
+        /// The floor.
+        floor: f64,
+        /// Factor per episode.
+        decay: f64,
+    },
+    /// ε falls linearly from `start` to `end` over `steps` environment steps, then stays.
+    Linear {
+        /// ε at step 0.
+        start: f64,
+        /// ε from `steps` on.
+        end: f64,
+        /// Length of the ramp.
+        steps: u64,
+    },
+}
+
+/// How the target network follows the online one.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(tag = "kind", rename_all = "snake_case"))]
+pub enum TargetUpdate {
+    /// Copy every `every` environment steps.
+    Hard {
+        /// Period in steps.
+        every: u64,
+    },
+    /// `target ← τ·online + (1−τ)·target` after every update.
+    Polyak {
+        /// τ ∈ (0, 1].
+        tau: f64,
+    },
+}
+
+/// The regression loss on the taken action's Q-value.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
+pub enum Loss {
+    /// Huber with δ = 1 (Keras's default), averaged over the batch.
+    Huber,
+    /// Mean squared error.
+    Mse,
+}
+
+/// Every DQN hyperparameter.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct DqnConfig {
+    /// Discount γ.
+    pub gamma: f64,
+    /// Transitions per update.
+    pub batch_size: usize,
+    /// Replay memory size (the newest this many transitions), at most the agent's compiled `CAP`.
+    pub memory: usize,
+    /// An update every this many environment steps.
+    pub train_every: u64,
+    /// Updates start once the buffer holds this many transitions (at least `batch_size`).
+    pub learning_starts: usize,
+    /// Target network schedule.
+    pub target: TargetUpdate,
+    /// ε schedule.
+    pub exploration: Exploration,
+    /// Loss.
+    pub loss: Loss,
+    /// Double DQN: the online network picks the next action, the target network values it.
+    pub double_dqn: bool,
+    /// The optimiser.
+    pub adam: AdamConfig,
+}
+
+impl DqnConfig {
+    /// The TensorFlow Quantum tutorial's values: γ 0.99, batch 16, train every 10 steps, target copied every
+    /// 30, ε 1 → 0.01 by ×0.99 per episode, Huber loss, Adam(AMSGrad) 0.001 / 0.001 / 0.1.
+    pub const TFQ: DqnConfig = DqnConfig {
+        gamma: 0.99,
+        batch_size: 16,
+        memory: 10_000,
+        train_every: 10,
+        learning_starts: 16,
+        target: TargetUpdate::Hard { every: 30 },
+        exploration: Exploration::Multiplicative { start: 1.0, floor: 0.01, decay: 0.99 },
+        loss: Loss::Huber,
+        double_dqn: false,
+        adam: AdamConfig::TFQ,
+    };
+
+    /// Checks every value's range.
+    pub fn validate(&self) -> Result<()> {
+        let range = |name, value: f64, max| crate::error::check_probability(name, value, max);
+        range("gamma", self.gamma, 1.0)?;
+        if self.batch_size == 0 || self.train_every == 0 || self.memory == 0 {
+            return Err(Error::ZeroCount);
+        }
+        if self.batch_size > MAX_BATCH {
+            return Err(Error::CapacityExceeded { capacity: MAX_BATCH });
+        }
+        match self.target {
+            TargetUpdate::Hard { every: 0 } => return Err(Error::ZeroCount),
+            TargetUpdate::Polyak { tau } if !(tau > 0.0 && tau <= 1.0) => {
+                return Err(Error::ProbabilityOutOfRange { name: "tau", value: tau, max: 1.0 })
+            }
+            _ => {}
+        }
+        match self.exploration {
+            Exploration::Multiplicative { start, floor, decay } => {
+                range("epsilon start", start, 1.0)?;
+                range("epsilon floor", floor, 1.0)?;
+                range("epsilon decay", decay, 1.0)?;
+            }
+            Exploration::Linear { start, end, .. } => {
+                range("epsilon start", start, 1.0)?;
+                range("epsilon end", end, 1.0)?;
+            }
+        }
+        self.adam.validate()
+    }
+}
+
+impl Default for DqnConfig {
+    fn default() -> Self {
+        DqnConfig::TFQ
+    }
+}
+
+/// What one episode did.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct EpisodeStats {
+    /// Sum of rewards.
+    pub episode_return: f64,
+    /// Steps taken.
+    pub steps: usize,
+    /// Whether it ended in a terminal state (rather than by truncation).
+    pub terminated: bool,
+    /// Updates made during it.
+    pub updates: usize,
+    /// Mean loss of those updates (0 without updates).
+    pub mean_loss: f64,
+}
+
+/// A DQN agent over the Q-function `Q` with up to `P` parameters, observations of up to `OBS` values and a
+/// replay buffer of `CAP` transitions.
+pub struct Dqn<T, Q, const P: usize, const OBS: usize, const CAP: usize> {
+    q: Q,
+    config: DqnConfig,
+    params: [T; P],
+    target: [T; P],
+    grad: [T; P],
+    adam: Adam<T, P>,
+    replay: ReplayBuffer<T, OBS, CAP>,
+    rng: DefaultRng,
+    n: usize,
+    steps: u64,
+    episodes: u64,
+    epsilon: f64,
+}
+
+impl<T: Real, Q: QFunction<T>, const P: usize, const OBS: usize, const CAP: usize> Dqn<T, Q, P, OBS, CAP> {
+    /// An agent with freshly initialised parameters (target = online) from `seed`.
+    pub fn new(q: Q, config: DqnConfig, seed: u64) -> Result<Self> {
+        config.validate()?;
+        let n = q.param_len();
+        if n > P {
+            return Err(Error::CapacityExceeded { capacity: P });
+        }
+        if q.input_len() > OBS {
+            return Err(Error::CapacityExceeded { capacity: OBS });
+        }
+        if q.output_len() > MAX_OUTPUTS || q.output_len() > u16::MAX as usize {
+            return Err(Error::CapacityExceeded { capacity: MAX_OUTPUTS });
+        }
+        let mut replay = ReplayBuffer::new();
+        replay.set_limit(config.memory.min(CAP))?;
+        if config.memory > CAP {
+            return Err(Error::CapacityExceeded { capacity: CAP });
+        }
+        let mut rng = seeded(seed);
+        let mut params = [T::zero(); P];
+        q.init(&mut params[..n], &mut rng)?;
+        let epsilon = match config.exploration {
+            Exploration::Multiplicative { start, .. } | Exploration::Linear { start, .. } => start,
+        };
+        Ok(Dqn {
+            q,
+            config,
+            params,
+            target: params,
+            grad: [T::zero(); P],
+            adam: Adam::new(),
+            replay,
+            rng,
+            n,
+            steps: 0,
+            episodes: 0,
+            epsilon,
+        })
+    }
+
+    /// The online parameters.
+    pub fn params(&self) -> &[T] {
+        &self.params[..self.n]
+    }
+    /// Replaces the online and target parameters (loading a checkpoint).
+    pub fn set_params(&mut self, params: &[T]) -> Result<()> {
+        if params.len() != self.n {
+            return Err(Error::LengthMismatch { got: params.len(), expected: self.n });
+        }
+        if params.iter().any(|p| !p.is_finite()) {
+            return Err(Error::NonFinite);
+        }
+        self.params[..self.n].copy_from_slice(params);
+        self.target[..self.n].copy_from_slice(params);
+        Ok(())
+    }
+    /// The target network's parameters.
+    pub fn target_params(&self) -> &[T] {
+        &self.target[..self.n]
+    }
+    /// The Q-function (its shape, noise, estimator).
+    pub fn q_function(&self) -> &Q {
+        &self.q
+    }
+    /// The Q-function, mutably (to change the noise or estimator for evaluation).
+    pub fn q_function_mut(&mut self) -> &mut Q {
+        &mut self.q
+    }
+    /// The hyperparameters.
+    pub fn config(&self) -> &DqnConfig {
+        &self.config
+    }
+    /// Current ε.
+    pub fn epsilon(&self) -> f64 {
+        self.epsilon
+    }
+    /// Environment steps observed.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+    /// Episodes ended.
+    pub fn episodes(&self) -> u64 {
+        self.episodes
+    }
+    /// The replay buffer.
+    pub fn replay(&self) -> &ReplayBuffer<T, OBS, CAP> {
+        &self.replay
+    }
+    /// The optimiser state.
+    pub fn optimizer(&self) -> &Adam<T, P> {
+        &self.adam
+    }
+    /// The agent's random stream (exploration, sampling, stochastic estimators).
+    pub fn rng(&self) -> &DefaultRng {
+        &self.rng
+    }
+
+    /// Q-values of the online network.
+    pub fn q_values(&mut self, obs: &[T], out: &mut [T]) -> Result<()> {
+        self.q.forward(&self.params[..self.n], obs, out, &mut self.rng)
+    }
+
+    /// The action with the largest online Q-value (lowest index on ties).
+    pub fn greedy(&mut self, obs: &[T]) -> Result<usize> {
+        let mut qv = [T::zero(); MAX_OUTPUTS];
+        let k = self.q.output_len();
+        self.q.forward(&self.params[..self.n], obs, &mut qv[..k], &mut self.rng)?;
+        Ok(argmax(&qv[..k]))
+    }
+
+    /// ε-greedy action.
+    pub fn act(&mut self, obs: &[T]) -> Result<usize> {
+        if let Exploration::Linear { start, end, steps } = self.config.exploration {
+            let f = if steps == 0 { 1.0 } else { (self.steps as f64 / steps as f64).min(1.0) };
+            self.epsilon = start + (end - start) * f;
+        }
+        if uniform01(&mut self.rng) < self.epsilon {
+            crate::qfunction::check_observation(obs, self.q.input_len())?;
+            Ok(below(&mut self.rng, self.q.output_len()))
+        } else {
+            self.greedy(obs)
+        }
+    }
+
+    /// Records a transition; every `train_every` steps runs an update (returning its loss), and keeps the
+    /// target network on its schedule.
+    pub fn observe(
+        &mut self,
+        obs: &[T],
+        action: usize,
+        reward: T,
+        next_obs: &[T],
+        terminated: bool,
+    ) -> Result<Option<T>> {
+        let d = self.q.input_len();
+        crate::qfunction::check_observation(obs, d)?;
+        crate::qfunction::check_observation(next_obs, d)?;
+        if !reward.is_finite() {
+            return Err(Error::NonFinite);
+        }
+        if action >= self.q.output_len() {
+            return Err(Error::IndexOutOfRange { index: action, len: self.q.output_len() });
+        }
+        let mut t = Transition { action: action as u16, reward, terminated, ..Default::default() };
+        t.obs[..d].copy_from_slice(obs);
+        t.next_obs[..d].copy_from_slice(next_obs);
+        self.replay.push(t);
+        self.steps += 1;
+        let mut loss = None;
+        let starts = self.config.learning_starts.max(self.config.batch_size);
+        if self.steps % self.config.train_every == 0 && self.replay.len() >= starts {
+            loss = Some(self.update()?);
+        }
+        if let TargetUpdate::Hard { every } = self.config.target {
+            if self.steps % every == 0 {
+                self.target = self.params;
+            }
+        }
+        Ok(loss)
+    }
+
+    /// Ends an episode: decays ε on the multiplicative schedule.
+    pub fn end_episode(&mut self) {
+        self.episodes += 1;
+        if let Exploration::Multiplicative { floor, decay, .. } = self.config.exploration {
+            self.epsilon = (self.epsilon * decay).max(floor);
+        }
+    }
+
+    /// One gradient step on a uniformly sampled batch: `y = r + γ·(1−done)·max_a Q_target(s', a)` (Double DQN:
+    /// the target values the online network's argmax), loss on `Q(s, a)`. Returns the batch's mean loss.
+    pub fn update(&mut self) -> Result<T> {
+        let b = self.config.batch_size;
+        let mut idx = [0usize; MAX_BATCH];
+        self.replay.sample_indices(&mut self.rng, &mut idx[..b])?;
+        let k = self.q.output_len();
+        let d = self.q.input_len();
+        let n = self.n;
+        let gamma = T::of(self.config.gamma);
+        let inv_b = T::one() / T::of(b as f64);
+        self.grad[..n].iter_mut().for_each(|g| *g = T::zero());
+        let mut total = T::zero();
+        for &i in &idx[..b] {
+            let t = *self.replay.get(i).ok_or(Error::IndexOutOfRange { index: i, len: self.replay.len() })?;
+            let mut y = t.reward;
+            if !t.terminated {
+                let mut qt = [T::zero(); MAX_OUTPUTS];
+                self.q.forward(&self.target[..n], &t.next_obs[..d], &mut qt[..k], &mut self.rng)?;
+                let next = if self.config.double_dqn {
+                    let mut qo = [T::zero(); MAX_OUTPUTS];
+                    self.q.forward(&self.params[..n], &t.next_obs[..d], &mut qo[..k], &mut self.rng)?;
+                    qt[argmax(&qo[..k])]
+                } else {
+                    qt[argmax(&qt[..k])]
+                };
+                y = y + gamma * next;
+            }
+            let a = t.action as usize;
+            let loss_kind = self.config.loss;
+            let mut sample_loss = T::zero();
+            let mut out = [T::zero(); MAX_OUTPUTS];
+            let mut seed = |q: &[T], dq: &mut [T]| {
+                let diff = q[a] - y;
+                let (l, g) = loss_and_grad(loss_kind, diff);
+                sample_loss = l;
+                dq.iter_mut().for_each(|x| *x = T::zero());
+                dq[a] = g * inv_b;
+            };
+            self.q.forward_vjp(
+                &self.params[..n],
+                &t.obs[..d],
+                &mut out[..k],
+                &mut seed,
+                &mut self.grad[..n],
+                &mut self.rng,
+            )?;
+            total = total + sample_loss;
+        }
+        self.adam.step(&mut self.params[..n], &mut self.grad[..n], self.q.groups(), &self.config.adam)?;
+        if let TargetUpdate::Polyak { tau } = self.config.target {
+            let tau = T::of(tau);
+            for (t, p) in self.target[..n].iter_mut().zip(&self.params[..n]) {
+                *t = tau * *p + (T::one() - tau) * *t;
+            }
+        }
+        Ok(total * inv_b)
+    }
+
+    /// Runs one training episode on `env` (reset with `seed` if given) until it terminates or truncates.
+    pub fn train_episode<E: Environment<T>>(&mut self, env: &mut E, seed: Option<u64>) -> Result<EpisodeStats> {
+        self.episode(env, seed, true)
+    }
+
+    /// Runs one greedy episode without learning.
+    pub fn eval_episode<E: Environment<T>>(&mut self, env: &mut E, seed: Option<u64>) -> Result<EpisodeStats> {
+        self.episode(env, seed, false)
+    }
+
+    fn episode<E: Environment<T>>(&mut self, env: &mut E, seed: Option<u64>, train: bool) -> Result<EpisodeStats> {
+        let d = env.observation_len();
+        if d != self.q.input_len() {
+            return Err(Error::LengthMismatch { got: d, expected: self.q.input_len() });
+        }
+        if env.action_count() != self.q.output_len() {
+            return Err(Error::LengthMismatch { got: env.action_count(), expected: self.q.output_len() });
+        }
+        let mut obs = [T::zero(); OBS];
+        let mut next = [T::zero(); OBS];
+        env.reset(seed, &mut obs[..d])?;
+        let mut stats = EpisodeStats::default();
+        let mut loss_sum = 0.0;
+        loop {
+            let a = if train { self.act(&obs[..d])? } else { self.greedy(&obs[..d])? };
+            let step = env.step(a, &mut next[..d])?;
+            stats.episode_return += step.reward.as_f64();
+            stats.steps += 1;
+            if train {
+                if let Some(l) = self.observe(&obs[..d], a, step.reward, &next[..d], step.terminated)? {
+                    stats.updates += 1;
+                    loss_sum += l.as_f64();
+                }
+            }
+            obs = next;
+            if step.terminated || step.truncated {
+                stats.terminated = step.terminated;
+                break;
+            }
+        }
+        if train {
+            self.end_episode();
+        }
+        if stats.updates > 0 {
+            stats.mean_loss = loss_sum / stats.updates as f64;
+        }
+        Ok(stats)
+    }
+}
+
+/// The loss of a residual `d = Q − y` and its derivative.
+fn loss_and_grad<T: Real>(kind: Loss, d: T) -> (T, T) {
+    match kind {
+        Loss::Mse => (d * d, T::of(2.0) * d),
+        Loss::Huber => {
+            if d.abs() <= T::one() {
+                (T::of(0.5) * d * d, d)
+            } else {
+                (d.abs() - T::of(0.5), d.signum())
+            }
+        }
+    }
+}
+
+/// Index of the largest value (first on ties; NaN never wins).
+pub fn argmax<T: Real>(v: &[T]) -> usize {
+    let mut best = 0;
+    for (i, x) in v.iter().enumerate() {
+        if *x > v[best] {
+            best = i;
+        }
+    }
+    best
+}

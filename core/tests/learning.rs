@@ -1,0 +1,239 @@
+//! The learning stack end to end on a small deterministic chain: both Q-functions learn the optimal policy,
+//! the same seed gives bit-identical parameters, and every model gradient equals finite differences.
+
+use decohere_core::rng::seeded;
+use decohere_core::{
+    Activation, Channel, Dqn, DqnConfig, EnvError, Environment, Error, Estimator, Exploration, Mlp, MlpShape,
+    NoiseModel, PauliString, QFunction, Reupload, Step, TargetUpdate, Vqc,
+};
+
+/// A chain of 4 cells; start at 0, action 1 moves right, 0 left; reward 1 on reaching cell 3 (terminal).
+/// Observation: the cell's 2-bit binary code, most significant bit first (as seed 003 encodes positions).
+struct Chain {
+    pos: usize,
+    t: usize,
+    done: bool,
+}
+
+impl Chain {
+    fn new() -> Self {
+        Chain { pos: 0, t: 0, done: true }
+    }
+    fn write(&self, obs: &mut [f64]) {
+        obs[0] = (self.pos >> 1) as f64;
+        obs[1] = (self.pos & 1) as f64;
+    }
+}
+
+impl Environment<f64> for Chain {
+    fn observation_len(&self) -> usize {
+        2
+    }
+    fn action_count(&self) -> usize {
+        2
+    }
+    fn reset(&mut self, _seed: Option<u64>, obs: &mut [f64]) -> Result<(), EnvError> {
+        self.pos = 0;
+        self.t = 0;
+        self.done = false;
+        self.write(obs);
+        Ok(())
+    }
+    fn step(&mut self, action: usize, obs: &mut [f64]) -> Result<Step<f64>, EnvError> {
+        if self.done {
+            return Err(EnvError::EpisodeOver);
+        }
+        if action >= 2 {
+            return Err(EnvError::InvalidAction { action, count: 2 });
+        }
+        self.pos = if action == 1 { self.pos + 1 } else { self.pos.saturating_sub(1) };
+        self.t += 1;
+        let terminated = self.pos == 3;
+        let truncated = !terminated && self.t >= 12;
+        self.done = terminated || truncated;
+        self.write(obs);
+        Ok(Step { reward: if terminated { 1.0 } else { 0.0 }, terminated, truncated })
+    }
+}
+
+fn config() -> DqnConfig {
+    let mut c = DqnConfig::TFQ;
+    c.memory = 512;
+    c.gamma = 0.9;
+    c.train_every = 1;
+    c.target = TargetUpdate::Hard { every: 20 };
+    c.exploration = Exploration::Multiplicative { start: 1.0, floor: 0.05, decay: 0.97 };
+    c.adam.learning_rates = [0.02, 0.02, 0.05, 0.02];
+    c
+}
+
+type VqcAgent = Dqn<f64, Vqc<f64, 4, 32, 64>, 64, 4, 512>;
+type MlpAgent = Dqn<f64, Mlp<f64, 16>, 128, 4, 512>;
+
+fn vqc_agent(seed: u64, noise: NoiseModel<f64>) -> Box<VqcAgent> {
+    let shape = Reupload { qubits: 2, layers: 2, encoding: decohere_core::Encoding::Identity };
+    let obs = [PauliString::z(0), PauliString::z(1)];
+    let q = Vqc::new(shape, &obs, noise, Estimator::Exact).unwrap();
+    Box::new(Dqn::new(q, config(), seed).unwrap())
+}
+
+fn mlp_agent(seed: u64) -> Box<MlpAgent> {
+    let shape = MlpShape { inputs: 2, hidden: [8, 0], outputs: 2, activation: Activation::Tanh };
+    let mut c = config();
+    c.adam.learning_rates[0] = 0.01;
+    Box::new(Dqn::new(Mlp::new(shape).unwrap(), c, seed).unwrap())
+}
+
+fn optimal<Q: QFunction<f64>, const P: usize, const O: usize, const C: usize>(
+    agent: &mut Dqn<f64, Q, P, O, C>,
+) -> bool {
+    (0..3).all(|pos| {
+        let obs = [(pos >> 1) as f64, (pos & 1) as f64];
+        agent.greedy(&obs).unwrap() == 1
+    })
+}
+
+fn train<Q: QFunction<f64>, const P: usize, const O: usize, const C: usize>(
+    agent: &mut Dqn<f64, Q, P, O, C>,
+    episodes: usize,
+) {
+    let mut env = Chain::new();
+    for _ in 0..episodes {
+        agent.train_episode(&mut env, None).unwrap();
+    }
+}
+
+#[test]
+fn vqc_learns_the_chain() {
+    let mut agent = vqc_agent(1, NoiseModel::Noiseless);
+    train(&mut *agent, 150);
+    assert!(optimal(&mut *agent), "VQC did not learn to walk right");
+    let stats = agent.eval_episode(&mut Chain::new(), None).unwrap();
+    assert_eq!((stats.steps, stats.episode_return), (3, 1.0));
+}
+
+#[test]
+fn noisy_vqc_learns_the_chain() {
+    let mut agent = vqc_agent(2, NoiseModel::PerMoment(Channel::depolarize(0.003).unwrap()));
+    train(&mut *agent, 150);
+    assert!(optimal(&mut *agent), "noisy VQC did not learn to walk right");
+}
+
+#[test]
+fn mlp_learns_the_chain() {
+    let mut agent = mlp_agent(3);
+    train(&mut *agent, 150);
+    assert!(optimal(&mut *agent), "MLP did not learn to walk right");
+}
+
+#[test]
+fn same_seed_same_parameters_bit_for_bit() {
+    let run = |seed| {
+        let mut a = vqc_agent(seed, NoiseModel::PerMoment(Channel::depolarize(0.01).unwrap()));
+        train(&mut *a, 20);
+        a.params().to_vec()
+    };
+    let (a, b, c) = (run(5), run(5), run(6));
+    assert_eq!(a.iter().map(|x| x.to_bits()).collect::<Vec<_>>(), b.iter().map(|x| x.to_bits()).collect::<Vec<_>>());
+    assert_ne!(a, c);
+    let run_mlp = |seed| {
+        let mut a = mlp_agent(seed);
+        train(&mut *a, 20);
+        a.params().to_vec()
+    };
+    assert_eq!(run_mlp(9), run_mlp(9));
+}
+
+#[test]
+fn parameter_counts_match_seed_003_table_1() {
+    fn vqc_count<const D: usize>(actions: usize) -> usize {
+        let n = D.trailing_zeros() as usize;
+        let shape = Reupload { qubits: n, layers: 5, encoding: decohere_core::Encoding::Tanh };
+        let obs: Vec<_> = (0..actions).map(PauliString::z).collect();
+        Vqc::<f64, D, 1, 512>::new(shape, &obs, NoiseModel::Noiseless, Estimator::Exact).unwrap().param_len()
+    }
+    // Models carry their density-matrix workspace: build the big ones on a thread with room for it.
+    std::thread::Builder::new()
+        .stack_size(64 << 20)
+        .spawn(|| {
+            assert_eq!(vqc_count::<16>(2), 94);
+            assert_eq!(vqc_count::<16>(4), 96);
+            assert_eq!(vqc_count::<32>(4), 119);
+            assert_eq!(vqc_count::<64>(4), 142);
+            assert_eq!(vqc_count::<128>(4), 165);
+            assert_eq!(vqc_count::<256>(4), 188);
+        })
+        .unwrap()
+        .join()
+        .unwrap();
+    // 14 qubits, 4 actions: counted from the shape (a 14-qubit density matrix does not belong in a test).
+    let shape = Reupload { qubits: 14, layers: 5, encoding: decohere_core::Encoding::Tanh };
+    assert_eq!(shape.param_len() + 4, 326);
+}
+
+fn fd_check<Q: QFunction<f64>>(q: &mut Q, params: &[f64], obs: &[f64]) {
+    let k = q.output_len();
+    let weights: Vec<f64> = (0..k).map(|a| 0.3 + 0.7 * a as f64 - 0.4 * (a % 2) as f64).collect();
+    let mut rng = seeded(0);
+    let loss = |q: &mut Q, p: &[f64]| {
+        let mut out = vec![0.0; k];
+        q.forward(p, obs, &mut out, &mut seeded(0)).unwrap();
+        out.iter().zip(&weights).map(|(o, w)| o * w).sum::<f64>()
+    };
+    let mut grad = vec![0.0; params.len()];
+    let mut out = vec![0.0; k];
+    q.forward_vjp(params, obs, &mut out, &mut |_, d: &mut [f64]| d.copy_from_slice(&weights), &mut grad, &mut rng)
+        .unwrap();
+    let h = 1e-5;
+    let scale = grad.iter().fold(1e-3f64, |m, g| m.max(g.abs()));
+    for i in 0..params.len() {
+        let mut p = params.to_vec();
+        p[i] += h;
+        let fp = loss(q, &p);
+        p[i] -= 2.0 * h;
+        let fm = loss(q, &p);
+        let fd = (fp - fm) / (2.0 * h);
+        assert!((grad[i] - fd).abs() <= 1e-7 * scale, "param {i}: exact {} vs fd {fd}", grad[i]);
+    }
+}
+
+#[test]
+fn model_gradients_match_finite_differences() {
+    let obs = [0.3, -1.2, 0.8, 2.0];
+    for noise in [NoiseModel::Noiseless, NoiseModel::PerMoment(Channel::depolarize(0.01).unwrap())] {
+        let shape = Reupload { qubits: 4, layers: 3, encoding: decohere_core::Encoding::Tanh };
+        let paulis = [PauliString::parse("Z0Z1").unwrap(), PauliString::parse("Z2Z3").unwrap()];
+        let mut q = Box::new(Vqc::<f64, 16, 8, 128>::new(shape, &paulis, noise, Estimator::Exact).unwrap());
+        let mut p = vec![0.0; q.param_len()];
+        q.init(&mut p, &mut seeded(4)).unwrap();
+        p.iter_mut().enumerate().for_each(|(i, x)| *x += 0.01 * i as f64);
+        fd_check(&mut *q, &p, &obs);
+    }
+    for hidden in [[13, 0], [9, 4]] {
+        for activation in [Activation::Tanh, Activation::Relu] {
+            let mut q = Mlp::<f64, 16>::new(MlpShape { inputs: 4, hidden, outputs: 3, activation }).unwrap();
+            let mut p = vec![0.0; q.param_len()];
+            q.init(&mut p, &mut seeded(2)).unwrap();
+            p.iter_mut().enumerate().for_each(|(i, x)| *x += 0.003 * i as f64);
+            fd_check(&mut q, &p, &obs);
+        }
+    }
+}
+
+#[test]
+fn bad_inputs_are_errors() {
+    let mut agent = vqc_agent(1, NoiseModel::Noiseless);
+    assert_eq!(agent.greedy(&[0.0]), Err(Error::LengthMismatch { got: 1, expected: 2 }));
+    assert_eq!(agent.greedy(&[f64::NAN, 0.0]), Err(Error::NonFinite));
+    assert_eq!(agent.observe(&[0.0, 0.0], 0, f64::INFINITY, &[0.0, 1.0], false), Err(Error::NonFinite));
+    assert_eq!(
+        agent.observe(&[0.0, 0.0], 5, 0.0, &[0.0, 1.0], false),
+        Err(Error::IndexOutOfRange { index: 5, len: 2 })
+    );
+    assert!(matches!(agent.update(), Err(Error::NotEnoughSamples { .. })));
+    let mut bad = DqnConfig::TFQ;
+    bad.memory = 8;
+    bad.gamma = 1.5;
+    let shape = MlpShape { inputs: 2, hidden: [4, 0], outputs: 2, activation: Activation::Tanh };
+    assert!(Dqn::<f64, _, 64, 4, 8>::new(Mlp::<f64, 8>::new(shape).unwrap(), bad, 0).is_err());
+}
