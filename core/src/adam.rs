@@ -11,6 +11,7 @@ pub const MAX_GROUPS: usize = 4;
 /// Adam's hyperparameters.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
 pub struct AdamConfig {
     /// Learning rate of each group, in the model's group order (VQC: λ, θ, w; MLP: all weights).
     pub learning_rates: [f64; MAX_GROUPS],

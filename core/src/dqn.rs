@@ -71,6 +71,7 @@ pub enum Loss {
 /// Every DQN hyperparameter.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
 pub struct DqnConfig {
     /// Discount γ.
     pub gamma: f64,

@@ -1,0 +1,191 @@
+//! `decohere bench`: the project's own speed figures for the workloads peers are timed on — the 4-qubit,
+//! 5-layer re-uploading circuit with per-moment depolarize(0.003): forward, forward + gradient, a full DQN
+//! update of batch 16, exact density matrix and noiseless statevector, f64 and f32 — as the median of many
+//! repetitions, plus the cost curve over 2–10 qubits.
+
+use crate::error::Result;
+use clap::Args;
+use decohere_core::gradient::{DensityTape, StateTape};
+use decohere_core::rng::{seeded, uniform};
+use decohere_core::{
+    Dqn, DqnConfig, Encoding, Estimator, NoiseModel, PauliString, QFunction, Real, Reupload, Transition, Vqc,
+};
+use serde::Serialize;
+use std::hint::black_box;
+use std::time::Instant;
+
+/// `decohere bench`.
+#[derive(Args, Debug)]
+pub struct BenchArgs {
+    /// One JSON object per line instead of a table.
+    #[arg(long)]
+    pub json: bool,
+    /// Fewer repetitions (a quick look; noisier figures).
+    #[arg(long)]
+    pub quick: bool,
+    /// Also time whole training of the `tfq-tutorial` preset (minutes).
+    #[arg(long)]
+    pub training: bool,
+}
+
+/// One measured figure.
+#[derive(Serialize, Debug, Clone)]
+pub struct Metric {
+    /// What was measured.
+    pub metric: String,
+    /// Unit of `value`.
+    pub unit: &'static str,
+    /// Median over repetitions.
+    pub value: f64,
+    /// Repetitions measured.
+    pub reps: usize,
+}
+
+/// Median time of `f` in microseconds over `reps` batches of `inner` calls each.
+fn time_us(reps: usize, inner: usize, mut f: impl FnMut()) -> f64 {
+    for _ in 0..inner.div_ceil(4).max(1) {
+        f();
+    }
+    let mut v: Vec<f64> = (0..reps)
+        .map(|_| {
+            let t = Instant::now();
+            for _ in 0..inner {
+                f();
+            }
+            t.elapsed().as_secs_f64() * 1e6 / inner as f64
+        })
+        .collect();
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+const P: f64 = 0.003;
+
+fn circuit_workloads<T: Real>(name: &str, reps: usize, out: &mut Vec<Metric>) -> Result<()> {
+    let shape = Reupload { qubits: 4, layers: 5, encoding: Encoding::Tanh };
+    let c = shape.build::<T, 128>()?;
+    let mut rng = seeded(1);
+    let params: Vec<T> = (0..c.param_len()).map(|_| uniform(&mut rng, 0.0, 3.0)).collect();
+    let x: Vec<T> = (0..4).map(|_| uniform(&mut rng, -1.0, 1.0)).collect();
+    let obs = [PauliString::parse("Z0Z1")?, PauliString::parse("Z2Z3")?];
+    let noise = NoiseModel::per_moment_depolarize(T::of(P))?;
+    let mut e = [T::zero(); 2];
+    let w = [T::one(), T::of(-0.5)];
+    let mut grad = vec![T::zero(); c.param_len()];
+    let mut dm = Box::new(DensityTape::<T, 16, 48>::new());
+    let mut sv = StateTape::<T, 16>::new();
+    let push = |out: &mut Vec<Metric>, m: String, v: f64| out.push(Metric { metric: m, unit: "us", value: v, reps });
+    let v = time_us(reps, 50, || dm.forward(&c, &params, &x, &noise, &obs, &mut e).unwrap_or(()));
+    push(out, format!("forward_density_p0.003_{name}"), v);
+    let v = time_us(reps, 20, || {
+        dm.forward(&c, &params, &x, &noise, &obs, &mut e).unwrap_or(());
+        dm.backward(&c, &params, &x, &noise, &obs, &w, &mut grad).unwrap_or(());
+    });
+    push(out, format!("forward_gradient_density_p0.003_{name}"), v);
+    let v = time_us(reps, 500, || sv.forward(&c, &params, &x, &obs, &mut e).unwrap_or(()));
+    push(out, format!("forward_statevector_noiseless_{name}"), v);
+    let v = time_us(reps, 200, || {
+        sv.forward(&c, &params, &x, &obs, &mut e).unwrap_or(());
+        sv.backward(&c, &params, &x, &obs, &w, &mut grad).unwrap_or(());
+    });
+    push(out, format!("forward_gradient_statevector_noiseless_{name}"), v);
+    black_box(&grad);
+    Ok(())
+}
+
+fn update_workload<T: Real>(name: &str, noisy: bool, reps: usize, out: &mut Vec<Metric>) -> Result<()> {
+    let shape = Reupload { qubits: 4, layers: 5, encoding: Encoding::Tanh };
+    let obs = [PauliString::parse("Z0Z1")?, PauliString::parse("Z2Z3")?];
+    let noise = if noisy { NoiseModel::per_moment_depolarize(T::of(P))? } else { NoiseModel::Noiseless };
+    let q = Vqc::<T, 16, 48, 128>::new(shape, &obs, noise, Estimator::Exact)?;
+    let mut cfg = DqnConfig::TFQ;
+    cfg.memory = 1000;
+    let mut agent = Box::new(Dqn::<T, _, 128, 4, 1000>::new(q, cfg, 3)?);
+    let mut rng = seeded(2);
+    for i in 0..200 {
+        let s: [T; 4] = std::array::from_fn(|_| uniform(&mut rng, -1.0, 1.0));
+        let n: [T; 4] = std::array::from_fn(|_| uniform(&mut rng, -1.0, 1.0));
+        let t = Transition::<T, 4> {
+            obs: s,
+            action: (i % 2) as u16,
+            reward: T::one(),
+            next_obs: n,
+            terminated: i % 7 == 0,
+        };
+        agent.observe(&t.obs, t.action as usize, t.reward, &t.next_obs, t.terminated)?;
+    }
+    let v = time_us(reps, if noisy { 3 } else { 20 }, || {
+        agent.update().map(|_| ()).unwrap_or(());
+    });
+    let kind = if noisy { "density_p0.003" } else { "statevector_noiseless" };
+    out.push(Metric { metric: format!("dqn_update_batch16_{kind}_{name}"), unit: "us", value: v, reps });
+    black_box(agent.q_function().param_len());
+    Ok(())
+}
+
+fn cost_curve<const D: usize>(reps: usize, out: &mut Vec<Metric>) -> Result<()> {
+    let n = D.trailing_zeros() as usize;
+    let shape = Reupload { qubits: n, layers: 5, encoding: Encoding::Tanh };
+    let c = shape.build::<f64, 512>()?;
+    let mut rng = seeded(1);
+    let params: Vec<f64> = (0..c.param_len()).map(|_| uniform(&mut rng, 0.0, 3.0)).collect();
+    let x: Vec<f64> = (0..n).map(|_| uniform(&mut rng, -1.0, 1.0)).collect();
+    let noise = NoiseModel::per_moment_depolarize(P)?;
+    let mut rho = Box::new(decohere_core::DensityMatrix::<f64, D>::new());
+    let inner = (1usize << 16 >> (2 * n)).max(1);
+    let v = time_us(reps.min(if n >= 9 { 3 } else { reps }), inner, || {
+        use decohere_core::QuantumState;
+        rho.reset();
+        c.run_density(&mut rho, &params, &x, &noise).unwrap_or(());
+    });
+    out.push(Metric { metric: format!("cost_curve_forward_density_{n}q_f64"), unit: "us", value: v, reps });
+    Ok(())
+}
+
+/// Runs the benchmarks.
+pub fn bench_cmd(a: BenchArgs) -> Result<()> {
+    let reps = if a.quick { 5 } else { 21 };
+    let mut out = Vec::new();
+    circuit_workloads::<f64>("f64", reps, &mut out)?;
+    circuit_workloads::<f32>("f32", reps, &mut out)?;
+    for noisy in [true, false] {
+        update_workload::<f64>("f64", noisy, reps, &mut out)?;
+        update_workload::<f32>("f32", noisy, reps, &mut out)?;
+    }
+    cost_curve::<4>(reps, &mut out)?;
+    cost_curve::<8>(reps, &mut out)?;
+    cost_curve::<16>(reps, &mut out)?;
+    cost_curve::<32>(reps, &mut out)?;
+    cost_curve::<64>(reps, &mut out)?;
+    cost_curve::<128>(reps, &mut out)?;
+    cost_curve::<256>(reps, &mut out)?;
+    cost_curve::<512>(reps, &mut out)?;
+    cost_curve::<1024>(reps, &mut out)?;
+    if a.training {
+        let mut cfg = crate::presets::train_preset("tfq-tutorial")?;
+        cfg.eval_episodes = 10;
+        let mut agent = crate::agent::build(&cfg.agent_spec())?;
+        let t = Instant::now();
+        let o = crate::train::train(&mut *agent, &cfg, &mut |_| {})?;
+        out.push(Metric {
+            metric: "tfq_tutorial_training_wall".into(),
+            unit: "s",
+            value: t.elapsed().as_secs_f64(),
+            reps: 1,
+        });
+        out.push(Metric {
+            metric: "tfq_tutorial_training_episodes".into(),
+            unit: "episodes",
+            value: o.curve.len() as f64,
+            reps: 1,
+        });
+    }
+    for m in &out {
+        if a.json {
+            println!("{}", serde_json::to_string(m).unwrap_or_default());
+        } else {
+            println!("{:55} {:>12.2} {}", m.metric, m.value, m.unit);
+        }
+    }
+    Ok(())
+}

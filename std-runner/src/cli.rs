@@ -1,0 +1,483 @@
+//! Command-line interface: `decohere train | eval | q-values | sweep | merge | bench`.
+
+use crate::agent::with_agent_stack;
+use crate::bail;
+use crate::checkpoint::Checkpoint;
+use crate::config::{solve_threshold, success_threshold, StopRule, TrainConfig};
+use crate::error::{CliError, Result};
+use crate::eval::evaluate;
+use crate::model::ModelSpec;
+use crate::spec::{ChannelKind, EstimatorSpec, NoiseSpec, Placement, Precision};
+use clap::{Args, Parser, Subcommand};
+use decohere_core::{Activation, Encoding, Exploration, Loss, TargetUpdate};
+use std::path::PathBuf;
+
+/// Noise-aware quantum reinforcement learning: train, evaluate and sweep VQC and MLP deep-Q agents.
+#[derive(Parser, Debug)]
+#[command(name = "decohere", version, about)]
+pub struct Cli {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The subcommands.
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Train an agent; writes a checkpoint, a learning-curve CSV and plots.
+    Train(TrainArgs),
+    /// Evaluate a checkpoint with greedy episodes.
+    Eval(EvalArgs),
+    /// Print a checkpoint's expectations and Q-values for one observation as JSON.
+    QValues(QValuesArgs),
+    /// Run a noise sweep (the main job): train and evaluate every cell of a grid.
+    Sweep(crate::sweep::cli::SweepArgs),
+    /// Merge the results of sharded sweeps into one directory.
+    Merge(crate::sweep::cli::MergeArgs),
+    /// Measure the simulator and training speed.
+    Bench(crate::bench::BenchArgs),
+}
+
+/// Noise flags shared by the commands.
+#[derive(Args, Debug, Clone, Default)]
+pub struct NoiseArgs {
+    /// Noise probability p of the channel (0.003 = 0.3 %).
+    #[arg(long)]
+    pub noise: Option<f64>,
+    /// Where the noise goes: per-moment (Cirq's with_noise) or per-gate.
+    #[arg(long)]
+    pub placement: Option<Placement>,
+    /// The channel: depolarize, amplitude-damp, phase-damp, bit-flip.
+    #[arg(long)]
+    pub channel: Option<ChannelKind>,
+}
+
+impl NoiseArgs {
+    fn apply(&self, base: NoiseSpec) -> NoiseSpec {
+        NoiseSpec {
+            p: self.noise.unwrap_or(base.p),
+            placement: self.placement.unwrap_or(base.placement),
+            channel: self.channel.unwrap_or(base.channel),
+        }
+    }
+    fn given(&self) -> bool {
+        self.noise.is_some() || self.placement.is_some() || self.channel.is_some()
+    }
+}
+
+/// `decohere train`.
+#[derive(Args, Debug)]
+pub struct TrainArgs {
+    /// A named configuration (see --list-presets).
+    #[arg(long)]
+    pub preset: Option<String>,
+    /// A TOML configuration file (the fields of a preset).
+    #[arg(long, conflicts_with = "preset")]
+    pub config: Option<PathBuf>,
+    /// List the presets and exit.
+    #[arg(long)]
+    pub list_presets: bool,
+    /// Environment, e.g. CartPole-v1, FrozenLake-v1, GridWorld-5x5, Acrobot-v1.
+    #[arg(long)]
+    pub env: Option<String>,
+    /// Environment for the final evaluation (e.g. train on CartPole-v0, evaluate on CartPole-v1).
+    #[arg(long)]
+    pub eval_env: Option<String>,
+    /// Agent: vqc or mlp.
+    #[arg(long)]
+    pub agent: Option<String>,
+    /// VQC re-uploading layers.
+    #[arg(long)]
+    pub layers: Option<usize>,
+    /// VQC input encoding: tanh, arctan, identity.
+    #[arg(long)]
+    pub encoding: Option<String>,
+    /// VQC observables, one per action, comma-separated (e.g. Z0Z1,Z2Z3).
+    #[arg(long, value_delimiter = ',')]
+    pub observables: Option<Vec<String>>,
+    /// MLP hidden widths, comma-separated (e.g. 13 or 9,4).
+    #[arg(long, value_delimiter = ',')]
+    pub hidden: Option<Vec<usize>>,
+    /// MLP activation: tanh or relu.
+    #[arg(long)]
+    pub activation: Option<String>,
+    #[command(flatten)]
+    pub noise: NoiseArgs,
+    /// Estimator: exact, trajectories:R, shots:S[:readout=r].
+    #[arg(long)]
+    pub estimator: Option<EstimatorSpec>,
+    /// Precision: f64 or f32.
+    #[arg(long)]
+    pub precision: Option<Precision>,
+    /// Training episodes.
+    #[arg(long)]
+    pub episodes: Option<usize>,
+    /// Seed.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Discount γ.
+    #[arg(long)]
+    pub gamma: Option<f64>,
+    /// Batch size.
+    #[arg(long)]
+    pub batch_size: Option<usize>,
+    /// Replay memory size.
+    #[arg(long)]
+    pub memory: Option<usize>,
+    /// Environment steps between updates.
+    #[arg(long)]
+    pub train_every: Option<u64>,
+    /// Steps between hard target copies.
+    #[arg(long, conflicts_with = "tau")]
+    pub target_every: Option<u64>,
+    /// Polyak factor τ of a soft target (instead of hard copies).
+    #[arg(long)]
+    pub tau: Option<f64>,
+    /// Initial ε.
+    #[arg(long)]
+    pub epsilon_start: Option<f64>,
+    /// Floor of ε.
+    #[arg(long)]
+    pub epsilon_min: Option<f64>,
+    /// Multiplicative ε decay per episode.
+    #[arg(long)]
+    pub epsilon_decay: Option<f64>,
+    /// Learning rate of λ (VQC input scaling).
+    #[arg(long)]
+    pub lr_lambda: Option<f64>,
+    /// Learning rate of θ (VQC rotations).
+    #[arg(long)]
+    pub lr_theta: Option<f64>,
+    /// Learning rate of w (VQC output weights).
+    #[arg(long)]
+    pub lr_w: Option<f64>,
+    /// Learning rate of an MLP.
+    #[arg(long)]
+    pub lr: Option<f64>,
+    /// AMSGrad on or off.
+    #[arg(long)]
+    pub amsgrad: Option<bool>,
+    /// Clip the gradient to this L2 norm.
+    #[arg(long)]
+    pub clip_norm: Option<f64>,
+    /// Double DQN.
+    #[arg(long)]
+    pub double_dqn: bool,
+    /// Loss: huber or mse.
+    #[arg(long)]
+    pub loss: Option<String>,
+    /// Greedy evaluation episodes after training.
+    #[arg(long)]
+    pub eval_episodes: Option<usize>,
+    /// Train every episode of the budget (ignore the preset's stopping rule).
+    #[arg(long)]
+    pub no_early_stop: bool,
+    /// Output directory (default results/train/<name>-seed<seed>).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+impl TrainArgs {
+    /// The configuration the flags describe.
+    pub fn config(&self) -> Result<(String, TrainConfig)> {
+        let (name, mut c) = if let Some(p) = &self.preset {
+            (p.clone(), crate::presets::train_preset(p)?)
+        } else if let Some(path) = &self.config {
+            let text = crate::io::read_text(path)?;
+            let c = TrainConfig::from_toml(&text).map_err(|e| CliError(format!("{}: {e}", path.display())))?;
+            (path.file_stem().and_then(|s| s.to_str()).unwrap_or("config").to_string(), c)
+        } else {
+            let env_name = self.env.as_deref().ok_or_else(|| {
+                CliError("train needs --preset NAME, --config FILE.toml or --env NAME (see --list-presets)".into())
+            })?;
+            let mut c = crate::presets::train_preset("seed003-frozenlake")?;
+            c.env = env_name.parse()?;
+            c.stop = StopRule::Never;
+            c.episodes = 500;
+            (env_name.to_string(), c)
+        };
+        if let Some(e) = &self.env {
+            c.env = e.parse()?;
+        }
+        if let Some(e) = &self.eval_env {
+            c.eval_env = Some(e.parse()?);
+        }
+        if let Some(a) = &self.agent {
+            c.model = match a.as_str() {
+                "vqc" if c.model.kind() == "vqc" => c.model.clone(),
+                "vqc" => ModelSpec::vqc(),
+                "mlp" if c.model.kind() == "mlp" => c.model.clone(),
+                "mlp" => ModelSpec::mlp(),
+                _ => bail!("unknown agent '{a}': allowed are vqc, mlp"),
+            };
+        }
+        match &mut c.model {
+            ModelSpec::Vqc { layers, encoding, observables } => {
+                if let Some(l) = self.layers {
+                    *layers = l;
+                }
+                if let Some(e) = &self.encoding {
+                    *encoding = Encoding::parse(e).ok_or_else(|| {
+                        CliError(format!("unknown encoding '{e}': allowed are tanh, arctan, identity"))
+                    })?;
+                }
+                if let Some(o) = &self.observables {
+                    *observables = o.clone();
+                }
+                if self.hidden.is_some() || self.activation.is_some() {
+                    bail!("--hidden and --activation apply to --agent mlp, not to a VQC");
+                }
+            }
+            ModelSpec::Mlp { hidden, activation } => {
+                if let Some(h) = &self.hidden {
+                    *hidden = h.clone();
+                }
+                if let Some(a) = &self.activation {
+                    *activation = match a.as_str() {
+                        "tanh" => Activation::Tanh,
+                        "relu" => Activation::Relu,
+                        _ => bail!("unknown activation '{a}': allowed are tanh, relu"),
+                    };
+                }
+                if self.layers.is_some() || self.encoding.is_some() || self.observables.is_some() {
+                    bail!("--layers, --encoding and --observables apply to --agent vqc, not to an MLP");
+                }
+            }
+        }
+        c.noise = self.noise.apply(c.noise);
+        if let Some(e) = self.estimator {
+            c.estimator = e;
+        }
+        if let Some(p) = self.precision {
+            c.precision = p;
+        }
+        if let Some(e) = self.episodes {
+            c.episodes = e;
+        }
+        if let Some(s) = self.seed {
+            c.seed = s;
+        }
+        if let Some(e) = self.eval_episodes {
+            c.eval_episodes = e;
+        }
+        if self.no_early_stop {
+            c.stop = StopRule::Never;
+        }
+        let d = &mut c.dqn;
+        if let Some(g) = self.gamma {
+            d.gamma = g;
+        }
+        if let Some(b) = self.batch_size {
+            d.batch_size = b;
+            d.learning_starts = d.learning_starts.max(b);
+        }
+        if let Some(m) = self.memory {
+            d.memory = m;
+        }
+        if let Some(t) = self.train_every {
+            d.train_every = t;
+        }
+        if let Some(t) = self.target_every {
+            d.target = TargetUpdate::Hard { every: t };
+        }
+        if let Some(tau) = self.tau {
+            d.target = TargetUpdate::Polyak { tau };
+        }
+        if self.epsilon_start.is_some() || self.epsilon_min.is_some() || self.epsilon_decay.is_some() {
+            let (mut s, mut f, mut k) = match d.exploration {
+                Exploration::Multiplicative { start, floor, decay } => (start, floor, decay),
+                Exploration::Linear { start, end, .. } => (start, end, 0.99),
+            };
+            s = self.epsilon_start.unwrap_or(s);
+            f = self.epsilon_min.unwrap_or(f);
+            k = self.epsilon_decay.unwrap_or(k);
+            d.exploration = Exploration::Multiplicative { start: s, floor: f, decay: k };
+        }
+        for (i, lr) in [self.lr_lambda, self.lr_theta, self.lr_w].into_iter().enumerate() {
+            if let Some(lr) = lr {
+                d.adam.learning_rates[i] = lr;
+            }
+        }
+        if let Some(lr) = self.lr {
+            d.adam.learning_rates[0] = lr;
+        }
+        if let Some(a) = self.amsgrad {
+            d.adam.amsgrad = a;
+        }
+        if let Some(cn) = self.clip_norm {
+            d.adam.clip_norm = Some(cn);
+        }
+        if self.double_dqn {
+            d.double_dqn = true;
+        }
+        if let Some(l) = &self.loss {
+            d.loss = match l.as_str() {
+                "huber" => Loss::Huber,
+                "mse" => Loss::Mse,
+                _ => bail!("unknown loss '{l}': allowed are huber, mse"),
+            };
+        }
+        c.validate()?;
+        Ok((name, c))
+    }
+}
+
+/// `decohere eval`.
+#[derive(Args, Debug)]
+pub struct EvalArgs {
+    /// Checkpoint file.
+    #[arg(long)]
+    pub checkpoint: PathBuf,
+    /// Environment (default: the one trained on).
+    #[arg(long)]
+    pub env: Option<String>,
+    /// Greedy episodes.
+    #[arg(long, default_value_t = 100)]
+    pub episodes: usize,
+    #[command(flatten)]
+    pub noise: NoiseArgs,
+    /// Estimator.
+    #[arg(long)]
+    pub estimator: Option<EstimatorSpec>,
+    /// Seed of the environment and of stochastic estimators.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+}
+
+/// `decohere q-values`.
+#[derive(Args, Debug)]
+pub struct QValuesArgs {
+    /// Checkpoint file.
+    #[arg(long)]
+    pub checkpoint: PathBuf,
+    /// The observation, comma-separated.
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true, required = true)]
+    pub obs: Vec<f64>,
+    #[command(flatten)]
+    pub noise: NoiseArgs,
+    /// Estimator.
+    #[arg(long)]
+    pub estimator: Option<EstimatorSpec>,
+    /// Seed of stochastic estimators.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+}
+
+/// Runs a parsed command line; the error is the one line to print.
+pub fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Train(a) => with_agent_stack(move || train_cmd(a)),
+        Command::Eval(a) => with_agent_stack(move || eval_cmd(a)),
+        Command::QValues(a) => with_agent_stack(move || q_values_cmd(a)),
+        Command::Sweep(a) => crate::sweep::cli::sweep_cmd(a),
+        Command::Merge(a) => crate::sweep::cli::merge_cmd(a),
+        Command::Bench(a) => with_agent_stack(move || crate::bench::bench_cmd(a)),
+    }
+}
+
+fn train_cmd(a: TrainArgs) -> Result<()> {
+    if a.list_presets {
+        for (n, d) in crate::presets::TRAIN_PRESETS {
+            println!("{n:24} {d}");
+        }
+        return Ok(());
+    }
+    let (name, cfg) = a.config()?;
+    let out = a.out.clone().unwrap_or_else(|| PathBuf::from(format!("results/train/{name}-seed{}", cfg.seed)));
+    let mut agent = crate::agent::build(&cfg.agent_spec())?;
+    eprintln!(
+        "training {} on {} ({} parameters), noise p = {} {}, estimator {}, {} episodes, seed {} -> {}",
+        cfg.model.kind(),
+        cfg.env,
+        agent.param_len(),
+        cfg.noise.p,
+        cfg.noise.placement,
+        cfg.estimator,
+        cfg.episodes,
+        cfg.seed,
+        out.display()
+    );
+    let bar = if a.quiet { indicatif::ProgressBar::hidden() } else { indicatif::ProgressBar::new(cfg.episodes as u64) };
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{bar:30} {pos}/{len} episodes [{elapsed_precise} < {eta_precise}] {msg}",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let mut recent: std::collections::VecDeque<f64> = Default::default();
+    let outcome = crate::train::train(&mut *agent, &cfg, &mut |r| {
+        recent.push_back(r.episode_return);
+        if recent.len() > 10 {
+            recent.pop_front();
+        }
+        let mean = recent.iter().sum::<f64>() / recent.len() as f64;
+        bar.set_position(r.episode as u64);
+        bar.set_message(format!("return {:.1} (last 10: {mean:.1}) ε {:.3}", r.episode_return, r.epsilon));
+    })?;
+    bar.finish_and_clear();
+    let metrics = serde_json::json!({
+        "episodes_trained": outcome.curve.len(),
+        "episodes_to_solve": outcome.episodes_to_solve,
+        "wall_seconds": outcome.wall_seconds,
+        "eval": outcome.eval,
+    });
+    Checkpoint::capture(&*agent, &cfg, Some(metrics.clone()))?.save(&out.join("checkpoint.json"))?;
+    crate::io::write_atomic(&out.join("curve.csv"), outcome.curve_csv().as_bytes())?;
+    let returns: Vec<f64> = outcome.curve.iter().map(|r| r.episode_return).collect();
+    crate::plot::learning_curves(
+        &out.join("curve"),
+        &format!("{} {} on {} (p = {})", cfg.model.kind(), name, cfg.env, cfg.noise.p),
+        &[(format!("seed {}", cfg.seed), returns)],
+        10,
+    )?;
+    crate::io::write_atomic(
+        &out.join("summary.json"),
+        serde_json::to_string_pretty(&metrics).unwrap_or_default().as_bytes(),
+    )?;
+    println!("{}", serde_json::to_string(&metrics).unwrap_or_default());
+    Ok(())
+}
+
+fn eval_cmd(a: EvalArgs) -> Result<()> {
+    let ck = Checkpoint::load(&a.checkpoint)?;
+    let env_spec = match &a.env {
+        Some(e) => e.parse()?,
+        None => ck.env.ok_or_else(|| CliError("checkpoint names no environment: pass --env".into()))?,
+    };
+    let (inputs, actions) = ck.io_shape();
+    if env_spec.observation_len() != inputs || env_spec.action_count() != actions {
+        bail!(
+            "--env {env_spec} has {} observations and {} actions, the checkpoint's model takes {inputs} and {actions}",
+            env_spec.observation_len(),
+            env_spec.action_count()
+        );
+    }
+    let noise = a.noise.given().then(|| a.noise.apply(ck.noise.unwrap_or(NoiseSpec::NONE)));
+    let mut agent = ck.restore(noise, a.estimator, None, a.seed)?;
+    let mut env = env_spec.make(crate::config::env_seed(a.seed) ^ 0xe7a1);
+    let report = evaluate(&mut *agent, &mut env, a.episodes, success_threshold(&env_spec), solve_threshold(&env_spec))?;
+    let out = serde_json::json!({"env": env_spec.to_string(), "report": report});
+    println!("{}", serde_json::to_string(&out).unwrap_or_default());
+    Ok(())
+}
+
+fn q_values_cmd(a: QValuesArgs) -> Result<()> {
+    let ck = Checkpoint::load(&a.checkpoint)?;
+    let (inputs, _) = ck.io_shape();
+    if a.obs.len() != inputs {
+        bail!("--obs has {} values but the checkpoint's model takes {inputs}", a.obs.len());
+    }
+    if a.obs.iter().any(|x| !x.is_finite()) {
+        bail!("--obs contains a non-finite value");
+    }
+    let noise = a.noise.given().then(|| a.noise.apply(ck.noise.unwrap_or(NoiseSpec::NONE)));
+    let mut agent = ck.restore(noise, a.estimator, None, a.seed)?;
+    let e = agent.expectations(&a.obs)?;
+    let q = agent.q_values(&a.obs)?;
+    let out = serde_json::json!({"expectations": e.unwrap_or_default(), "q_values": q});
+    println!("{}", serde_json::to_string(&out).unwrap_or_default());
+    Ok(())
+}

@@ -1,0 +1,124 @@
+//! Named training configurations that reproduce the references. Every hyperparameter not set here is the
+//! TFQ tutorial's default ([`DqnConfig::TFQ`]).
+
+use crate::bail;
+use crate::config::{StopRule, TrainConfig};
+use crate::envs::EnvSpec;
+use crate::error::Result;
+use crate::model::ModelSpec;
+use crate::spec::{EstimatorSpec, NoiseSpec, Precision};
+use decohere_core::{Activation, DqnConfig, Exploration, TargetUpdate};
+
+/// The training presets and what each reproduces.
+pub const TRAIN_PRESETS: &[(&str, &str)] = &[
+    ("tfq-tutorial", "TFQ tutorial: CartPole-v1, 4-qubit 5-layer VQC, stop when the last 10 returns average 500"),
+    ("skolik-cartpole", "Skolik et al.: CartPole-v0, stop when the last 100 returns average 195"),
+    ("seed003-frozenlake", "seed 003: FrozenLake-v1 (non-slippery), 4-qubit VQC, 96 parameters"),
+    ("seed003-gridworld", "seed 003: GridWorld-5x5, 5-qubit VQC, 119 parameters"),
+    ("seed003-cartpole", "seed 003: CartPole-v0 VQC (94 parameters), evaluated on CartPole-v1"),
+    ("seed003-frozenlake-mlp", "seed 003's constrained baseline on FrozenLake: 13 hidden units, 121 parameters"),
+    ("seed003-gridworld-mlp", "seed 003's constrained baseline on GridWorld-5x5: 13 hidden units, 134 parameters"),
+    ("seed003-cartpole-mlp", "seed 003's constrained baseline on CartPole-v0: 13 hidden units, 93 parameters"),
+    ("seed003-cartpole-mlp2", "seed 003's two-layer baseline on CartPole-v0: hidden (9, 4), 95 parameters"),
+    ("smoke", "a few seconds of FrozenLake-v1 for tests"),
+];
+
+fn env(name: &str) -> EnvSpec {
+    name.parse().unwrap_or_else(|e| panic!("preset environment {name}: {e}"))
+}
+
+/// The DQN settings of seed 003's discrete tasks: the tutorial's loop with faster exploration decay and an
+/// update every step (short episodes give few steps), tuned here on FrozenLake-v1 and GridWorld-5x5.
+pub fn discrete_dqn() -> DqnConfig {
+    let mut d = DqnConfig::TFQ;
+    d.gamma = 0.9;
+    d.train_every = 1;
+    d.target = TargetUpdate::Hard { every: 10 };
+    d.exploration = Exploration::Multiplicative { start: 1.0, floor: 0.01, decay: 0.98 };
+    d.adam.learning_rates = [0.05, 0.05, 0.1, 0.01];
+    d
+}
+
+/// The MLP baseline's learning rate on the same loop.
+pub fn discrete_dqn_mlp() -> DqnConfig {
+    let mut d = discrete_dqn();
+    d.adam.learning_rates = [0.003; 4];
+    d
+}
+
+/// Builds a preset by name.
+pub fn train_preset(name: &str) -> Result<TrainConfig> {
+    let base = |env_name: &str, model: ModelSpec, dqn: DqnConfig, episodes: usize, stop: StopRule| TrainConfig {
+        env: env(env_name),
+        eval_env: None,
+        model,
+        noise: NoiseSpec::NONE,
+        estimator: EstimatorSpec::default(),
+        precision: Precision::F64,
+        dqn,
+        episodes,
+        seed: 0,
+        stop,
+        eval_episodes: 100,
+    };
+    let mlp2 = ModelSpec::Mlp { hidden: vec![9, 4], activation: Activation::Tanh };
+    let greedy = StopRule::Greedy { every: 5, episodes: 1 };
+    let cartpole_stop = StopRule::Greedy { every: 10, episodes: 10 };
+    Ok(match name {
+        "tfq-tutorial" => base(
+            "CartPole-v1",
+            ModelSpec::vqc(),
+            DqnConfig::TFQ,
+            2000,
+            StopRule::TrainingMean { window: 10, at_least: 500.0 },
+        ),
+        "skolik-cartpole" => base(
+            "CartPole-v0",
+            ModelSpec::vqc(),
+            DqnConfig::TFQ,
+            3000,
+            StopRule::TrainingMean { window: 100, at_least: 195.0 },
+        ),
+        "seed003-frozenlake" => base("FrozenLake-v1", ModelSpec::vqc(), discrete_dqn(), 300, greedy),
+        "seed003-gridworld" => base("GridWorld-5x5", ModelSpec::vqc(), discrete_dqn(), 300, greedy),
+        "seed003-cartpole" => {
+            let mut c = base("CartPole-v0", ModelSpec::vqc(), DqnConfig::TFQ, 1000, cartpole_stop);
+            c.eval_env = Some(env("CartPole-v1"));
+            c
+        }
+        "seed003-frozenlake-mlp" => base("FrozenLake-v1", ModelSpec::mlp(), discrete_dqn_mlp(), 300, greedy),
+        "seed003-gridworld-mlp" => base("GridWorld-5x5", ModelSpec::mlp(), discrete_dqn_mlp(), 300, greedy),
+        "seed003-cartpole-mlp" | "seed003-cartpole-mlp2" => {
+            let model = if name.ends_with("mlp2") { mlp2 } else { ModelSpec::mlp() };
+            let mut d = DqnConfig::TFQ;
+            d.adam.learning_rates = [0.001; 4];
+            let mut c = base("CartPole-v0", model, d, 1000, cartpole_stop);
+            c.eval_env = Some(env("CartPole-v1"));
+            c
+        }
+        "smoke" => {
+            let mut c = base("FrozenLake-v1", ModelSpec::vqc(), discrete_dqn(), 20, StopRule::Never);
+            c.model = ModelSpec::Vqc { layers: 2, encoding: decohere_core::Encoding::Tanh, observables: vec![] };
+            c.eval_episodes = 5;
+            c
+        }
+        _ => bail!(
+            "unknown preset '{name}': allowed are {}",
+            TRAIN_PRESETS.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", ")
+        ),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_preset_is_valid() {
+        for (name, _) in TRAIN_PRESETS {
+            train_preset(name).unwrap().validate().unwrap();
+        }
+        let e = train_preset("nope").unwrap_err();
+        assert!(e.0.contains("unknown preset 'nope'") && e.0.contains("tfq-tutorial"), "{e}");
+    }
+}

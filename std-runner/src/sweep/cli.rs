@@ -1,0 +1,104 @@
+//! `decohere sweep` and `decohere merge`.
+
+use super::config::SweepConfig;
+use super::plan::Shard;
+use super::run::{canonicalise, read_jsonl, run_sweep, RunLine, RunOptions, TimingLine};
+use crate::bail;
+use crate::error::{CliError, Result};
+use clap::Args;
+use std::path::PathBuf;
+
+/// `decohere sweep`.
+#[derive(Args, Debug)]
+pub struct SweepArgs {
+    /// A named sweep: default, seed003, bias-variance, tiny.
+    #[arg(long, default_value = "default")]
+    pub preset: String,
+    /// A TOML sweep file instead of a preset.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Parallel cells (default: the number of cores).
+    #[arg(long)]
+    pub jobs: Option<usize>,
+    /// Output directory (default results/<name>).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Run only part K of N of the grid (1-based), e.g. for a Slurm job array.
+    #[arg(long)]
+    pub shard: Option<Shard>,
+    /// List the sweep presets and exit.
+    #[arg(long)]
+    pub list_presets: bool,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// `decohere merge`.
+#[derive(Args, Debug)]
+pub struct MergeArgs {
+    /// Directories of shards of one sweep.
+    #[arg(required = true)]
+    pub dirs: Vec<PathBuf>,
+    /// Where the merged results go.
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// Runs `decohere sweep`.
+pub fn sweep_cmd(a: SweepArgs) -> Result<()> {
+    if a.list_presets {
+        for (n, d) in super::presets::SWEEP_PRESETS {
+            println!("{n:16} {d}");
+        }
+        return Ok(());
+    }
+    let cfg = match &a.config {
+        Some(p) => {
+            SweepConfig::from_toml(&crate::io::read_text(p)?).map_err(|e| CliError(format!("{}: {e}", p.display())))?
+        }
+        None => super::presets::sweep_preset(&a.preset)?,
+    };
+    let jobs = a.jobs.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
+    if jobs == 0 {
+        bail!("--jobs 0: use at least 1");
+    }
+    let dir = a.out.clone().unwrap_or_else(|| PathBuf::from("results").join(&cfg.name));
+    let start = std::time::Instant::now();
+    run_sweep(&cfg, &RunOptions { dir: dir.clone(), jobs, shard: a.shard, progress: !a.quiet })?;
+    eprintln!("done in {:.1} s: {}", start.elapsed().as_secs_f64(), dir.join("summary.md").display());
+    Ok(())
+}
+
+/// Runs `decohere merge`.
+pub fn merge_cmd(a: MergeArgs) -> Result<()> {
+    let mut cfg: Option<SweepConfig> = None;
+    let mut lines: Vec<RunLine> = Vec::new();
+    let mut timings: Vec<TimingLine> = Vec::new();
+    for d in &a.dirs {
+        let c = SweepConfig::from_toml(&crate::io::read_text(&d.join("sweep.toml"))?)
+            .map_err(|e| CliError(format!("{}: {e}", d.display())))?;
+        match &cfg {
+            None => cfg = Some(c),
+            Some(first) if *first != c => bail!("{} holds a different sweep than {}", d.display(), a.dirs[0].display()),
+            _ => {}
+        }
+        lines.extend(read_jsonl::<RunLine>(&d.join("runs.jsonl"), false)?);
+        timings.extend(read_jsonl::<TimingLine>(&d.join("timings.jsonl"), false)?);
+    }
+    let cfg = cfg.ok_or_else(|| CliError("merge needs at least one directory".into()))?;
+    std::fs::create_dir_all(&a.out)?;
+    let text = toml::to_string(&cfg).map_err(|e| CliError(e.to_string()))?;
+    crate::io::write_atomic(&a.out.join("sweep.toml"), text.as_bytes())?;
+    let enc = |v: &[String]| v.iter().map(|l| format!("{l}\n")).collect::<String>();
+    let runs: Vec<String> = lines.iter().filter_map(|l| serde_json::to_string(l).ok()).collect();
+    let times: Vec<String> = timings.iter().filter_map(|l| serde_json::to_string(l).ok()).collect();
+    crate::io::write_atomic(&a.out.join("runs.jsonl"), enc(&runs).as_bytes())?;
+    crate::io::write_atomic(&a.out.join("timings.jsonl"), enc(&times).as_bytes())?;
+    canonicalise(&cfg, &a.out)?;
+    super::summary::write_summary(&cfg, &a.out)?;
+    let n = read_jsonl::<RunLine>(&a.out.join("runs.jsonl"), false)?.len();
+    let total = super::plan::plan(&cfg)?.len();
+    eprintln!("merged {n} of {total} cells into {}", a.out.display());
+    Ok(())
+}

@@ -1,0 +1,131 @@
+//! A sweep's description: the noise grid and the tasks (training configurations) it applies to.
+
+use crate::bail;
+use crate::config::TrainConfig;
+use crate::error::{CliError, Result};
+use crate::spec::{ChannelKind, EstimatorSpec, Placement};
+use serde::{Deserialize, Serialize};
+
+/// One training recipe of a sweep: a preset or an inline configuration, with optional overrides.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Task {
+    /// A training preset's name (see `decohere train --list-presets`).
+    #[serde(default)]
+    pub preset: Option<String>,
+    /// Or a whole training configuration.
+    #[serde(default)]
+    pub config: Option<TrainConfig>,
+    /// Overrides the training episode budget.
+    #[serde(default)]
+    pub episodes: Option<usize>,
+    /// Overrides the evaluation environment.
+    #[serde(default)]
+    pub eval_env: Option<crate::envs::EnvSpec>,
+    /// Overrides the environment.
+    #[serde(default)]
+    pub env: Option<crate::envs::EnvSpec>,
+    /// Overrides the number of evaluation episodes.
+    #[serde(default)]
+    pub eval_episodes: Option<usize>,
+    /// Overrides the sweep's noise grid for this task (e.g. `[0.0]`: noiseless only).
+    #[serde(default)]
+    pub noise: Option<Vec<f64>>,
+}
+
+impl Task {
+    /// The task's base configuration (noise, estimator and seed are set per cell).
+    pub fn base(&self) -> Result<TrainConfig> {
+        let mut c = match (&self.preset, &self.config) {
+            (Some(p), None) => crate::presets::train_preset(p)?,
+            (None, Some(c)) => c.clone(),
+            _ => bail!("a sweep task needs exactly one of preset = \"NAME\" or config = {{ … }}"),
+        };
+        if let Some(e) = self.env {
+            c.env = e;
+        }
+        if let Some(e) = self.episodes {
+            c.episodes = e;
+        }
+        if let Some(e) = self.eval_env {
+            c.eval_env = Some(e);
+        }
+        if let Some(e) = self.eval_episodes {
+            c.eval_episodes = e;
+        }
+        c.validate()?;
+        Ok(c)
+    }
+
+    /// A short label: the preset's name, or env + agent.
+    pub fn label(&self) -> Result<String> {
+        Ok(match &self.preset {
+            Some(p) if self.env.is_some() => format!("{p}@{}", self.base()?.env),
+            Some(p) => p.clone(),
+            None => {
+                let b = self.base()?;
+                format!("{}-{}", b.env, b.model.kind())
+            }
+        })
+    }
+}
+
+/// A whole sweep.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepConfig {
+    /// Name (the default output directory is results/<name>).
+    pub name: String,
+    /// Noise probabilities p (0.003 = 0.3 %).
+    pub noise: Vec<f64>,
+    /// The channel p parametrises.
+    #[serde(default)]
+    pub channel: ChannelKind,
+    /// Placements.
+    #[serde(default = "default_placements")]
+    pub placements: Vec<Placement>,
+    /// Estimators.
+    #[serde(default = "default_estimators")]
+    pub estimators: Vec<EstimatorSpec>,
+    /// Seeds.
+    pub seeds: Vec<u64>,
+    /// The tasks; MLP tasks run once per seed without quantum noise (the reference row).
+    pub tasks: Vec<Task>,
+}
+
+fn default_placements() -> Vec<Placement> {
+    vec![Placement::PerMoment]
+}
+fn default_estimators() -> Vec<EstimatorSpec> {
+    vec![EstimatorSpec::default()]
+}
+
+impl SweepConfig {
+    /// Parses TOML.
+    pub fn from_toml(text: &str) -> Result<Self> {
+        let c: SweepConfig = toml::from_str(text)
+            .map_err(|e| CliError(format!("invalid sweep config: {}", crate::config::one_line(&e.to_string()))))?;
+        c.validate()?;
+        Ok(c)
+    }
+
+    /// Checks the grid.
+    pub fn validate(&self) -> Result<()> {
+        if self.name.is_empty() || self.name.contains(['/', '\\']) {
+            bail!("sweep name '{}' must be non-empty and contain no path separator", self.name);
+        }
+        for &p in &self.noise {
+            crate::spec::NoiseSpec { p, placement: Placement::PerMoment, channel: self.channel }.validate()?;
+        }
+        if self.noise.is_empty() || self.placements.is_empty() || self.estimators.is_empty() {
+            bail!("a sweep needs at least one noise level, placement and estimator");
+        }
+        if self.seeds.is_empty() || self.tasks.is_empty() {
+            bail!("a sweep needs at least one seed and one task");
+        }
+        for t in &self.tasks {
+            t.base()?;
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,112 @@
+//! Expanding a sweep into its cells, in a fixed order, and splitting them into shards.
+
+use super::config::SweepConfig;
+use crate::config::TrainConfig;
+use crate::error::Result;
+use crate::spec::{EstimatorSpec, NoiseSpec, Placement};
+use serde::{Deserialize, Serialize};
+
+/// What identifies a cell: the key under which its result is stored.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CellKey {
+    /// The task's label.
+    pub task: String,
+    /// Environment trained on.
+    pub env: String,
+    /// vqc or mlp.
+    pub agent: String,
+    /// Noise probability.
+    pub p: f64,
+    /// Noise placement.
+    pub placement: Placement,
+    /// Estimator.
+    pub estimator: EstimatorSpec,
+    /// Seed.
+    pub seed: u64,
+}
+
+impl CellKey {
+    /// A canonical string for lookups (serde_json writes fields in declaration order).
+    pub fn id(&self) -> String {
+        serde_json::to_string(self).unwrap_or_default()
+    }
+}
+
+/// One unit of work.
+#[derive(Clone, Debug)]
+pub struct Cell {
+    /// Position in the full plan.
+    pub index: usize,
+    /// Its key.
+    pub key: CellKey,
+    /// The training configuration it runs.
+    pub config: TrainConfig,
+}
+
+/// Every cell of the sweep, tasks outermost, then p, placement, estimator, seed.
+pub fn plan(s: &SweepConfig) -> Result<Vec<Cell>> {
+    let mut cells = Vec::new();
+    for task in &s.tasks {
+        let base = task.base()?;
+        let label = task.label()?;
+        let quantum = base.model.kind() == "vqc";
+        let noise = task.noise.as_ref().unwrap_or(&s.noise);
+        let grid: Vec<(f64, Placement, EstimatorSpec)> = if quantum {
+            noise
+                .iter()
+                .flat_map(|&p| s.placements.iter().flat_map(move |&pl| s.estimators.iter().map(move |&e| (p, pl, e))))
+                .collect()
+        } else {
+            vec![(0.0, Placement::PerMoment, EstimatorSpec::default())]
+        };
+        for (p, placement, estimator) in grid {
+            for &seed in &s.seeds {
+                let mut config = base.clone();
+                config.noise = NoiseSpec { p, placement, channel: s.channel };
+                config.estimator = estimator;
+                config.seed = seed;
+                let key = CellKey {
+                    task: label.clone(),
+                    env: config.env.to_string(),
+                    agent: config.model.kind().to_string(),
+                    p,
+                    placement,
+                    estimator,
+                    seed,
+                };
+                cells.push(Cell { index: cells.len(), key, config });
+            }
+        }
+    }
+    Ok(cells)
+}
+
+/// A shard `K/N` (1-based): the cells whose index ≡ K−1 mod N.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Shard {
+    /// Which part, 1..=N.
+    pub k: usize,
+    /// How many parts.
+    pub n: usize,
+}
+
+impl std::str::FromStr for Shard {
+    type Err = crate::error::CliError;
+    fn from_str(s: &str) -> Result<Self> {
+        let bad = || crate::error::CliError(format!("--shard '{s}' must be K/N with 1 ≤ K ≤ N, e.g. 2/8"));
+        let (k, n) = s.split_once('/').ok_or_else(bad)?;
+        let (k, n): (usize, usize) = (k.parse().map_err(|_| bad())?, n.parse().map_err(|_| bad())?);
+        if n == 0 || k == 0 || k > n {
+            return Err(bad());
+        }
+        Ok(Shard { k, n })
+    }
+}
+
+impl Shard {
+    /// Whether this shard runs the cell.
+    pub fn contains(&self, cell: &Cell) -> bool {
+        cell.index % self.n == self.k - 1
+    }
+}

@@ -1,0 +1,219 @@
+//! Running cells: in parallel, each written to `runs.jsonl` as one whole line the moment it finishes, so a
+//! sweep killed at any point resumes where it stopped and repeats nothing.
+
+use super::config::SweepConfig;
+use super::plan::{plan, Cell, CellKey, Shard};
+use crate::bail;
+use crate::error::{CliError, Result};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::collections::HashSet;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+
+/// What a cell measured. Deterministic given its key: wall time is kept apart in `timings.jsonl`, so
+/// `runs.jsonl` is identical whatever the number of jobs.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CellResult {
+    /// The evaluation met the environment's solve criterion.
+    pub solved: bool,
+    /// Training episodes run.
+    pub episodes_trained: usize,
+    /// The episode at which the stop rule first held (convergence), if it did.
+    pub episodes_to_solve: Option<usize>,
+    /// Evaluation environment.
+    pub eval_env: String,
+    /// Evaluation episodes.
+    pub eval_episodes: usize,
+    /// Fraction of evaluation episodes that succeeded.
+    pub success_rate: f64,
+    /// Mean evaluation return.
+    pub mean_return: f64,
+    /// Standard deviation of evaluation returns.
+    pub std_return: f64,
+    /// Mean evaluation episode length.
+    pub mean_length: f64,
+    /// Mean length of successful evaluation episodes (path length), if any.
+    pub mean_success_length: Option<f64>,
+    /// Trainable parameters.
+    pub params: usize,
+    /// Training returns, episode by episode (the learning curve).
+    pub curve: Vec<f64>,
+}
+
+/// One line of `runs.jsonl`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RunLine {
+    /// The cell.
+    pub key: CellKey,
+    /// Its result.
+    pub result: CellResult,
+}
+
+/// One line of `timings.jsonl`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TimingLine {
+    /// The cell.
+    pub key: CellKey,
+    /// Wall time of training and evaluation, seconds.
+    pub wall_seconds: f64,
+}
+
+/// Trains and evaluates one cell.
+pub fn run_cell(cell: &Cell) -> Result<(CellResult, f64)> {
+    let mut agent = crate::agent::build(&cell.config.agent_spec())?;
+    let o = crate::train::train(&mut *agent, &cell.config, &mut |_| {})?;
+    let result = CellResult {
+        solved: o.eval.solved,
+        episodes_trained: o.curve.len(),
+        episodes_to_solve: o.episodes_to_solve,
+        eval_env: cell.config.eval_env.unwrap_or(cell.config.env).to_string(),
+        eval_episodes: o.eval.episodes,
+        success_rate: o.eval.success_rate,
+        mean_return: o.eval.mean_return,
+        std_return: o.eval.std_return,
+        mean_length: o.eval.mean_length,
+        mean_success_length: o.eval.mean_success_length,
+        params: agent.param_len(),
+        curve: o.curve.iter().map(|r| r.episode_return).collect(),
+    };
+    Ok((result, o.wall_seconds))
+}
+
+/// Reads the whole lines of a JSONL file, dropping (and cutting off) a trailing partial line a kill left.
+pub fn read_jsonl<T: for<'de> Deserialize<'de>>(path: &Path, repair: bool) -> Result<Vec<T>> {
+    let Ok(text) = std::fs::read_to_string(path) else { return Ok(vec![]) };
+    let complete = match text.rfind('\n') {
+        Some(i) => &text[..=i],
+        None => "",
+    };
+    if repair && complete.len() != text.len() {
+        let f = std::fs::OpenOptions::new().write(true).open(path)?;
+        f.set_len(complete.len() as u64)?;
+        f.sync_all()?;
+    }
+    complete
+        .lines()
+        .filter(|l| !l.trim().is_empty())
+        .enumerate()
+        .map(|(i, l)| serde_json::from_str(l).map_err(|e| CliError(format!("{} line {}: {e}", path.display(), i + 1))))
+        .collect()
+}
+
+/// Appends one line and syncs it to disk.
+fn append_line(path: &Path, line: &str) -> Result<()> {
+    let mut f = std::fs::OpenOptions::new().create(true).append(true).open(path)?;
+    let mut buf = line.as_bytes().to_vec();
+    buf.push(b'\n');
+    f.write_all(&buf)?;
+    f.sync_data()?;
+    Ok(())
+}
+
+/// Options of a sweep run.
+pub struct RunOptions {
+    /// Output directory.
+    pub dir: PathBuf,
+    /// Parallel cells.
+    pub jobs: usize,
+    /// Only this part of the grid.
+    pub shard: Option<Shard>,
+    /// Draw a progress bar.
+    pub progress: bool,
+}
+
+/// Runs (or resumes) a sweep into `opts.dir` and writes its summary.
+pub fn run_sweep(cfg: &SweepConfig, opts: &RunOptions) -> Result<()> {
+    let dir = &opts.dir;
+    std::fs::create_dir_all(dir).map_err(|e| CliError(format!("cannot create {}: {e}", dir.display())))?;
+    let cfg_path = dir.join("sweep.toml");
+    let text = toml::to_string(cfg).map_err(|e| CliError(format!("cannot encode sweep config: {e}")))?;
+    if let Ok(old) = std::fs::read_to_string(&cfg_path) {
+        if SweepConfig::from_toml(&old).ok().as_ref() != Some(cfg) {
+            bail!("{} holds results of a different sweep configuration: use another --out or remove it", dir.display());
+        }
+    } else {
+        crate::io::write_atomic(&cfg_path, text.as_bytes())?;
+    }
+    let cells: Vec<Cell> = plan(cfg)?.into_iter().filter(|c| opts.shard.is_none_or(|s| s.contains(c))).collect();
+    let runs_path = dir.join("runs.jsonl");
+    let done: HashSet<String> = read_jsonl::<RunLine>(&runs_path, true)?.into_iter().map(|l| l.key.id()).collect();
+    read_jsonl::<TimingLine>(&dir.join("timings.jsonl"), true)?;
+    let pending: Vec<&Cell> = cells.iter().filter(|c| !done.contains(&c.key.id())).collect();
+    print_plan(cfg, &cells, pending.len(), opts);
+
+    let bar = if opts.progress && !pending.is_empty() {
+        indicatif::ProgressBar::new(pending.len() as u64)
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} cells [{elapsed_precise} < {eta_precise}] {msg}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let writer = Mutex::new(());
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(opts.jobs.max(1))
+        .stack_size(crate::agent::AGENT_STACK)
+        .build()
+        .map_err(|e| CliError(format!("cannot start {} worker threads: {e}", opts.jobs)))?;
+    pool.install(|| {
+        pending.par_iter().try_for_each(|cell| -> Result<()> {
+            let (result, secs) = run_cell(cell).map_err(|e| CliError(format!("cell {} failed: {e}", cell.key.id())))?;
+            let line = serde_json::to_string(&RunLine { key: cell.key.clone(), result })
+                .map_err(|e| CliError(format!("cannot encode result: {e}")))?;
+            let timing = serde_json::to_string(&TimingLine { key: cell.key.clone(), wall_seconds: secs })
+                .map_err(|e| CliError(format!("cannot encode timing: {e}")))?;
+            let _guard = writer.lock().unwrap_or_else(|p| p.into_inner());
+            append_line(&runs_path, &line)?;
+            append_line(&dir.join("timings.jsonl"), &timing)?;
+            bar.inc(1);
+            bar.set_message(format!("{} {} p={} seed {}", cell.key.env, cell.key.agent, cell.key.p, cell.key.seed));
+            Ok(())
+        })
+    })?;
+    bar.finish_and_clear();
+    canonicalise(cfg, dir)?;
+    super::summary::write_summary(cfg, dir)
+}
+
+/// Rewrites `runs.jsonl` in plan order (atomically), so finished sweeps compare byte for byte.
+pub fn canonicalise(cfg: &SweepConfig, dir: &Path) -> Result<()> {
+    let path = dir.join("runs.jsonl");
+    let mut lines: Vec<RunLine> = read_jsonl(&path, true)?;
+    let order: std::collections::HashMap<String, usize> =
+        plan(cfg)?.into_iter().map(|c| (c.key.id(), c.index)).collect();
+    lines.sort_by_key(|l| order.get(&l.key.id()).copied().unwrap_or(usize::MAX));
+    lines.dedup_by(|a, b| a.key == b.key);
+    let mut text = String::new();
+    for l in &lines {
+        text.push_str(&serde_json::to_string(l).map_err(|e| CliError(e.to_string()))?);
+        text.push('\n');
+    }
+    crate::io::write_atomic(&path, text.as_bytes())
+}
+
+fn print_plan(cfg: &SweepConfig, cells: &[Cell], pending: usize, opts: &RunOptions) {
+    let mut kinds: Vec<(String, usize)> = Vec::new();
+    for c in cells {
+        let k = format!("{} ({} on {})", c.key.task, c.key.agent, c.key.env);
+        match kinds.iter_mut().find(|(n, _)| *n == k) {
+            Some((_, count)) => *count += 1,
+            None => kinds.push((k, 1)),
+        }
+    }
+    eprintln!(
+        "sweep '{}': {} cells{} ({} to run, {} already done), {} jobs, results in {}",
+        cfg.name,
+        cells.len(),
+        opts.shard.map(|s| format!(" in shard {}/{}", s.k, s.n)).unwrap_or_default(),
+        pending,
+        cells.len() - pending,
+        opts.jobs,
+        opts.dir.display()
+    );
+    for (k, n) in kinds {
+        eprintln!("  {n:4} × {k}");
+    }
+}
