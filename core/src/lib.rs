@@ -1,5 +1,7 @@
 #![no_std]
 #![deny(missing_docs)]
+// Numeric kernels index several arrays by one loop variable; iterator chains would hide that.
+#![allow(clippy::needless_range_loop)]
 //! decohere-core: noisy variational quantum circuits simulated exactly, differentiated exactly, and trained
 //! as deep-Q agents, without allocation.
 //!
@@ -15,6 +17,7 @@ pub mod encoding;
 pub mod env;
 pub mod error;
 pub mod estimator;
+pub mod fast;
 pub mod gate;
 pub mod gradient;
 pub mod measure;

@@ -163,7 +163,7 @@ fn boxed<T: Real, Q: ModelOps<T> + 'static, const P: usize, const O: usize>(
         }
         e => CliError(format!("invalid DQN configuration: {e}")),
     })?);
-    Ok(Box::new(DqnAgent { dqn, query_rng: seeded(spec.seed ^ 0x5eed_0f_9e7) }))
+    Ok(Box::new(DqnAgent { dqn, query_rng: seeded(spec.seed ^ 0x5eed_0f9e) }))
 }
 
 fn vqc<T: Real, const D: usize, const K: usize, const CAP: usize, const P: usize>(

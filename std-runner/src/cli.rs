@@ -25,7 +25,7 @@ pub struct Cli {
 #[derive(Subcommand, Debug)]
 pub enum Command {
     /// Train an agent; writes a checkpoint, a learning-curve CSV and plots.
-    Train(TrainArgs),
+    Train(Box<TrainArgs>),
     /// Evaluate a checkpoint with greedy episodes.
     Eval(EvalArgs),
     /// Print a checkpoint's expectations and Q-values for one observation as JSON.
@@ -42,7 +42,7 @@ pub enum Command {
 #[derive(Args, Debug, Clone, Default)]
 pub struct NoiseArgs {
     /// Noise probability p of the channel (0.003 = 0.3 %).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub noise: Option<f64>,
     /// Where the noise goes: per-moment (Cirq's with_noise) or per-gate.
     #[arg(long)]
@@ -369,7 +369,7 @@ pub struct QValuesArgs {
 /// Runs a parsed command line; the error is the one line to print.
 pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
-        Command::Train(a) => with_agent_stack(move || train_cmd(a)),
+        Command::Train(a) => with_agent_stack(move || train_cmd(*a)),
         Command::Eval(a) => with_agent_stack(move || eval_cmd(a)),
         Command::QValues(a) => with_agent_stack(move || q_values_cmd(a)),
         Command::Sweep(a) => crate::sweep::cli::sweep_cmd(a),

@@ -176,7 +176,7 @@ impl fmt::Display for EstimatorSpec {
         match self.0 {
             Estimator::Exact => f.write_str("exact"),
             Estimator::Trajectories { count } => write!(f, "trajectories:{count}"),
-            Estimator::Shots { count, readout } if readout == 0.0 => write!(f, "shots:{count}"),
+            Estimator::Shots { count, readout: 0.0 } => write!(f, "shots:{count}"),
             Estimator::Shots { count, readout } => write!(f, "shots:{count}:readout={readout}"),
         }
     }

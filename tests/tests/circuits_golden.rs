@@ -3,12 +3,13 @@
 //! means where they apply.
 
 use decohere_core::complex::{c, Mat2};
-use decohere_core::{
-    Angle, Channel, Circuit, DensityMatrix, GateKind, NoiseModel, PauliString, QuantumState, Real,
-};
+use decohere_core::{Angle, Channel, Circuit, DensityMatrix, GateKind, NoiseModel, PauliString, QuantumState, Real};
 use serde_json::Value;
 
 const CAP: usize = 512;
+
+/// Real and imaginary parts of a density matrix, row major.
+type Matrix = (Vec<Vec<f64>>, Vec<Vec<f64>>);
 
 struct Golden {
     name: String,
@@ -18,21 +19,15 @@ struct Golden {
     observables: Vec<PauliString>,
     expectations: Vec<f64>,
     probabilities: Vec<f64>,
-    rho: Option<(Vec<Vec<f64>>, Vec<Vec<f64>>)>,
+    rho: Option<Matrix>,
 }
 
 fn load() -> Vec<Golden> {
-    let text =
-        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/golden/circuits.json"))
-            .unwrap();
+    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/golden/circuits.json")).unwrap();
     let v: Value = serde_json::from_str(&text).unwrap();
     let f = |x: &Value| x.as_f64().unwrap();
     let mat = |x: &Value| -> Vec<Vec<f64>> {
-        x.as_array()
-            .unwrap()
-            .iter()
-            .map(|r| r.as_array().unwrap().iter().map(f).collect())
-            .collect()
+        x.as_array().unwrap().iter().map(|r| r.as_array().unwrap().iter().map(f).collect()).collect()
     };
     v["circuits"]
         .as_array()
@@ -41,12 +36,7 @@ fn load() -> Vec<Golden> {
         .map(|c| Golden {
             name: c["name"].as_str().unwrap().to_string(),
             n: c["n_qubits"].as_u64().unwrap() as usize,
-            moments: c["moments"]
-                .as_array()
-                .unwrap()
-                .iter()
-                .map(|m| m.as_array().unwrap().clone())
-                .collect(),
+            moments: c["moments"].as_array().unwrap().iter().map(|m| m.as_array().unwrap().clone()).collect(),
             noise: c["noise"].clone(),
             observables: c["observables"]
                 .as_array()
@@ -54,18 +44,8 @@ fn load() -> Vec<Golden> {
                 .iter()
                 .map(|o| PauliString::parse(o.as_str().unwrap()).unwrap())
                 .collect(),
-            expectations: c["expectations"]
-                .as_array()
-                .unwrap()
-                .iter()
-                .map(f)
-                .collect(),
-            probabilities: c["probabilities"]
-                .as_array()
-                .unwrap()
-                .iter()
-                .map(f)
-                .collect(),
+            expectations: c["expectations"].as_array().unwrap().iter().map(f).collect(),
+            probabilities: c["probabilities"].as_array().unwrap().iter().map(f).collect(),
             rho: c.get("rho_re").map(|re| (mat(re), mat(&c["rho_im"]))),
         })
         .collect()
@@ -94,9 +74,7 @@ pub fn noise_model<T: Real>(v: &Value) -> NoiseModel<T> {
     match v["placement"].as_str().unwrap() {
         "none" => NoiseModel::Noiseless,
         "per_moment" => NoiseModel::PerMoment(channel(&v["single"]).unwrap()),
-        "per_gate" => {
-            NoiseModel::per_gate(channel(&v["single"]).unwrap(), channel(&v["pair"])).unwrap()
-        }
+        "per_gate" => NoiseModel::per_gate(channel(&v["single"]).unwrap(), channel(&v["pair"])).unwrap(),
         p => panic!("unknown placement {p}"),
     }
 }
@@ -106,15 +84,9 @@ fn build<T: Real>(g: &Golden) -> Circuit<T, CAP> {
     for moment in &g.moments {
         circ.new_moment();
         for op in moment {
-            let qubits: Vec<usize> = op["qubits"]
-                .as_array()
-                .unwrap()
-                .iter()
-                .map(|q| q.as_u64().unwrap() as usize)
-                .collect();
-            let angle = Angle::Fixed(T::of(
-                op.get("angle").and_then(Value::as_f64).unwrap_or(0.0),
-            ));
+            let qubits: Vec<usize> =
+                op["qubits"].as_array().unwrap().iter().map(|q| q.as_u64().unwrap() as usize).collect();
+            let angle = Angle::Fixed(T::of(op.get("angle").and_then(Value::as_f64).unwrap_or(0.0)));
             let kind = match op["gate"].as_str().unwrap() {
                 "rx" => GateKind::Rx,
                 "ry" => GateKind::Ry,
@@ -130,12 +102,8 @@ fn build<T: Real>(g: &Golden) -> Circuit<T, CAP> {
                 "u" => {
                     let re = &op["matrix_re"];
                     let im = &op["matrix_im"];
-                    let e = |i: usize, j: usize| {
-                        c(
-                            T::of(re[i][j].as_f64().unwrap()),
-                            T::of(im[i][j].as_f64().unwrap()),
-                        )
-                    };
+                    let e =
+                        |i: usize, j: usize| c(T::of(re[i][j].as_f64().unwrap()), T::of(im[i][j].as_f64().unwrap()));
                     let u: Mat2<T> = [[e(0, 0), e(0, 1)], [e(1, 0), e(1, 1)]];
                     circ.append_unitary(qubits[0], u).unwrap();
                     continue;
@@ -145,12 +113,7 @@ fn build<T: Real>(g: &Golden) -> Circuit<T, CAP> {
             circ.append(kind, &qubits, angle).unwrap();
         }
     }
-    assert_eq!(
-        circ.moments(),
-        g.moments.len(),
-        "{}: moments must not be merged",
-        g.name
-    );
+    assert_eq!(circ.moments(), g.moments.len(), "{}: moments must not be merged", g.name);
     circ
 }
 
@@ -161,28 +124,19 @@ fn check<T: Real, const D: usize>(g: &Golden, tol: f64) {
     circ.run_density(&mut rho, &[], &[], &noise).unwrap();
     for (o, want) in g.observables.iter().zip(&g.expectations) {
         let got = rho.expectation(o).unwrap().as_f64();
-        assert!(
-            (got - want).abs() < tol,
-            "{} ⟨{o}⟩: got {got}, Cirq {want}",
-            g.name
-        );
+        assert!((got - want).abs() < tol, "{} ⟨{o}⟩: got {got}, Cirq {want}", g.name);
     }
     let mut probs = vec![T::zero(); D];
     rho.probabilities(&mut probs).unwrap();
     for (i, (p, want)) in probs.iter().zip(&g.probabilities).enumerate() {
-        assert!(
-            (p.as_f64() - want).abs() < tol,
-            "{} P({i}): got {p:?}, Cirq {want}",
-            g.name
-        );
+        assert!((p.as_f64() - want).abs() < tol, "{} P({i}): got {p:?}, Cirq {want}", g.name);
     }
     if let Some((re, im)) = &g.rho {
         for i in 0..D {
             for j in 0..D {
                 let e = rho.entries()[i][j];
                 assert!(
-                    (e.re.as_f64() - re[i][j]).abs() < tol
-                        && (e.im.as_f64() - im[i][j]).abs() < tol,
+                    (e.re.as_f64() - re[i][j]).abs() < tol && (e.im.as_f64() - im[i][j]).abs() < tol,
                     "{} ρ[{i}][{j}]",
                     g.name
                 );
@@ -228,11 +182,7 @@ fn statevector_matches_cirq_on_noiseless_circuits() {
         circ.run(&mut psi, &[], &[]).unwrap();
         for (o, want) in g.observables.iter().zip(&g.expectations) {
             let got = psi.expectation(o).unwrap();
-            assert!(
-                (got - want).abs() < 1e-10,
-                "{} ⟨{o}⟩: got {got}, Cirq {want}",
-                g.name
-            );
+            assert!((got - want).abs() < 1e-10, "{} ⟨{o}⟩: got {got}, Cirq {want}", g.name);
         }
     }
     let mut count = 0;

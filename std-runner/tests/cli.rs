@@ -1,0 +1,237 @@
+//! End-to-end tests of the `decohere` binary on small presets: train → checkpoint → eval → q-values, every
+//! kind of bad input, and the sweep's files, resumption, sharding and determinism.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_decohere"))
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("decohere-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn run(args: &[&str]) -> Output {
+    bin().args(args).output().expect("running decohere")
+}
+
+fn ok(args: &[&str]) -> String {
+    let o = run(args);
+    assert!(o.status.success(), "decohere {args:?} failed: {}", String::from_utf8_lossy(&o.stderr));
+    String::from_utf8(o.stdout).unwrap()
+}
+
+/// A failure: exit status 2, one line on stderr naming `needle`, nothing written to `out` (if given).
+fn fails(args: &[&str], needle: &str) {
+    let o = run(args);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "decohere {args:?} should fail with 2; stderr: {err}");
+    assert!(err.contains(needle), "decohere {args:?}: stderr {err:?} should name {needle:?}");
+    assert_eq!(err.trim_end().lines().count(), 1, "one line expected, got {err:?}");
+}
+
+#[test]
+fn train_checkpoint_eval_q_values_round_trip() {
+    let d = tmp("roundtrip");
+    let out = d.join("run");
+    let o = out.to_str().unwrap();
+    let summary = ok(&["train", "--preset", "smoke", "--episodes", "3", "--noise", "0.003", "--out", o, "--quiet"]);
+    let s: serde_json::Value = serde_json::from_str(summary.trim()).unwrap();
+    assert_eq!(s["episodes_trained"], 3);
+    for f in ["checkpoint.json", "curve.csv", "curve.svg", "curve.png", "summary.json"] {
+        assert!(out.join(f).exists(), "{f} missing");
+    }
+    let ck = out.join("checkpoint.json");
+    let c: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&ck).unwrap()).unwrap();
+    assert_eq!(c["format"], "decohere-checkpoint/1");
+    assert_eq!(c["model"]["kind"], "vqc");
+    assert_eq!(c["params"]["theta"].as_array().unwrap().len(), 3);
+    let e = ok(&["eval", "--checkpoint", ck.to_str().unwrap(), "--episodes", "2"]);
+    let e: serde_json::Value = serde_json::from_str(e.trim()).unwrap();
+    assert_eq!(e["report"]["episodes"], 2);
+    let q = ok(&["q-values", "--checkpoint", ck.to_str().unwrap(), "--obs", "0,1,0,1"]);
+    let q: serde_json::Value = serde_json::from_str(q.trim()).unwrap();
+    let (ex, qv) = (q["expectations"].as_array().unwrap(), q["q_values"].as_array().unwrap());
+    assert_eq!((ex.len(), qv.len()), (4, 4));
+    // Q_a = (⟨O_a⟩ + 1)/2 · w_a with the checkpoint's w.
+    let w = c["params"]["w"].as_array().unwrap();
+    for a in 0..4 {
+        let want = (ex[a].as_f64().unwrap() + 1.0) / 2.0 * w[a].as_f64().unwrap();
+        assert!((qv[a].as_f64().unwrap() - want).abs() < 1e-12);
+    }
+    // Noisier evaluation changes the expectations; the same seed reproduces them.
+    let noisy = ok(&["q-values", "--checkpoint", ck.to_str().unwrap(), "--obs", "0,1,0,1", "--noise", "0.2"]);
+    assert_ne!(noisy, ok(&["q-values", "--checkpoint", ck.to_str().unwrap(), "--obs", "0,1,0,1"]));
+    let traj = [
+        "q-values",
+        "--checkpoint",
+        ck.to_str().unwrap(),
+        "--obs",
+        "0,1,0,1",
+        "--noise",
+        "0.2",
+        "--estimator",
+        "trajectories:20",
+        "--seed",
+        "4",
+    ];
+    assert_eq!(ok(&traj), ok(&traj));
+    // An MLP checkpoint written by the same path.
+    let m = d.join("mlp");
+    ok(&[
+        "train",
+        "--preset",
+        "seed003-cartpole-mlp",
+        "--episodes",
+        "2",
+        "--eval-episodes",
+        "1",
+        "--out",
+        m.to_str().unwrap(),
+        "--quiet",
+    ]);
+    let q =
+        ok(&["q-values", "--checkpoint", m.join("checkpoint.json").to_str().unwrap(), "--obs", "0.01,-0.02,0.03,0.0"]);
+    assert!(q.contains("\"q_values\""));
+}
+
+#[test]
+fn bad_input_is_one_line_and_exit_2() {
+    let d = tmp("bad");
+    let out = d.join("never");
+    let o = out.to_str().unwrap();
+    fails(&["train", "--preset", "nope", "--out", o], "unknown preset 'nope'");
+    fails(&["train", "--env", "CartPole-v9", "--out", o], "CartPole-v9");
+    fails(&["train", "--preset", "smoke", "--noise", "0.8", "--out", o], "p = 0.8");
+    fails(&["train", "--preset", "smoke", "--estimator", "shots:0", "--out", o], "shots:0");
+    fails(&["train", "--preset", "smoke", "--layers", "0", "--out", o], "layers = 0");
+    fails(&["train", "--env", "GridWorld-40x40", "--out", o], "GridWorld-40x40");
+    fails(&["train", "--env", "GridWorld-16x16:onehot", "--agent", "vqc", "--out", o], "256 qubits");
+    let toml = d.join("bad.toml");
+    std::fs::write(&toml, "env = \"CartPole-v1\"\nepisodes = [\n").unwrap();
+    fails(&["train", "--config", toml.to_str().unwrap(), "--out", o], "invalid config");
+    let json = d.join("bad.json");
+    std::fs::write(&json, "{\"format\": \"decohere-checkpoint/1\", ").unwrap();
+    fails(&["eval", "--checkpoint", json.to_str().unwrap()], "not valid JSON");
+    std::fs::write(&json, "{\"format\": \"other/9\"}").unwrap();
+    fails(&["eval", "--checkpoint", json.to_str().unwrap()], "other/9");
+    fails(&["eval", "--checkpoint", d.join("missing.json").to_str().unwrap()], "missing.json");
+    assert!(!out.exists(), "a failed run must not leave files");
+    // A valid checkpoint with the wrong observation.
+    let ck = d.join("ck");
+    ok(&[
+        "train",
+        "--preset",
+        "smoke",
+        "--episodes",
+        "1",
+        "--eval-episodes",
+        "1",
+        "--out",
+        ck.to_str().unwrap(),
+        "--quiet",
+    ]);
+    let c = ck.join("checkpoint.json");
+    fails(&["q-values", "--checkpoint", c.to_str().unwrap(), "--obs", "1,2"], "--obs has 2 values");
+    fails(&["q-values", "--checkpoint", c.to_str().unwrap(), "--obs", "0,0,0,0", "--noise", "-1"], "p = -1");
+    fails(&["eval", "--checkpoint", c.to_str().unwrap(), "--env", "CartPole-v1"], "CartPole-v1");
+    // A checkpoint whose arrays do not match its model.
+    let mut v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&c).unwrap()).unwrap();
+    v["params"]["w"] = serde_json::json!([1.0]);
+    std::fs::write(&json, v.to_string()).unwrap();
+    fails(&["eval", "--checkpoint", json.to_str().unwrap()], "params.w");
+    fails(&["sweep", "--preset", "nope", "--out", o], "unknown sweep preset 'nope'");
+    fails(&["sweep", "--preset", "tiny", "--shard", "3/2", "--out", o], "--shard '3/2'");
+}
+
+fn sweep(dir: &Path, extra: &[&str]) -> Output {
+    let mut a = vec!["sweep", "--preset", "tiny", "--quiet", "--out", dir.to_str().unwrap()];
+    a.extend_from_slice(extra);
+    run(&a)
+}
+
+fn runs(dir: &Path) -> String {
+    std::fs::read_to_string(dir.join("runs.jsonl")).unwrap()
+}
+
+#[test]
+fn sweep_writes_parseable_results_and_is_independent_of_jobs() {
+    let d = tmp("sweep");
+    let (a, b) = (d.join("j1"), d.join("j2"));
+    assert!(sweep(&a, &["--jobs", "1"]).status.success());
+    assert!(sweep(&b, &["--jobs", "2"]).status.success());
+    assert_eq!(runs(&a), runs(&b), "--jobs must not change results");
+    let lines: Vec<serde_json::Value> = runs(&a).lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    // 1 quantum task × 2 p × 2 seeds + 1 reference task × 2 seeds.
+    assert_eq!(lines.len(), 6);
+    let csv = std::fs::read_to_string(a.join("summary.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 3);
+    assert!(std::fs::read_to_string(a.join("summary.md")).unwrap().contains("| smoke |"));
+    let plots: Vec<_> = std::fs::read_dir(a.join("plots")).unwrap().map(|e| e.unwrap().file_name()).collect();
+    assert!(plots.iter().any(|p| p.to_string_lossy() == "solved-FrozenLake-v1.png"), "{plots:?}");
+    assert!(plots.iter().any(|p| p.to_string_lossy().starts_with("curves-")));
+    // Running again does nothing new.
+    assert!(sweep(&a, &["--jobs", "2"]).status.success());
+    assert_eq!(runs(&a), runs(&b));
+}
+
+#[test]
+fn sharded_then_merged_equals_unsharded() {
+    let d = tmp("shard");
+    let whole = d.join("whole");
+    assert!(sweep(&whole, &[]).status.success());
+    let parts: Vec<PathBuf> = (1..=3).map(|k| d.join(format!("part{k}"))).collect();
+    for (k, p) in parts.iter().enumerate() {
+        assert!(sweep(p, &["--shard", &format!("{}/3", k + 1)]).status.success());
+    }
+    let merged = d.join("merged");
+    let mut args = vec!["merge", "--out", merged.to_str().unwrap()];
+    args.extend(parts.iter().map(|p| p.to_str().unwrap()));
+    ok(&args);
+    assert_eq!(runs(&merged), runs(&whole));
+    assert_eq!(
+        std::fs::read_to_string(merged.join("summary.csv"))
+            .unwrap()
+            .lines()
+            .map(|l| l.rsplit_once(',').map(|x| x.0).unwrap_or(l).to_string())
+            .collect::<Vec<_>>(),
+        std::fs::read_to_string(whole.join("summary.csv"))
+            .unwrap()
+            .lines()
+            .map(|l| l.rsplit_once(',').map(|x| x.0).unwrap_or(l).to_string())
+            .collect::<Vec<_>>(),
+        "summaries equal up to wall time"
+    );
+}
+
+#[test]
+fn killed_sweep_resumes_to_the_same_results() {
+    let d = tmp("kill");
+    let whole = d.join("whole");
+    assert!(sweep(&whole, &["--jobs", "1"]).status.success());
+    let killed = d.join("killed");
+    let mut child = bin()
+        .args(["sweep", "--preset", "tiny", "--quiet", "--jobs", "1", "--out", killed.to_str().unwrap()])
+        .spawn()
+        .unwrap();
+    // Wait for a first finished cell, then kill mid-sweep.
+    let start = std::time::Instant::now();
+    while std::fs::read_to_string(killed.join("runs.jsonl")).map(|s| s.lines().count()).unwrap_or(0) < 1 {
+        assert!(start.elapsed().as_secs() < 120, "no cell finished");
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    // Simulate a kill in the middle of a write: a truncated last line.
+    let mut partial = std::fs::read_to_string(killed.join("runs.jsonl")).unwrap();
+    let done_before = partial.lines().count();
+    partial.push_str("{\"key\":{\"task\":\"smo");
+    std::fs::write(killed.join("runs.jsonl"), partial).unwrap();
+    assert!(sweep(&killed, &["--jobs", "2"]).status.success());
+    assert_eq!(runs(&killed), runs(&whole));
+    assert!(done_before >= 1);
+}
