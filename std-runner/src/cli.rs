@@ -475,9 +475,18 @@ fn q_values_cmd(a: QValuesArgs) -> Result<()> {
     }
     let noise = a.noise.given().then(|| a.noise.apply(ck.noise.unwrap_or(NoiseSpec::NONE)));
     let mut agent = ck.restore(noise, a.estimator, None, a.seed)?;
-    let e = agent.expectations(&a.obs)?;
-    let q = agent.q_values(&a.obs)?;
-    let out = serde_json::json!({"expectations": e.unwrap_or_default(), "q_values": q});
+    // One draw of the expectations gives both outputs, so stochastic estimators stay consistent:
+    // Q_a = (⟨O_a⟩ + 1)/2 · w_a.
+    let (e, q) = match agent.expectations(&a.obs)? {
+        Some(e) => {
+            let flat = ck.flat_params()?;
+            let w = &flat[flat.len() - e.len()..];
+            let q: Vec<f64> = e.iter().zip(w).map(|(e, w)| (e + 1.0) * 0.5 * w).collect();
+            (e, q)
+        }
+        None => (vec![], agent.q_values(&a.obs)?),
+    };
+    let out = serde_json::json!({"expectations": e, "q_values": q});
     println!("{}", serde_json::to_string(&out).unwrap_or_default());
     Ok(())
 }
