@@ -171,6 +171,29 @@ impl<T: Real, const D: usize> QuantumState<T> for DensityMatrix<T, D> {
         let mask = bit(Self::QUBITS, q);
         let [[u00, u01], [u10, u11]] = *u;
         let (v00, v01, v10, v11) = (u00.conj(), u01.conj(), u10.conj(), u11.conj());
+        let h = C::new(T::FRAC_1_SQRT_2(), T::zero());
+        if u00 == h && u01 == h && u10 == h && u11 == -h {
+            // Hadamard: HBH = ½(±a±b±c±d) exactly. Through the matrix, the rounded 1/√2 would scale the trace
+            // by 2·h² ≠ 1 at every H (1 − 6e-8 in f32), a drift that accumulates over long circuits.
+            let half = T::of(0.5);
+            for rb in (0..D).step_by(2 * mask) {
+                for i in rb..rb + mask {
+                    let (ri, rj) = self.row_pair(i, i | mask);
+                    for cb in (0..D).step_by(2 * mask) {
+                        for c in cb..cb + mask {
+                            let c2 = c | mask;
+                            let (a, b, cc, d) = (ri[c], ri[c2], rj[c], rj[c2]);
+                            let (s1, s2, s3, s4) = (a + b, cc + d, a - b, cc - d);
+                            ri[c] = (s1 + s2) * half;
+                            ri[c2] = (s3 + s4) * half;
+                            rj[c] = (s1 - s2) * half;
+                            rj[c2] = (s3 - s4) * half;
+                        }
+                    }
+                }
+            }
+            return;
+        }
         // ρ ← UρU† one 2×2 block at a time: rows (i, i|mask) × columns (c, c|mask), a single pass over memory.
         for rb in (0..D).step_by(2 * mask) {
             for i in rb..rb + mask {
@@ -195,8 +218,10 @@ impl<T: Real, const D: usize> QuantumState<T> for DensityMatrix<T, D> {
 
     fn diagonal_raw(&mut self, q: usize, d0: C<T>, d1: C<T>) {
         let mask = bit(Self::QUBITS, q);
-        // ρ_rc ← d(r)·conj(d(c))·ρ_rc; the four products depend only on the two bits.
-        let f = [[d0 * d0.conj(), d0 * d1.conj()], [d1 * d0.conj(), d1 * d1.conj()]];
+        // ρ_rc ← d(r)·conj(d(c))·ρ_rc; the four products depend only on the two bits. The gate is unitary, so
+        // |d0|² = |d1|² = 1 exactly: using 1 keeps the diagonal (and the trace) untouched instead of rounding it.
+        let one = C::new(T::one(), T::zero());
+        let f = [[one, d0 * d1.conj()], [d1 * d0.conj(), one]];
         for (r, row) in self.m.iter_mut().enumerate() {
             let fr = &f[(r & mask != 0) as usize];
             for block in row.chunks_exact_mut(2 * mask) {

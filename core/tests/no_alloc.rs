@@ -1,0 +1,356 @@
+//! The core's hot paths make no heap allocation: a counting global allocator watches each measured region.
+//!
+//! Counting is per thread (the test harness allocates on its own threads, and tests run in parallel), and
+//! only between [`count_allocations`]'s start and end, so the setup outside a region — boxing the big
+//! workspaces, building expected values — is free to allocate.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+use decohere_core::gradient::{parameter_shift_density, DensityTape, StateTape};
+use decohere_core::measure::{apply_readout_error, sample_index, shot_estimate};
+use decohere_core::qfunction::QFunction;
+use decohere_core::reupload::Reupload;
+use decohere_core::rng::{seeded, uniform};
+use decohere_core::vqc::Vqc;
+use decohere_core::{
+    Activation, Angle, Channel, Circuit, DensityMatrix, Dqn, DqnConfig, Encoding, Estimator, GateKind, Mlp, MlpShape,
+    NoiseModel, PauliString, QuantumState, StateVector,
+};
+
+// ---------------------------------------------------------------------------------------------------------
+// The counting allocator
+// ---------------------------------------------------------------------------------------------------------
+
+thread_local! {
+    // `const` initialisers without destructors: reading them never allocates or registers anything.
+    static COUNTING: Cell<bool> = const { Cell::new(false) };
+    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
+}
+
+struct CountingAllocator;
+
+impl CountingAllocator {
+    #[inline]
+    fn note(&self) {
+        // `try_with`: the allocator also runs while thread-locals are being torn down.
+        if COUNTING.try_with(Cell::get).unwrap_or(false) {
+            let _ = ALLOCATIONS.try_with(|a| a.set(a.get() + 1));
+        }
+    }
+}
+
+// SAFETY: every call is forwarded unchanged to the system allocator; the bookkeeping touches only
+// thread-local `Cell`s, which neither allocate nor re-enter the allocator.
+unsafe impl GlobalAlloc for CountingAllocator {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        self.note();
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        self.note();
+        unsafe { System.alloc_zeroed(layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        self.note();
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // A free inside a region means something was allocated somewhere: count it too.
+        self.note();
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: CountingAllocator = CountingAllocator;
+
+/// Runs `f` and returns its result with the number of allocator calls (allocations, reallocations and
+/// frees) it made on this thread.
+fn count_allocations<R>(f: impl FnOnce() -> R) -> (R, usize) {
+    ALLOCATIONS.with(|a| a.set(0));
+    COUNTING.with(|c| c.set(true));
+    let r = f();
+    COUNTING.with(|c| c.set(false));
+    (r, ALLOCATIONS.with(Cell::get))
+}
+
+/// Runs `f`, failing the test if it touched the heap. Use this for every new hot path.
+#[track_caller]
+fn assert_no_alloc<R>(what: &str, f: impl FnOnce() -> R) -> R {
+    let (r, n) = count_allocations(f);
+    assert_eq!(n, 0, "{what}: {n} heap allocator call(s)");
+    r
+}
+
+#[test]
+fn the_counter_sees_allocations() {
+    let (v, n) = count_allocations(|| vec![1u8; 10]);
+    assert_eq!(n, 1);
+    let ((), n) = count_allocations(|| drop(v));
+    assert_eq!(n, 1);
+    let (_, n) = count_allocations(|| Box::new([0u64; 4]));
+    assert!(n >= 1);
+    let (_, n) = count_allocations(|| [0u64; 4]);
+    assert_eq!(n, 0);
+}
+
+// ---------------------------------------------------------------------------------------------------------
+// The seed-003 setting: 4 qubits, 5 layers, per-moment depolarize(0.003)
+// ---------------------------------------------------------------------------------------------------------
+
+const SHAPE: Reupload = Reupload { qubits: 4, layers: 5, encoding: Encoding::Tanh };
+const CAP: usize = 128;
+const D: usize = 16;
+type Vqc4 = Vqc<f64, D, 48, CAP>;
+
+fn params_and_inputs() -> (Vec<f64>, [f64; 4]) {
+    let mut rng = seeded(3);
+    let params = (0..SHAPE.param_len()).map(|_| uniform(&mut rng, -3.0, 3.0)).collect();
+    let inputs = [0.3, -1.2, 0.7, 2.0];
+    (params, inputs)
+}
+
+fn observables() -> [PauliString; 2] {
+    [PauliString::parse("Z0Z1").unwrap(), PauliString::parse("Z2Z3").unwrap()]
+}
+
+#[test]
+fn building_circuits_does_not_allocate() {
+    let c = assert_no_alloc("Reupload::build", || SHAPE.build::<f64, CAP>().unwrap());
+    assert_eq!(c.moments(), 43);
+    assert_no_alloc("Circuit::new / append / append_unitary / new_moment", || {
+        let mut c = Circuit::<f64, 32>::new(3).unwrap();
+        c.append(GateKind::H, &[0], Angle::Fixed(0.0)).unwrap();
+        c.append(GateKind::Cnot, &[0, 2], Angle::Fixed(0.0)).unwrap();
+        c.new_moment();
+        c.append(GateKind::CPhase, &[1, 2], Angle::Param(0)).unwrap();
+        c.append(GateKind::Rx, &[1], Angle::Encoded { input: 0, scale: 1, encoding: Encoding::Arctan }).unwrap();
+        let z = decohere_core::complex::zero::<f64>();
+        let one = decohere_core::complex::one::<f64>();
+        c.append_unitary(2, [[z, one], [one, z]]).unwrap();
+        // Errors are values too: building one must not allocate either.
+        assert!(c.append(GateKind::Rx, &[7], Angle::Fixed(0.0)).is_err());
+        c
+    });
+    assert_no_alloc("PauliString::parse, NoiseModel and Channel constructors", || {
+        let p = PauliString::parse("X0 Y2 Z3").unwrap();
+        let n = NoiseModel::per_moment_depolarize(0.003).unwrap();
+        let g = NoiseModel::per_gate(Channel::amplitude_damp(0.01).unwrap(), Some(Channel::depolarize2(0.02).unwrap()))
+            .unwrap();
+        assert!(Channel::<f64>::depolarize(0.8).is_err());
+        (p, n, g)
+    });
+}
+
+#[test]
+fn running_and_measuring_do_not_allocate() {
+    let c = SHAPE.build::<f64, CAP>().unwrap();
+    let (params, inputs) = params_and_inputs();
+    let noise = NoiseModel::per_moment_depolarize(0.003).unwrap();
+    let per_gate =
+        NoiseModel::per_gate(Channel::amplitude_damp(0.01).unwrap(), Some(Channel::depolarize2(0.02).unwrap()))
+            .unwrap();
+    let obs = observables();
+    let mut psi = Box::new(StateVector::<f64, D>::new());
+    let mut rho = Box::new(DensityMatrix::<f64, D>::new());
+    let mut rng = seeded(9);
+    let mut record = [0u32; 64];
+    let mut probs = [0.0f64; D];
+
+    assert_no_alloc("Circuit::run on a statevector", || {
+        psi.reset();
+        c.run(&mut *psi, &params, &inputs).unwrap();
+    });
+    assert_no_alloc("Circuit::run_density, per-moment depolarize(0.003)", || {
+        rho.reset();
+        c.run_density(&mut rho, &params, &inputs, &noise).unwrap();
+    });
+    assert_no_alloc("Circuit::run_density, per-gate amplitude_damp + depolarize2", || {
+        rho.reset();
+        c.run_density(&mut rho, &params, &inputs, &per_gate).unwrap();
+    });
+    assert_no_alloc("expectations and probabilities", || {
+        let mut acc = 0.0;
+        for o in &obs {
+            acc += rho.expectation(o).unwrap() + psi.expectation(o).unwrap();
+        }
+        rho.probabilities(&mut probs).unwrap();
+        psi.probabilities(&mut probs).unwrap();
+        acc += rho.probability_one_raw(2) + rho.purity() + rho.trace().re + rho.hermiticity_defect();
+        acc
+    });
+    assert_no_alloc("trajectories, recorded and not", || {
+        for _ in 0..20 {
+            c.run_trajectory(&mut psi, &params, &inputs, &noise, &mut rng, Some(&mut record)).unwrap();
+            c.run_trajectory(&mut psi, &params, &inputs, &per_gate, &mut rng, None).unwrap();
+        }
+    });
+    assert_no_alloc("shot sampling", || {
+        let mut acc = 0.0;
+        for o in &obs {
+            acc += shot_estimate(rho.expectation(o).unwrap(), 2, 1000, 0.01, &mut rng).unwrap();
+        }
+        let i = sample_index(&probs, &mut rng).unwrap();
+        let j = apply_readout_error(i, 4, 0.02, &mut rng);
+        (acc, j)
+    });
+
+    // f32 too (the microcontroller scalar).
+    let c32 = SHAPE.build::<f32, CAP>().unwrap();
+    let p32: Vec<f32> = params.iter().map(|&x| x as f32).collect();
+    let i32s = inputs.map(|x| x as f32);
+    let noise32 = NoiseModel::per_moment_depolarize(0.003f32).unwrap();
+    let mut rho32 = Box::new(DensityMatrix::<f32, D>::new());
+    assert_no_alloc("Circuit::run_density in f32", || {
+        rho32.reset();
+        c32.run_density(&mut rho32, &p32, &i32s, &noise32).unwrap();
+        rho32.expectation(&obs[0]).unwrap()
+    });
+}
+
+#[test]
+fn gradients_do_not_allocate() {
+    let c = SHAPE.build::<f64, CAP>().unwrap();
+    let (params, inputs) = params_and_inputs();
+    let noise = NoiseModel::per_moment_depolarize(0.003).unwrap();
+    let pauli_noise = NoiseModel::PerMoment(Channel::pauli(0.01, 0.0, 0.02).unwrap());
+    let obs = observables();
+    let weights = [0.7, -0.4];
+    let mut out = [0.0; 2];
+    let mut grad = vec![0.0; c.param_len()];
+    let mut rng = seeded(4);
+
+    // Every moment checkpointed, and too few checkpoints (the recomputing path).
+    let mut full = Box::new(DensityTape::<f64, D, 48>::new());
+    let mut sparse = Box::new(DensityTape::<f64, D, 5>::new());
+    assert_no_alloc("DensityTape<_, 16, 48> forward + backward", || {
+        full.forward(&c, &params, &inputs, &noise, &obs, &mut out).unwrap();
+        full.backward(&c, &params, &inputs, &noise, &obs, &weights, &mut grad).unwrap();
+    });
+    assert_no_alloc("DensityTape<_, 16, 5> forward + backward", || {
+        sparse.forward(&c, &params, &inputs, &noise, &obs, &mut out).unwrap();
+        sparse.backward(&c, &params, &inputs, &noise, &obs, &weights, &mut grad).unwrap();
+    });
+    let mut tape = Box::new(StateTape::<f64, D>::new());
+    assert_no_alloc("StateTape forward + backward", || {
+        tape.forward(&c, &params, &inputs, &obs, &mut out).unwrap();
+        tape.backward(&c, &params, &inputs, &obs, &weights, &mut grad).unwrap();
+    });
+    assert_no_alloc("StateTape trajectory forward + backward", || {
+        for _ in 0..10 {
+            tape.forward_trajectory(&c, &params, &inputs, &pauli_noise, &obs, &mut rng, &mut out).unwrap();
+            tape.backward(&c, &params, &inputs, &obs, &weights, &mut grad).unwrap();
+        }
+    });
+    let mut rho = Box::new(DensityMatrix::<f64, D>::new());
+    assert_no_alloc("parameter_shift_density", || {
+        parameter_shift_density(&c, &params, &inputs, &noise, &mut rho, &mut grad, |r| {
+            r.expectation_raw(&obs[0]) * weights[0] + r.expectation_raw(&obs[1]) * weights[1]
+        })
+        .unwrap();
+    });
+    assert!(grad.iter().all(|g| g.is_finite()));
+}
+
+#[test]
+fn vqc_forward_and_vjp_do_not_allocate_with_any_estimator() {
+    let (_, inputs) = params_and_inputs();
+    let noises = [
+        NoiseModel::Noiseless,
+        NoiseModel::per_moment_depolarize(0.003).unwrap(),
+        NoiseModel::PerMoment(Channel::amplitude_damp(0.01).unwrap()),
+    ];
+    let estimators =
+        [Estimator::Exact, Estimator::Trajectories { count: 8 }, Estimator::Shots { count: 64, readout: 0.01 }];
+    let mut rng = seeded(5);
+    for noise in noises {
+        for estimator in estimators {
+            let what = format!("{noise:?}, {estimator:?}");
+            // Built on the stack inside the region (~210 KiB), boxed outside it.
+            let built = assert_no_alloc(&format!("Vqc::new ({what})"), || {
+                Vqc4::new(SHAPE, &observables(), noise, estimator).unwrap()
+            });
+            let mut q = Box::new(built);
+            let mut params = vec![0.0; q.param_len()];
+            q.init(&mut params, &mut rng).unwrap();
+            let mut grad = vec![0.0; q.param_len()];
+            let mut out = [0.0; 2];
+            let mut loss = |o: &[f64], d: &mut [f64]| {
+                for (d, o) in d.iter_mut().zip(o) {
+                    *d = 2.0 * (o - 0.5);
+                }
+            };
+            assert_no_alloc(&format!("Vqc::forward ({what})"), || {
+                q.forward(&params, &inputs, &mut out, &mut rng).unwrap();
+            });
+            assert_no_alloc(&format!("Vqc::expectations ({what})"), || {
+                q.expectations(&params, &inputs, &mut out, &mut rng).unwrap();
+            });
+            let r = assert_no_alloc(&format!("Vqc::forward_vjp ({what})"), || {
+                q.forward_vjp(&params, &inputs, &mut out, &mut loss, &mut grad, &mut rng)
+            });
+            // Trajectory gradients of quantum jumps are refused (an error value, still no allocation).
+            let jumps = !noise.is_pauli() && matches!(estimator, Estimator::Trajectories { .. });
+            assert_eq!(r.is_err(), jumps, "{what}: {r:?}");
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------------------------
+// DQN agents: act, observe, update (the training loop's hot paths)
+// ---------------------------------------------------------------------------------------------------------
+
+/// Fills an agent's replay buffer (outside any measured region), then checks every per-step call.
+/// New agent hot paths go here too.
+fn agent_hot_paths<Q: QFunction<f64>, const P: usize, const O: usize, const C: usize>(
+    what: &str,
+    agent: &mut Dqn<f64, Q, P, O, C>,
+) {
+    let mut rng = seeded(8);
+    let mut obs = [0.0f64; 4];
+    let mut next = [0.0f64; 4];
+    let k = agent.q_function().output_len();
+    for i in 0..64 {
+        for x in next.iter_mut() {
+            *x = uniform(&mut rng, -1.0, 1.0);
+        }
+        agent.observe(&obs, i % k, 0.5, &next, i % 13 == 12).unwrap();
+        obs = next;
+    }
+    let mut q = [0.0f64; 2];
+    assert_no_alloc(&format!("Dqn::act ({what})"), || agent.act(&obs).unwrap());
+    assert_no_alloc(&format!("Dqn::greedy / q_values ({what})"), || {
+        agent.q_values(&obs, &mut q).unwrap();
+        agent.greedy(&obs).unwrap()
+    });
+    assert_no_alloc(&format!("Dqn::observe ({what})"), || agent.observe(&obs, 1, -0.25, &next, false).unwrap());
+    assert_no_alloc(&format!("Dqn::update ({what})"), || agent.update().unwrap());
+    assert_no_alloc(&format!("Dqn::end_episode ({what})"), || agent.end_episode());
+    // A bad observation is an error value, not an allocation.
+    assert_no_alloc(&format!("Dqn::act, bad input ({what})"), || assert!(agent.act(&[f64::NAN; 4]).is_err()));
+}
+
+fn dqn_config() -> DqnConfig {
+    let mut c = DqnConfig::TFQ;
+    c.memory = 256;
+    // Updates are measured on their own below: none inside `observe` while filling the buffer.
+    c.train_every = 1_000_000;
+    c
+}
+
+#[test]
+fn dqn_act_observe_and_update_do_not_allocate() {
+    let noise = NoiseModel::per_moment_depolarize(0.003).unwrap();
+    let estimators =
+        [Estimator::Exact, Estimator::Trajectories { count: 4 }, Estimator::Shots { count: 32, readout: 0.01 }];
+    for estimator in estimators {
+        let q = Vqc4::new(SHAPE, &observables(), noise, estimator).unwrap();
+        let mut agent = Box::new(Dqn::<f64, Vqc4, 128, 4, 256>::new(q, dqn_config(), 1).unwrap());
+        agent_hot_paths(&format!("VQC, {estimator:?}"), &mut *agent);
+    }
+    let shape = MlpShape { inputs: 4, hidden: [16, 16], outputs: 2, activation: Activation::Tanh };
+    let mut agent =
+        Box::new(Dqn::<f64, Mlp<f64, 16>, 512, 4, 256>::new(Mlp::new(shape).unwrap(), dqn_config(), 1).unwrap());
+    agent_hot_paths("MLP", &mut *agent);
+}
