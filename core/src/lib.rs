@@ -17,7 +17,6 @@ pub mod encoding;
 pub mod env;
 pub mod error;
 pub mod estimator;
-pub mod fast;
 pub mod gate;
 pub mod gradient;
 pub mod measure;
