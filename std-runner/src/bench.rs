@@ -166,7 +166,7 @@ pub fn bench_cmd(a: BenchArgs) -> Result<()> {
         cfg.eval_episodes = 10;
         let mut agent = crate::agent::build(&cfg.agent_spec())?;
         let t = Instant::now();
-        let o = crate::train::train(&mut *agent, &cfg, &mut |_| {})?;
+        let o = crate::train::train(&mut *agent, &cfg, &mut |_, _| Ok(()))?;
         out.push(Metric {
             metric: "tfq_tutorial_training_wall".into(),
             unit: "s",

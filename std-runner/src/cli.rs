@@ -178,6 +178,9 @@ pub struct TrainArgs {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
+    /// Save the checkpoint every this many episodes while training (0: only at the end).
+    #[arg(long, default_value_t = 100)]
+    pub checkpoint_every: usize,
 }
 
 impl TrainArgs {
@@ -408,7 +411,8 @@ fn train_cmd(a: TrainArgs) -> Result<()> {
         .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
     let mut recent: std::collections::VecDeque<f64> = Default::default();
-    let outcome = crate::train::train(&mut *agent, &cfg, &mut |r| {
+    let every = a.checkpoint_every;
+    let outcome = crate::train::train(&mut *agent, &cfg, &mut |agent, r| {
         recent.push_back(r.episode_return);
         if recent.len() > 10 {
             recent.pop_front();
@@ -416,6 +420,12 @@ fn train_cmd(a: TrainArgs) -> Result<()> {
         let mean = recent.iter().sum::<f64>() / recent.len() as f64;
         bar.set_position(r.episode as u64);
         bar.set_message(format!("return {:.1} (last 10: {mean:.1}) ε {:.3}", r.episode_return, r.epsilon));
+        // A crash or kill loses at most `every` episodes: the latest parameters are on disk.
+        if every > 0 && r.episode % every == 0 {
+            let m = serde_json::json!({"episodes_trained": r.episode, "partial": true});
+            Checkpoint::capture(agent, &cfg, Some(m))?.save(&out.join("checkpoint.json"))?;
+        }
+        Ok(())
     })?;
     bar.finish_and_clear();
     let metrics = serde_json::json!({

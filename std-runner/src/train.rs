@@ -48,12 +48,12 @@ impl TrainOutcome {
     }
 }
 
-/// Trains `agent` as `cfg` says, calling `progress` after every episode.
-pub fn train(
-    agent: &mut dyn Agent,
-    cfg: &TrainConfig,
-    progress: &mut dyn FnMut(&EpisodeRecord),
-) -> Result<TrainOutcome> {
+/// Called after every training episode with the agent and the episode's record (progress bars, periodic
+/// checkpoints); an error stops training.
+pub type EpisodeHook<'a> = &'a mut dyn FnMut(&dyn Agent, &EpisodeRecord) -> Result<()>;
+
+/// Trains `agent` as `cfg` says, calling `hook` after every episode.
+pub fn train(agent: &mut dyn Agent, cfg: &TrainConfig, hook: EpisodeHook) -> Result<TrainOutcome> {
     let start = std::time::Instant::now();
     let mut env = cfg.make_env();
     let mut check_env = cfg.env.make(crate::config::env_seed(cfg.seed) ^ 0xc4ec);
@@ -69,7 +69,7 @@ pub fn train(
             mean_loss: s.mean_loss,
         };
         curve.push(rec);
-        progress(&rec);
+        hook(&*agent, &rec)?;
         let stop = match cfg.stop {
             StopRule::Never => false,
             StopRule::TrainingMean { window, at_least } => {

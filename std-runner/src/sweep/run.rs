@@ -63,7 +63,7 @@ pub struct TimingLine {
 /// Trains and evaluates one cell.
 pub fn run_cell(cell: &Cell) -> Result<(CellResult, f64)> {
     let mut agent = crate::agent::build(&cell.config.agent_spec())?;
-    let o = crate::train::train(&mut *agent, &cell.config, &mut |_| {})?;
+    let o = crate::train::train(&mut *agent, &cell.config, &mut |_, _| Ok(()))?;
     let result = CellResult {
         solved: o.eval.solved,
         episodes_trained: o.curve.len(),
