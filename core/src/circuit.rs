@@ -81,6 +81,8 @@ pub struct Circuit<T, const CAP: usize> {
     n_inputs: usize,
     unitaries: [Mat2<T>; MAX_UNITARIES],
     n_unitaries: usize,
+    /// Whether some angle is `λ·s` unsquashed, which can overflow even for finite λ and s.
+    unbounded_encoding: bool,
 }
 
 impl<T: Real, const CAP: usize> Circuit<T, CAP> {
@@ -101,6 +103,7 @@ impl<T: Real, const CAP: usize> Circuit<T, CAP> {
             n_inputs: 0,
             unitaries: [[[z; 2]; 2]; MAX_UNITARIES],
             n_unitaries: 0,
+            unbounded_encoding: false,
         })
     }
 
@@ -179,9 +182,10 @@ impl<T: Real, const CAP: usize> Circuit<T, CAP> {
                 }
             }
             Angle::Param(i) => np = np.max(i as usize + 1),
-            Angle::Encoded { input, scale, .. } => {
+            Angle::Encoded { input, scale, encoding } => {
                 np = np.max(scale as usize + 1);
                 ni = ni.max(input as usize + 1);
+                self.unbounded_encoding |= encoding == Encoding::Identity;
             }
         }
         let touched = &q[..kind.arity()];
@@ -203,13 +207,21 @@ impl<T: Real, const CAP: usize> Circuit<T, CAP> {
         Ok(())
     }
 
-    /// Checks that parameter and input vectors are long enough for this circuit.
+    /// Checks that parameter and input vectors are long enough for this circuit and that every angle they
+    /// give is finite (a NaN angle would silently turn the whole state into NaN).
     pub fn check_lengths(&self, params: &[T], inputs: &[T]) -> Result<()> {
         if params.len() < self.n_params {
             return Err(Error::LengthMismatch { got: params.len(), expected: self.n_params });
         }
         if inputs.len() < self.n_inputs {
             return Err(Error::LengthMismatch { got: inputs.len(), expected: self.n_inputs });
+        }
+        let finite = |v: &[T]| v.iter().all(|x| x.is_finite());
+        if !finite(&params[..self.n_params]) || !finite(&inputs[..self.n_inputs]) {
+            return Err(Error::NonFinite);
+        }
+        if self.unbounded_encoding && self.ops().iter().any(|op| !self.angle_of(op, params, inputs).is_finite()) {
+            return Err(Error::NonFinite);
         }
         Ok(())
     }
