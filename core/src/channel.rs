@@ -11,7 +11,7 @@ use crate::Real;
 /// parameters are in range; [`Channel::validate`] re-checks one built by hand.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-#[cfg_attr(feature = "serde", serde(tag = "kind", rename_all = "snake_case"))]
+#[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
 pub enum Channel<T> {
     /// `ρ → (1−p)ρ + p/3 (XρX + YρY + ZρZ)`, Cirq's `depolarize(p)`, p ∈ [0, 3/4]. (Qiskit's λ is 4p/3.)
     Depolarize {

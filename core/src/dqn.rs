@@ -18,7 +18,7 @@ pub const MAX_BATCH: usize = 256;
 /// How ε, the probability of a random action, falls.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-#[cfg_attr(feature = "serde", serde(tag = "kind", rename_all = "snake_case"))]
+#[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
 pub enum Exploration {
     /// `ε ← max(ε·decay, floor)` after every episode (the tutorial: 1 → 0.01 by ×0.99).
     Multiplicative {
@@ -43,7 +43,7 @@ pub enum Exploration {
 /// How the target network follows the online one.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-#[cfg_attr(feature = "serde", serde(tag = "kind", rename_all = "snake_case"))]
+#[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
 pub enum TargetUpdate {
     /// Copy every `every` environment steps.
     Hard {

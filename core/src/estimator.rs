@@ -3,7 +3,7 @@
 /// How expectations (and their gradients) are computed under noise.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-#[cfg_attr(feature = "serde", serde(tag = "kind", rename_all = "snake_case"))]
+#[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
 pub enum Estimator {
     /// The density matrix: no sampling error, only the channel's bias. Gradients by exact reverse mode.
     #[default]

@@ -8,7 +8,7 @@ use crate::Real;
 /// How channels are placed on a circuit as it runs.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-#[cfg_attr(feature = "serde", serde(tag = "placement", rename_all = "snake_case"))]
+#[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
 pub enum NoiseModel<T> {
     /// No noise.
     #[default]

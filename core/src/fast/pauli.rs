@@ -1,0 +1,1130 @@
+//! The noisy exact engine in the Pauli basis.
+//!
+//! The state is `c[x][z] = Tr(ρ P(x, z))` for the Pauli product `P(x, z)` whose X- and Z-bitmasks are `x` and
+//! `z` (qubit 0 the most significant bit; per qubit `(x, z) = (0,0), (1,0), (1,1), (0,1)` is I, X, Y, Z), so
+//! `⟨P⟩` is a lookup and `c` is real: `D²` numbers instead of the density matrix's `2·D²`.
+//!
+//! A [`PauliProgram`] is the circuit under a noise model, compiled for one parameter vector:
+//! - every run of single-qubit gates and channels on a qubit between two-qubit gates is one affine map of
+//!   that qubit's (X, Y, Z) coefficients (a rotation when it holds only gates), applied in one pass;
+//! - depolarizing noise scales X, Y, Z alike and so commutes with every single-qubit unitary and with other
+//!   qubits' operations: each qubit's factors multiply until a two-qubit gate touches it (where they fold into
+//!   that gate's pass) or the circuit ends (where they fold into the observables). This is exact;
+//! - CZ and CNOT are signed permutations of each 16-entry group, CPhase three commuting Z-type rotations,
+//!   two-qubit depolarizing a scaling folded into the gate before it.
+//!
+//! Gradients: the adjoint `Λ` travels backwards through the transposed maps. A fused block's gradients come
+//! from one correlation pass: for a block of rotations, `∂L/∂θ_k = (P_{k−1}ᵀ e_k) · Σ_g c_g × λ_g`, with `c`
+//! and `λ` taken before the block and `P_{k−1}` the block's rotations before gate `k`. States before each
+//! step come from `K` checkpoints (recomputed between them when the program has more steps), as in
+//! [`crate::gradient::DensityTape`].
+
+use super::ptm::{self, Affine, Clifford2, Mat3};
+use super::{axis_of, same, source, Source};
+use crate::channel::Channel;
+use crate::circuit::{Angle, Circuit, MAX_QUBITS};
+use crate::error::{Error, Result};
+use crate::gate::GateKind;
+use crate::gradient::accumulate;
+use crate::noise::NoiseModel;
+use crate::pauli::PauliString;
+use crate::state::{bit, qubits_of};
+use crate::Real;
+
+/// Atoms one block may collect while open; a longer run of single-qubit operations is split in two passes.
+const SCRATCH: usize = 16;
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Step {
+    Block(u16),
+    Two(u16),
+}
+
+/// A fused single-qubit map: `atoms` in time order (for gradients), `parts` the same map pre-fused into
+/// static products around the per-sample (encoded) rotations (for running it).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Block {
+    q: u8,
+    /// Holds a channel: not a rotation, gradients by the general correlation.
+    general: bool,
+    /// Holds a trainable gate.
+    trainable: bool,
+    atoms: (u16, u16),
+    parts: (u16, u16),
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Atom<T> {
+    Static(u16),
+    Gate { op: u16, axis: u8, dynamic: bool, c: T, s: T },
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Part {
+    Static(u16),
+    Dynamic { op: u16, axis: u8 },
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum TwoKind {
+    Cz,
+    Cnot,
+    Identity,
+    CPhase { op: u16 },
+}
+
+/// A two-qubit step on qubits `(a, b)`: pending single-qubit factors `pre` before it, a two-qubit
+/// depolarizing factor `post` after it; Cliffords have both folded into `dest`/`fac` (index `4·P_a + P_b`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Two<T> {
+    a: u8,
+    b: u8,
+    kind: TwoKind,
+    pre: [T; 2],
+    post: T,
+    dest: [u8; 16],
+    fac: [T; 16],
+}
+
+/// A circuit and noise model compiled for one parameter vector. Bind a sample's inputs with
+/// [`PauliProgram::bind`] before running it on a [`PauliTape`].
+#[derive(Clone, Debug)]
+pub struct PauliProgram<T, const CAP: usize> {
+    n: usize,
+    n_ops: usize,
+    steps: [[Step; 4]; CAP],
+    n_steps: usize,
+    blocks: [[Block; 3]; CAP],
+    n_blocks: usize,
+    atoms: [[Atom<T>; 3]; CAP],
+    n_atoms: usize,
+    parts: [[Part; 3]; CAP],
+    n_parts: usize,
+    mats: [[Affine<T>; 2]; CAP],
+    n_mats: usize,
+    twos: [Two<T>; CAP],
+    n_twos: usize,
+    dynamic: [u16; CAP],
+    n_dynamic: usize,
+    /// Per op: `(cos θ, sin θ)` of an encoded rotation, `(cos θ/2, sin θ/2)` of a CPhase (set by `bind`).
+    cs: [(T, T); CAP],
+    final_scale: [T; MAX_QUBITS],
+    key: [T; CAP],
+    noise: NoiseModel<T>,
+    valid: bool,
+    bound: bool,
+}
+
+/// A block being collected on one qubit while compiling.
+#[derive(Clone, Copy)]
+struct Open<T> {
+    atoms: [Atom<T>; SCRATCH],
+    len: usize,
+    run: Affine<T>,
+    run_set: bool,
+    general: bool,
+    trainable: bool,
+    /// Nothing happened on the qubit since `last_two` (so a pair channel can fold into it).
+    clean: bool,
+    last_two: Option<u16>,
+}
+
+impl<T: Real> Open<T> {
+    fn new() -> Self {
+        Open {
+            atoms: [Atom::Static(0); SCRATCH],
+            len: 0,
+            run: Affine::identity(),
+            run_set: false,
+            general: false,
+            trainable: false,
+            clean: false,
+            last_two: None,
+        }
+    }
+}
+
+fn cap_err<const CAP: usize>(what: usize) -> Error {
+    Error::CapacityExceeded { capacity: what * CAP }
+}
+
+impl<T: Real, const CAP: usize> PauliProgram<T, CAP> {
+    /// An empty (invalid) program, to compile into.
+    pub fn new() -> Self {
+        let two = Two {
+            a: 0,
+            b: 0,
+            kind: TwoKind::Identity,
+            pre: [T::one(); 2],
+            post: T::one(),
+            dest: [0; 16],
+            fac: [T::zero(); 16],
+        };
+        let block = Block { q: 0, general: false, trainable: false, atoms: (0, 0), parts: (0, 0) };
+        PauliProgram {
+            n: 0,
+            n_ops: 0,
+            steps: [[Step::Block(0); 4]; CAP],
+            n_steps: 0,
+            blocks: [[block; 3]; CAP],
+            n_blocks: 0,
+            atoms: [[Atom::Static(0); 3]; CAP],
+            n_atoms: 0,
+            parts: [[Part::Static(0); 3]; CAP],
+            n_parts: 0,
+            mats: [[Affine::identity(); 2]; CAP],
+            n_mats: 0,
+            twos: [two; CAP],
+            n_twos: 0,
+            dynamic: [0; CAP],
+            n_dynamic: 0,
+            cs: [(T::one(), T::zero()); CAP],
+            final_scale: [T::one(); MAX_QUBITS],
+            key: [T::zero(); CAP],
+            noise: NoiseModel::Noiseless,
+            valid: false,
+            bound: false,
+        }
+    }
+
+    /// Compiles `circuit` under `noise` for `params`.
+    pub fn compile(circuit: &Circuit<T, CAP>, params: &[T], noise: &NoiseModel<T>) -> Result<Self> {
+        let mut p = Self::new();
+        p.compile_into(circuit, params, noise)?;
+        Ok(p)
+    }
+
+    /// Number of passes over the state a forward run makes.
+    pub fn steps(&self) -> usize {
+        self.n_steps
+    }
+
+    /// Whether this program was compiled from `circuit` (same number of ops: the caller keeps the circuit),
+    /// `params` (the values trainable gates read, bit for bit) and `noise`.
+    pub fn matches(&self, circuit: &Circuit<T, CAP>, params: &[T], noise: &NoiseModel<T>) -> bool {
+        if !self.valid || self.n_ops != circuit.ops().len() || self.noise != *noise {
+            return false;
+        }
+        circuit.ops().iter().zip(&self.key).all(|(op, k)| match op.angle {
+            Angle::Param(i) => params.get(i as usize).is_some_and(|p| same(*p, *k)),
+            _ => true,
+        })
+    }
+
+    /// Compiles in place (the program is large: keep one and recompile it).
+    pub fn compile_into(&mut self, circuit: &Circuit<T, CAP>, params: &[T], noise: &NoiseModel<T>) -> Result<()> {
+        self.valid = false;
+        self.bound = false;
+        noise.validate()?;
+        if params.len() < circuit.param_len() {
+            return Err(Error::LengthMismatch { got: params.len(), expected: circuit.param_len() });
+        }
+        let n = circuit.qubits();
+        self.n = n;
+        self.n_ops = circuit.ops().len();
+        self.n_steps = 0;
+        self.n_blocks = 0;
+        self.n_atoms = 0;
+        self.n_parts = 0;
+        self.n_mats = 0;
+        self.n_twos = 0;
+        self.n_dynamic = 0;
+        let mut pending = [T::one(); MAX_QUBITS];
+        let mut open = [Open::<T>::new(); MAX_QUBITS];
+        let mut failed: Option<Error> = None;
+        let noisy = !noise.is_noiseless();
+        for range in circuit.moment_ranges() {
+            for i in range.clone() {
+                let op = &circuit.ops()[i];
+                self.key[i] = match op.angle {
+                    Angle::Param(p) => params[p as usize],
+                    _ => T::zero(),
+                };
+                let [a, b] = op.qubit_pair();
+                if op.kind.arity() == 1 {
+                    match (axis_of(op.kind), source(op)) {
+                        (Some(axis), Source::Param) => {
+                            let (s, c) = circuit.angle_of(op, params, &[]).sin_cos();
+                            self.gate(&mut open[a], a, Atom::Gate { op: i as u16, axis, dynamic: false, c, s })?;
+                        }
+                        (Some(axis), Source::Encoded) => {
+                            self.push_dynamic(i)?;
+                            let atom = Atom::Gate { op: i as u16, axis, dynamic: true, c: T::one(), s: T::zero() };
+                            self.gate(&mut open[a], a, atom)?;
+                        }
+                        _ => {
+                            // Fixed: RX/RY/RZ with a constant angle, or a gate without one.
+                            let angle = match op.angle {
+                                Angle::Fixed(x) => x,
+                                _ => T::zero(),
+                            };
+                            let m = op.kind.resolve(angle, circuit.unitary_of(op)).matrix().ok_or(Error::UnsupportedChannel)?;
+                            Self::static_map(&mut open[a], &Affine::linear(ptm::unitary_ptm(&m)), true);
+                        }
+                    }
+                } else {
+                    self.flush(&mut open[a], a)?;
+                    self.flush(&mut open[b], b)?;
+                    let kind = match op.kind {
+                        GateKind::Cz => TwoKind::Cz,
+                        GateKind::Cnot => TwoKind::Cnot,
+                        GateKind::CPhase => {
+                            self.push_dynamic(i)?;
+                            TwoKind::CPhase { op: i as u16 }
+                        }
+                        _ => return Err(Error::UnsupportedChannel),
+                    };
+                    self.two(&mut open, &mut pending, a, b, kind, T::one())?;
+                }
+            }
+            if noisy {
+                circuit.for_each_noise_site(range, noise, |ch, [a, b]| {
+                    if failed.is_none() {
+                        if let Err(e) = self.channel(&mut open, &mut pending, ch, a, b) {
+                            failed = Some(e);
+                        }
+                    }
+                });
+                if let Some(e) = failed {
+                    return Err(e);
+                }
+            }
+        }
+        for (q, o) in open.iter_mut().enumerate().take(n) {
+            self.flush(o, q)?;
+        }
+        self.final_scale = pending;
+        self.fold_cliffords();
+        self.noise = *noise;
+        self.valid = true;
+        Ok(())
+    }
+
+    fn push_dynamic(&mut self, op: usize) -> Result<()> {
+        if self.n_dynamic >= CAP {
+            return Err(cap_err::<CAP>(1));
+        }
+        self.dynamic[self.n_dynamic] = op as u16;
+        self.n_dynamic += 1;
+        Ok(())
+    }
+
+    fn push_mat(&mut self, m: Affine<T>) -> Result<u16> {
+        if self.n_mats >= 2 * CAP {
+            return Err(cap_err::<CAP>(2));
+        }
+        self.mats.as_flattened_mut()[self.n_mats] = m;
+        self.n_mats += 1;
+        Ok((self.n_mats - 1) as u16)
+    }
+
+    fn push_step(&mut self, s: Step) -> Result<()> {
+        if self.n_steps >= 4 * CAP {
+            return Err(cap_err::<CAP>(4));
+        }
+        self.steps.as_flattened_mut()[self.n_steps] = s;
+        self.n_steps += 1;
+        Ok(())
+    }
+
+    fn static_map(o: &mut Open<T>, m: &Affine<T>, rotation: bool) {
+        o.run = m.after(&o.run);
+        o.run_set = true;
+        o.general |= !rotation;
+        o.clean = false;
+    }
+
+    fn gate(&mut self, o: &mut Open<T>, q: usize, atom: Atom<T>) -> Result<()> {
+        if o.len + 3 > SCRATCH {
+            self.flush(o, q)?;
+        }
+        if o.run_set {
+            o.atoms[o.len] = Atom::Static(self.push_mat(o.run)?);
+            o.len += 1;
+            o.run = Affine::identity();
+            o.run_set = false;
+        }
+        o.atoms[o.len] = atom;
+        o.len += 1;
+        o.trainable = true;
+        o.clean = false;
+        Ok(())
+    }
+
+    /// Emits the open block of qubit `q` (if any) as a step.
+    fn flush(&mut self, o: &mut Open<T>, q: usize) -> Result<()> {
+        if o.run_set {
+            o.atoms[o.len] = Atom::Static(self.push_mat(o.run)?);
+            o.len += 1;
+        }
+        if o.len == 0 {
+            return Ok(());
+        }
+        let a0 = self.n_atoms;
+        if a0 + o.len > 3 * CAP {
+            return Err(cap_err::<CAP>(3));
+        }
+        self.atoms.as_flattened_mut()[a0..a0 + o.len].copy_from_slice(&o.atoms[..o.len]);
+        self.n_atoms += o.len;
+        // The forward form: static products (parameters included) around the encoded rotations.
+        let p0 = self.n_parts;
+        let mut acc: Option<Affine<T>> = None;
+        for k in 0..o.len {
+            match o.atoms[k] {
+                Atom::Static(mi) => {
+                    let m = self.mats.as_flattened()[mi as usize];
+                    acc = Some(acc.map_or(m, |a| m.after(&a)));
+                }
+                Atom::Gate { dynamic: false, axis, c, s, .. } => {
+                    let mut a = acc.unwrap_or_else(Affine::identity);
+                    rotate_affine(&mut a, axis as usize, c, s);
+                    acc = Some(a);
+                }
+                Atom::Gate { dynamic: true, op, axis, .. } => {
+                    if let Some(a) = acc.take() {
+                        let mi = self.push_mat(a)?;
+                        self.push_part(Part::Static(mi))?;
+                    }
+                    self.push_part(Part::Dynamic { op, axis })?;
+                }
+            }
+        }
+        if let Some(a) = acc {
+            let mi = self.push_mat(a)?;
+            self.push_part(Part::Static(mi))?;
+        }
+        if self.n_blocks >= 3 * CAP {
+            return Err(cap_err::<CAP>(3));
+        }
+        self.blocks.as_flattened_mut()[self.n_blocks] = Block {
+            q: q as u8,
+            general: o.general,
+            trainable: o.trainable,
+            atoms: (a0 as u16, self.n_atoms as u16),
+            parts: (p0 as u16, self.n_parts as u16),
+        };
+        self.n_blocks += 1;
+        self.push_step(Step::Block((self.n_blocks - 1) as u16))?;
+        o.len = 0;
+        o.run = Affine::identity();
+        o.run_set = false;
+        o.general = false;
+        o.trainable = false;
+        o.clean = false;
+        Ok(())
+    }
+
+    fn push_part(&mut self, p: Part) -> Result<()> {
+        if self.n_parts >= 3 * CAP {
+            return Err(cap_err::<CAP>(3));
+        }
+        self.parts.as_flattened_mut()[self.n_parts] = p;
+        self.n_parts += 1;
+        Ok(())
+    }
+
+    /// Emits a two-qubit step (open blocks of `a`, `b` already flushed), taking their pending factors.
+    fn two(
+        &mut self,
+        open: &mut [Open<T>; MAX_QUBITS],
+        pending: &mut [T; MAX_QUBITS],
+        a: usize,
+        b: usize,
+        kind: TwoKind,
+        post: T,
+    ) -> Result<()> {
+        if self.n_twos >= CAP {
+            return Err(cap_err::<CAP>(1));
+        }
+        self.twos[self.n_twos] =
+            Two { a: a as u8, b: b as u8, kind, pre: [pending[a], pending[b]], post, dest: [0; 16], fac: [T::zero(); 16] };
+        pending[a] = T::one();
+        pending[b] = T::one();
+        let idx = self.n_twos as u16;
+        self.n_twos += 1;
+        self.push_step(Step::Two(idx))?;
+        for q in [a, b] {
+            open[q].clean = true;
+            open[q].last_two = Some(idx);
+        }
+        Ok(())
+    }
+
+    fn channel(
+        &mut self,
+        open: &mut [Open<T>; MAX_QUBITS],
+        pending: &mut [T; MAX_QUBITS],
+        ch: &Channel<T>,
+        a: usize,
+        b: usize,
+    ) -> Result<()> {
+        if let Channel::Depolarize2 { p } = *ch {
+            let f = T::one() - T::of(16.0 / 15.0) * p;
+            // Diagonal in the Pauli basis: it folds into the gate it follows when nothing happened since.
+            let (oa, ob) = (&open[a], &open[b]);
+            if let (true, true, Some(t)) = (oa.clean, ob.clean, oa.last_two) {
+                if ob.last_two == Some(t) {
+                    let two = &mut self.twos[t as usize];
+                    two.post = two.post * f;
+                    return Ok(());
+                }
+            }
+            self.flush(&mut open[a], a)?;
+            self.flush(&mut open[b], b)?;
+            return self.two(open, pending, a, b, TwoKind::Identity, f);
+        }
+        if let Some(f) = ptm::uniform_factor(ch) {
+            pending[a] = pending[a] * f;
+            return Ok(());
+        }
+        let m = Affine::of_channel(ch).ok_or(Error::UnsupportedChannel)?;
+        if !m.is_unital() && pending[a] != T::one() {
+            // A non-unital map does not commute with a scaling: apply the pending factor first.
+            let f = pending[a];
+            let s = Affine::linear([[f, T::zero(), T::zero()], [T::zero(), f, T::zero()], [T::zero(), T::zero(), f]]);
+            Self::static_map(&mut open[a], &s, false);
+            pending[a] = T::one();
+        }
+        Self::static_map(&mut open[a], &m, false);
+        Ok(())
+    }
+
+    fn fold_cliffords(&mut self) {
+        for two in &mut self.twos[..self.n_twos] {
+            let table: &Clifford2 = match two.kind {
+                TwoKind::Cz => &ptm::CZ,
+                TwoKind::Cnot => &ptm::CNOT,
+                TwoKind::Identity => &ptm::IDENTITY2,
+                TwoKind::CPhase { .. } => continue,
+            };
+            for l in 0..16 {
+                let mut f = if table.sign[l] < 0 { -T::one() } else { T::one() };
+                if l / 4 != 0 {
+                    f = f * two.pre[0];
+                }
+                if l % 4 != 0 {
+                    f = f * two.pre[1];
+                }
+                if table.dest[l] != 0 {
+                    f = f * two.post;
+                }
+                two.dest[l] = table.dest[l];
+                two.fac[l] = f;
+            }
+        }
+    }
+
+    /// Resolves the encoded rotations (and CPhase angles) for one sample.
+    pub fn bind(&mut self, circuit: &Circuit<T, CAP>, params: &[T], inputs: &[T]) -> Result<()> {
+        circuit.check_lengths(params, inputs)?;
+        if !self.valid || self.n_ops != circuit.ops().len() {
+            return Err(Error::LengthMismatch { got: circuit.ops().len(), expected: self.n_ops });
+        }
+        for &i in &self.dynamic[..self.n_dynamic] {
+            let op = &circuit.ops()[i as usize];
+            let angle = circuit.angle_of(op, params, inputs);
+            let (s, c) = if op.kind == GateKind::CPhase { (angle * T::of(0.5)).sin_cos() } else { angle.sin_cos() };
+            self.cs[i as usize] = (c, s);
+        }
+        self.bound = true;
+        Ok(())
+    }
+
+    fn block(&self, i: u16) -> &Block {
+        &self.blocks.as_flattened()[i as usize]
+    }
+
+    /// The block's map for the bound sample.
+    fn block_map(&self, b: &Block) -> Affine<T> {
+        let mut acc: Option<Affine<T>> = None;
+        for part in &self.parts.as_flattened()[b.parts.0 as usize..b.parts.1 as usize] {
+            match *part {
+                Part::Static(mi) => {
+                    let m = &self.mats.as_flattened()[mi as usize];
+                    acc = Some(match acc {
+                        None => *m,
+                        Some(a) => m.after(&a),
+                    });
+                }
+                Part::Dynamic { op, axis } => {
+                    let (c, s) = self.cs[op as usize];
+                    acc = Some(match acc {
+                        None => Affine::linear(ptm::axis_rotation(axis as usize, c, s)),
+                        Some(mut a) => {
+                            rotate_affine(&mut a, axis as usize, c, s);
+                            a
+                        }
+                    });
+                }
+            }
+        }
+        acc.unwrap_or_else(Affine::identity)
+    }
+
+    fn atom_cs(&self, atom: &Atom<T>) -> Option<(u16, usize, T, T)> {
+        match *atom {
+            Atom::Static(_) => None,
+            Atom::Gate { op, axis, dynamic, c, s } => {
+                let (c, s) = if dynamic { self.cs[op as usize] } else { (c, s) };
+                Some((op, axis as usize, c, s))
+            }
+        }
+    }
+
+    fn atom_map(&self, atom: &Atom<T>) -> Affine<T> {
+        match self.atom_cs(atom) {
+            None => match *atom {
+                Atom::Static(mi) => self.mats.as_flattened()[mi as usize],
+                _ => Affine::identity(),
+            },
+            Some((_, axis, c, s)) => Affine::linear(ptm::axis_rotation(axis, c, s)),
+        }
+    }
+}
+
+impl<T: Real, const CAP: usize> Default for PauliProgram<T, CAP> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+/// `a ← R_axis · a` for an affine map.
+#[inline]
+fn rotate_affine<T: Real>(a: &mut Affine<T>, axis: usize, c: T, s: T) {
+    ptm::rotate_rows(&mut a.m, axis, c, s);
+    let (u, v) = ptm::plane(axis);
+    let (x, y) = (a.t[u], a.t[v]);
+    a.t[u] = c * x - s * y;
+    a.t[v] = s * x + c * y;
+}
+
+// ---------------------------------------------------------------------------------------------------------
+// Kernels on `c[x][z]`. A qubit with basis bit `m` splits every row pair (x, x|m) and column pair (z, z|m)
+// into groups: I = c[x][z], Z = c[x][z|m], X = c[x|m][z], Y = c[x|m][z|m].
+
+/// Calls `f(i, x, y, z)` on every group of qubit bit `m`.
+#[inline(always)]
+fn groups<T, const D: usize>(c: &mut [[T; D]; D], m: usize, mut f: impl FnMut(&mut T, &mut T, &mut T, &mut T)) {
+    for rows in c.chunks_exact_mut(2 * m) {
+        let (lo, hi) = rows.split_at_mut(m);
+        for (r0, r1) in lo.iter_mut().zip(hi.iter_mut()) {
+            for (b0, b1) in r0.chunks_exact_mut(2 * m).zip(r1.chunks_exact_mut(2 * m)) {
+                let (ii, zz) = b0.split_at_mut(m);
+                let (xx, yy) = b1.split_at_mut(m);
+                for (((i, x), y), z) in ii.iter_mut().zip(xx.iter_mut()).zip(yy.iter_mut()).zip(zz.iter_mut()) {
+                    f(i, x, y, z);
+                }
+            }
+        }
+    }
+}
+
+/// Calls `f([i, x, y, z] of src, i, x, y, z of dst)` on every group of qubit bit `m`.
+#[inline(always)]
+fn groups2<T: Copy, const D: usize>(
+    src: &[[T; D]; D],
+    dst: &mut [[T; D]; D],
+    m: usize,
+    mut f: impl FnMut([T; 4], &mut T, &mut T, &mut T, &mut T),
+) {
+    for (srows, rows) in src.chunks_exact(2 * m).zip(dst.chunks_exact_mut(2 * m)) {
+        let (slo, shi) = srows.split_at(m);
+        let (lo, hi) = rows.split_at_mut(m);
+        for (((s0, s1), r0), r1) in slo.iter().zip(shi.iter()).zip(lo.iter_mut()).zip(hi.iter_mut()) {
+            for (((sb0, sb1), b0), b1) in s0
+                .chunks_exact(2 * m)
+                .zip(s1.chunks_exact(2 * m))
+                .zip(r0.chunks_exact_mut(2 * m))
+                .zip(r1.chunks_exact_mut(2 * m))
+            {
+                let (si, sz) = sb0.split_at(m);
+                let (sx, sy) = sb1.split_at(m);
+                let (ii, zz) = b0.split_at_mut(m);
+                let (xx, yy) = b1.split_at_mut(m);
+                let src_it = si.iter().zip(sx.iter()).zip(sy.iter()).zip(sz.iter());
+                let dst_it = ii.iter_mut().zip(xx.iter_mut()).zip(yy.iter_mut()).zip(zz.iter_mut());
+                for ((((ci, cx), cy), cz), (((i, x), y), z)) in src_it.zip(dst_it) {
+                    f([*ci, *cx, *cy, *cz], i, x, y, z);
+                }
+            }
+        }
+    }
+}
+
+fn block_forward<T: Real, const D: usize>(c: &mut [[T; D]; D], m: usize, a: &Affine<T>) {
+    let [[a00, a01, a02], [a10, a11, a12], [a20, a21, a22]] = a.m;
+    if a.is_unital() {
+        groups(c, m, |_, x, y, z| {
+            let (vx, vy, vz) = (*x, *y, *z);
+            *x = a00 * vx + a01 * vy + a02 * vz;
+            *y = a10 * vx + a11 * vy + a12 * vz;
+            *z = a20 * vx + a21 * vy + a22 * vz;
+        });
+    } else {
+        let [t0, t1, t2] = a.t;
+        groups(c, m, |i, x, y, z| {
+            let (vx, vy, vz, vi) = (*x, *y, *z, *i);
+            *x = a00 * vx + a01 * vy + a02 * vz + t0 * vi;
+            *y = a10 * vx + a11 * vy + a12 * vz + t1 * vi;
+            *z = a20 * vx + a21 * vy + a22 * vz + t2 * vi;
+        });
+    }
+}
+
+/// `λ ← Aᵀλ` for a rotation block, returning `ω = Σ_g c_g × λ_g` with `c` and the new `λ` before the block.
+fn block_backward_rotation<T: Real, const D: usize>(
+    c: &[[T; D]; D],
+    lambda: &mut [[T; D]; D],
+    m: usize,
+    a: &Mat3<T>,
+    want: bool,
+) -> [T; 3] {
+    let [[a00, a01, a02], [a10, a11, a12], [a20, a21, a22]] = *a;
+    let (mut w0, mut w1, mut w2) = (T::zero(), T::zero(), T::zero());
+    if want {
+        groups2(c, lambda, m, |[_, cx, cy, cz], _, x, y, z| {
+            let (lx, ly, lz) = (*x, *y, *z);
+            let nx = a00 * lx + a10 * ly + a20 * lz;
+            let ny = a01 * lx + a11 * ly + a21 * lz;
+            let nz = a02 * lx + a12 * ly + a22 * lz;
+            *x = nx;
+            *y = ny;
+            *z = nz;
+            w0 = w0 + (cy * nz - cz * ny);
+            w1 = w1 + (cz * nx - cx * nz);
+            w2 = w2 + (cx * ny - cy * nx);
+        });
+    } else {
+        groups(lambda, m, |_, x, y, z| {
+            let (lx, ly, lz) = (*x, *y, *z);
+            *x = a00 * lx + a10 * ly + a20 * lz;
+            *y = a01 * lx + a11 * ly + a21 * lz;
+            *z = a02 * lx + a12 * ly + a22 * lz;
+        });
+    }
+    [w0, w1, w2]
+}
+
+/// `λ ← Aᵀλ` (with `λ_I += t·λ`).
+fn block_transpose<T: Real, const D: usize>(lambda: &mut [[T; D]; D], m: usize, a: &Affine<T>) {
+    let [[a00, a01, a02], [a10, a11, a12], [a20, a21, a22]] = a.m;
+    let [t0, t1, t2] = a.t;
+    groups(lambda, m, |i, x, y, z| {
+        let (lx, ly, lz) = (*x, *y, *z);
+        *x = a00 * lx + a10 * ly + a20 * lz;
+        *y = a01 * lx + a11 * ly + a21 * lz;
+        *z = a02 * lx + a12 * ly + a22 * lz;
+        *i = *i + t0 * lx + t1 * ly + t2 * lz;
+    });
+}
+
+/// Correlations of a general block: `S[j][i] = Σ_g c_j λ_i`, `s[i] = Σ_g c_I λ_i` (c before, λ after); then
+/// `λ ← Aᵀλ` (with `λ_I += t·λ`).
+fn block_backward_general<T: Real, const D: usize>(
+    c: &[[T; D]; D],
+    lambda: &mut [[T; D]; D],
+    m: usize,
+    a: &Affine<T>,
+) -> (Mat3<T>, [T; 3]) {
+    let [[a00, a01, a02], [a10, a11, a12], [a20, a21, a22]] = a.m;
+    let [t0, t1, t2] = a.t;
+    let mut s_m = [[T::zero(); 3]; 3];
+    let mut s_v = [T::zero(); 3];
+    groups2(c, lambda, m, |[ci, cx, cy, cz], i, x, y, z| {
+        let l = [*x, *y, *z];
+        let cv = [cx, cy, cz];
+        for j in 0..3 {
+            for k in 0..3 {
+                s_m[j][k] = s_m[j][k] + cv[j] * l[k];
+            }
+            s_v[j] = s_v[j] + ci * l[j];
+        }
+        *x = a00 * l[0] + a10 * l[1] + a20 * l[2];
+        *y = a01 * l[0] + a11 * l[1] + a21 * l[2];
+        *z = a02 * l[0] + a12 * l[1] + a22 * l[2];
+        *i = *i + t0 * l[0] + t1 * l[1] + t2 * l[2];
+    });
+    (s_m, s_v)
+}
+
+/// Deposits the bits of `k` around the two (zero) bits `lo < hi`.
+#[inline(always)]
+fn deposit(k: usize, lo: usize, hi: usize) -> usize {
+    let x = ((k & !(lo - 1)) << 1) | (k & (lo - 1));
+    ((x & !(hi - 1)) << 1) | (x & (hi - 1))
+}
+
+/// Offsets of the 16 entries `4·P_a + P_b` of a two-qubit group in the flattened `c`.
+#[inline]
+fn offsets<const D: usize>(ma: usize, mb: usize) -> [usize; 16] {
+    let mut off = [0usize; 16];
+    for (l, o) in off.iter_mut().enumerate() {
+        let (xa, za) = ptm::XZ[l / 4];
+        let (xb, zb) = ptm::XZ[l % 4];
+        let x = if xa { ma } else { 0 } | if xb { mb } else { 0 };
+        let z = if za { ma } else { 0 } | if zb { mb } else { 0 };
+        *o = x * D + z;
+    }
+    off
+}
+
+/// Applies a signed, scaled permutation of every two-qubit group (`transpose`: its transpose).
+fn monomial<T: Real, const D: usize>(c: &mut [[T; D]; D], ma: usize, mb: usize, two: &Two<T>, transpose: bool) {
+    let off = offsets::<D>(ma, mb);
+    let (lo, hi) = (ma.min(mb), ma.max(mb));
+    let flat = c.as_flattened_mut();
+    for kx in 0..D / 4 {
+        let xr = deposit(kx, lo, hi) * D;
+        for kz in 0..D / 4 {
+            let base = xr + deposit(kz, lo, hi);
+            let mut v = [T::zero(); 16];
+            for (vl, o) in v.iter_mut().zip(&off) {
+                *vl = flat[base + o];
+            }
+            if transpose {
+                for l in 0..16 {
+                    flat[base + off[l]] = two.fac[l] * v[two.dest[l] as usize];
+                }
+            } else {
+                for l in 0..16 {
+                    flat[base + off[two.dest[l] as usize]] = two.fac[l] * v[l];
+                }
+            }
+        }
+    }
+}
+
+/// Scales every entry by `fa` where qubit bit `ma` is not I and by `fb` where `mb` is not I.
+fn scale2<T: Real, const D: usize>(c: &mut [[T; D]; D], ma: usize, mb: usize, fa: T, fb: T) {
+    if fa == T::one() && fb == T::one() {
+        return;
+    }
+    for (x, row) in c.iter_mut().enumerate() {
+        for (z, e) in row.iter_mut().enumerate() {
+            let s = x | z;
+            if s & ma != 0 {
+                *e = *e * fa;
+            }
+            if s & mb != 0 {
+                *e = *e * fb;
+            }
+        }
+    }
+}
+
+/// Scales every entry that is not I on both qubits by `f` (two-qubit depolarizing).
+fn scale_pair<T: Real, const D: usize>(c: &mut [[T; D]; D], m: usize, f: T) {
+    if f == T::one() {
+        return;
+    }
+    for (x, row) in c.iter_mut().enumerate() {
+        for (z, e) in row.iter_mut().enumerate() {
+            if (x | z) & m != 0 {
+                *e = *e * f;
+            }
+        }
+    }
+}
+
+/// Sign `s_P` in `U P U† = cos φ·P + s_P sin φ·Q` for `U = exp(−iφG/2)`, `G` the Z-type Pauli of mask `g`,
+/// `P = P(x, z)` anticommuting with it and `Q = P(x, z ⊕ g)`.
+#[inline(always)]
+fn zsign(g: usize, x: usize, z: usize) -> bool {
+    let a = (g & x & !z).count_ones();
+    let b = (g & x & z).count_ones();
+    ((a + 3 * b + 3) / 2) % 2 == 0
+}
+
+/// `exp(−iφG/2)` for the Z-type Pauli `G` of basis mask `g`, given `cos φ`, `sin φ`.
+fn zrot<T: Real, const D: usize>(c: &mut [[T; D]; D], g: usize, co: T, si: T) {
+    let top = 1usize << (usize::BITS - 1 - g.leading_zeros());
+    for (x, row) in c.iter_mut().enumerate() {
+        if (x & g).count_ones() % 2 == 0 {
+            continue;
+        }
+        for z in 0..D {
+            if z & top != 0 {
+                continue;
+            }
+            let s = if zsign(g, x, z) { si } else { -si };
+            let (p, q) = (row[z], row[z ^ g]);
+            row[z] = co * p - s * q;
+            row[z ^ g] = co * q + s * p;
+        }
+    }
+}
+
+/// `λᵀ K_G c` for the generator `K_G` of [`zrot`].
+fn zrot_trace<T: Real, const D: usize>(c: &[[T; D]; D], l: &[[T; D]; D], g: usize) -> T {
+    let top = 1usize << (usize::BITS - 1 - g.leading_zeros());
+    let mut acc = T::zero();
+    for (x, (crow, lrow)) in c.iter().zip(l.iter()).enumerate() {
+        if (x & g).count_ones() % 2 == 0 {
+            continue;
+        }
+        for z in 0..D {
+            if z & top != 0 {
+                continue;
+            }
+            let t = lrow[z ^ g] * crow[z] - lrow[z] * crow[z ^ g];
+            acc = if zsign(g, x, z) { acc + t } else { acc - t };
+        }
+    }
+    acc
+}
+
+/// CPhase(θ) = e^{iθ/4}·RZ_a(θ/2)·RZ_b(θ/2)·exp(iθ/4·Z_aZ_b), given `cos θ/2`, `sin θ/2` (`sign` −1 inverts).
+fn cphase<T: Real, const D: usize>(c: &mut [[T; D]; D], ma: usize, mb: usize, co: T, si: T) {
+    zrot(c, ma, co, si);
+    zrot(c, mb, co, si);
+    zrot(c, ma | mb, co, -si);
+}
+
+/// Workspace of the Pauli-basis engine for `n = log2(D)` qubits with `K ≥ 1` checkpoints: `(K + 2)·D²` reals.
+pub struct PauliTape<T, const D: usize, const K: usize> {
+    c: [[T; D]; D],
+    lambda: [[T; D]; D],
+    checkpoints: [[[T; D]; D]; K],
+    segment: usize,
+    steps: usize,
+}
+
+impl<T: Real, const D: usize, const K: usize> PauliTape<T, D, K> {
+    const VALID: () = assert!(K >= 1, "a Pauli tape needs at least one checkpoint");
+    /// Number of qubits.
+    pub const QUBITS: usize = qubits_of(D);
+
+    /// An empty tape. Place large ones in a `Box` or a static.
+    pub fn new() -> Self {
+        let () = Self::VALID;
+        PauliTape {
+            c: [[T::zero(); D]; D],
+            lambda: [[T::zero(); D]; D],
+            checkpoints: [[[T::zero(); D]; D]; K],
+            segment: 1,
+            steps: 0,
+        }
+    }
+
+    /// The Pauli coefficients `c[x][z] = ⟨P(x, z)⟩` after the last forward pass, before the final pending
+    /// depolarizing factors (which the observables apply).
+    pub fn coefficients(&self) -> &[[T; D]; D] {
+        &self.c
+    }
+
+    fn check<const CAP: usize>(prog: &PauliProgram<T, CAP>, observables: &[PauliString], out: &[T]) -> Result<()> {
+        if !prog.bound {
+            return Err(Error::LengthMismatch { got: 0, expected: prog.n_ops });
+        }
+        if prog.n != Self::QUBITS {
+            return Err(Error::LengthMismatch { got: Self::QUBITS, expected: prog.n });
+        }
+        if out.len() != observables.len() {
+            return Err(Error::LengthMismatch { got: out.len(), expected: observables.len() });
+        }
+        for o in observables {
+            if o.min_qubits() > prog.n {
+                return Err(Error::QubitOutOfRange { qubit: o.min_qubits() - 1, qubits: prog.n });
+            }
+        }
+        Ok(())
+    }
+
+    fn scale_of<const CAP: usize>(prog: &PauliProgram<T, CAP>, p: &PauliString) -> T {
+        let support = p.x | p.z;
+        (0..prog.n).filter(|q| support >> q & 1 == 1).fold(T::one(), |f, q| f * prog.final_scale[q])
+    }
+
+    fn apply_step<const CAP: usize>(prog: &PauliProgram<T, CAP>, c: &mut [[T; D]; D], step: Step) {
+        let n = Self::QUBITS;
+        match step {
+            Step::Block(bi) => {
+                let b = prog.block(bi);
+                block_forward(c, bit(n, b.q as usize), &prog.block_map(b));
+            }
+            Step::Two(ti) => {
+                let two = &prog.twos[ti as usize];
+                let (ma, mb) = (bit(n, two.a as usize), bit(n, two.b as usize));
+                match two.kind {
+                    TwoKind::CPhase { op } => {
+                        let (co, si) = prog.cs[op as usize];
+                        scale2(c, ma, mb, two.pre[0], two.pre[1]);
+                        cphase(c, ma, mb, co, si);
+                        scale_pair(c, ma | mb, two.post);
+                    }
+                    _ => monomial(c, ma, mb, two, false),
+                }
+            }
+        }
+    }
+
+    /// Runs a bound program from |0…0⟩, keeping checkpoints, and writes `⟨O_k⟩` to `out`.
+    pub fn forward<const CAP: usize>(
+        &mut self,
+        prog: &PauliProgram<T, CAP>,
+        observables: &[PauliString],
+        out: &mut [T],
+    ) -> Result<()> {
+        Self::check(prog, observables, out)?;
+        let steps = &prog.steps.as_flattened()[..prog.n_steps];
+        self.steps = steps.len();
+        self.segment = steps.len().div_ceil(K).max(1);
+        // |0…0⟩: ⟨P⟩ = 1 for every product of I and Z, 0 otherwise.
+        self.c = [[T::zero(); D]; D];
+        self.c[0] = [T::one(); D];
+        for (i, &step) in steps.iter().enumerate() {
+            if i % self.segment == 0 {
+                self.checkpoints[i / self.segment] = self.c;
+            }
+            Self::apply_step(prog, &mut self.c, step);
+        }
+        let n = Self::QUBITS;
+        for (o, p) in out.iter_mut().zip(observables) {
+            let (xm, zm) = p.basis_masks(n);
+            *o = self.c[xm][zm] * Self::scale_of(prog, p);
+        }
+        Ok(())
+    }
+
+    /// Adds `∂/∂params Σ_k weights[k]·⟨O_k⟩` to `grad` for the last [`PauliTape::forward`] of `prog` (bound
+    /// to the same sample; pass the circuit, parameters and inputs it was compiled and bound with).
+    #[allow(clippy::too_many_arguments)]
+    pub fn backward<const CAP: usize>(
+        &mut self,
+        prog: &PauliProgram<T, CAP>,
+        circuit: &Circuit<T, CAP>,
+        params: &[T],
+        inputs: &[T],
+        observables: &[PauliString],
+        weights: &[T],
+        grad: &mut [T],
+    ) -> Result<()> {
+        Self::check(prog, observables, weights)?;
+        circuit.check_lengths(params, inputs)?;
+        if grad.len() < circuit.param_len() {
+            return Err(Error::LengthMismatch { got: grad.len(), expected: circuit.param_len() });
+        }
+        if prog.n_steps != self.steps || circuit.ops().len() != prog.n_ops {
+            return Err(Error::LengthMismatch { got: prog.n_steps, expected: self.steps });
+        }
+        let n = Self::QUBITS;
+        self.lambda = [[T::zero(); D]; D];
+        for (p, &w) in observables.iter().zip(weights) {
+            let (xm, zm) = p.basis_masks(n);
+            self.lambda[xm][zm] = self.lambda[xm][zm] + w * Self::scale_of(prog, p);
+        }
+        let steps = &prog.steps.as_flattened()[..prog.n_steps];
+        let ops = circuit.ops();
+        for i in (0..steps.len()).rev() {
+            let step = steps[i];
+            let needs_state = match step {
+                Step::Block(bi) => prog.block(bi).trainable,
+                Step::Two(ti) => matches!(prog.twos[ti as usize].kind, TwoKind::CPhase { .. }),
+            };
+            // The state before this step: its checkpoint, or recomputed from the segment's.
+            let seg = i / self.segment;
+            let from_checkpoint = i % self.segment == 0;
+            if needs_state && !from_checkpoint {
+                self.c = self.checkpoints[seg];
+                for &s in &steps[seg * self.segment..i] {
+                    Self::apply_step(prog, &mut self.c, s);
+                }
+            }
+            let state = if from_checkpoint { &self.checkpoints[seg] } else { &self.c };
+            match step {
+                Step::Block(bi) => {
+                    let b = prog.block(bi);
+                    let m = bit(n, b.q as usize);
+                    let map = prog.block_map(b);
+                    let atoms = &prog.atoms.as_flattened()[b.atoms.0 as usize..b.atoms.1 as usize];
+                    if !b.general {
+                        let w = block_backward_rotation(state, &mut self.lambda, m, &map.m, b.trainable);
+                        if b.trainable {
+                            // ∂L/∂θ_k = (P_{k−1}ᵀ e_k)·ω: row `axis` of the rotations before gate k.
+                            let mut cur = ptm::identity::<T>();
+                            for atom in atoms {
+                                match prog.atom_cs(atom) {
+                                    None => {
+                                        if let Atom::Static(mi) = *atom {
+                                            cur = ptm::mul(&prog.mats.as_flattened()[mi as usize].m, &cur);
+                                        }
+                                    }
+                                    Some((op, axis, c, s)) => {
+                                        let v = cur[axis];
+                                        let g = v[0] * w[0] + v[1] * w[1] + v[2] * w[2];
+                                        accumulate(&ops[op as usize], g, params, inputs, grad);
+                                        ptm::rotate_rows(&mut cur, axis, c, s);
+                                    }
+                                }
+                            }
+                        }
+                    } else if !b.trainable {
+                        block_transpose(&mut self.lambda, m, &map);
+                    } else {
+                        let (sm, sv) = block_backward_general(state, &mut self.lambda, m, &map);
+                        for (k, atom) in atoms.iter().enumerate() {
+                            let Some((op, axis, _, _)) = prog.atom_cs(atom) else { continue };
+                            let mut p = Affine::identity();
+                            for a in &atoms[..=k] {
+                                p = prog.atom_map(a).after(&p);
+                            }
+                            let mut q = ptm::identity::<T>();
+                            for a in &atoms[k + 1..] {
+                                q = ptm::mul(&prog.atom_map(a).m, &q);
+                            }
+                            // K = [e_axis]×: (K M)[u] = −M[v], (K M)[v] = M[u].
+                            let (u, v) = ptm::plane(axis);
+                            let mut kp = [[T::zero(); 3]; 3];
+                            let mut kt = [T::zero(); 3];
+                            kp[u] = [-p.m[v][0], -p.m[v][1], -p.m[v][2]];
+                            kp[v] = p.m[u];
+                            kt[u] = -p.t[v];
+                            kt[v] = p.t[u];
+                            let mm = ptm::mul(&q, &kp);
+                            let mv = ptm::apply(&q, kt);
+                            let mut g = T::zero();
+                            for r in 0..3 {
+                                for j in 0..3 {
+                                    g = g + mm[r][j] * sm[j][r];
+                                }
+                                g = g + mv[r] * sv[r];
+                            }
+                            accumulate(&ops[op as usize], g, params, inputs, grad);
+                        }
+                    }
+                }
+                Step::Two(ti) => {
+                    let two = &prog.twos[ti as usize];
+                    let (ma, mb) = (bit(n, two.a as usize), bit(n, two.b as usize));
+                    match two.kind {
+                        TwoKind::CPhase { op } => {
+                            let (co, si) = prog.cs[op as usize];
+                            if from_checkpoint {
+                                self.c = self.checkpoints[seg];
+                            }
+                            scale2(&mut self.c, ma, mb, two.pre[0], two.pre[1]);
+                            scale_pair(&mut self.lambda, ma | mb, two.post);
+                            cphase(&mut self.lambda, ma, mb, co, -si);
+                            if !matches!(ops[op as usize].angle, Angle::Fixed(_)) {
+                                let half = T::of(0.5);
+                                let g = half * zrot_trace(&self.c, &self.lambda, ma)
+                                    + half * zrot_trace(&self.c, &self.lambda, mb)
+                                    - half * zrot_trace(&self.c, &self.lambda, ma | mb);
+                                accumulate(&ops[op as usize], g, params, inputs, grad);
+                            }
+                            scale2(&mut self.lambda, ma, mb, two.pre[0], two.pre[1]);
+                        }
+                        _ => monomial(&mut self.lambda, ma, mb, two, true),
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+impl<T: Real, const D: usize, const K: usize> Default for PauliTape<T, D, K> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
