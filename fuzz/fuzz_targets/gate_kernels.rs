@@ -257,6 +257,11 @@ fn run<const D: usize>(prog: &Program) {
         check_pair(&sv, &dm, &ctx);
     }
 
+    // A run also refuses any non-finite value in the parameter or input range the circuit reads, even one no
+    // angle turns into NaN (tanh(±∞) is finite): a non-finite observation is an error, not an input.
+    let finite = |v: &[f64], n: usize| v.len() < n || v[..n].iter().all(|x| x.is_finite());
+    circuit_nonfinite |= !finite(params, circ.param_len()) || !finite(inputs, circ.input_len());
+
     // The circuit replays the same gates (reordered only across disjoint qubits).
     let mut sv2 = StateVector::<f64, D>::new();
     let mut dm2 = DensityMatrix::<f64, D>::new();

@@ -1,0 +1,135 @@
+#!/usr/bin/env python3
+"""Ratio table: each peer's time over decohere's time on the same workload.
+
+    python ratio.py --decohere decohere.jsonl peers.jsonl [peers-tfq.jsonl ...] [--markdown]
+
+Peer lines come from bench_peers.py ({"peer", "workload", "unit": "ms", "value", "reps"});
+decohere's from `decohere bench --json` ({"metric", "unit": "us", "value", "reps"}).
+Lines that are not JSON objects are ignored, so captured logs can be fed as they are.
+
+Workloads map to decohere's metrics as follows (suffix _f64 / _f32 for the precision):
+
+    forward_p0.003               forward_density_p0.003
+    forward_batch16_p0.003       16 x forward_density_p0.003      (decohere has no batched forward figure)
+    forward_gradient_p0.003      forward_gradient_density_p0.003
+    dqn_update_batch16_p0.003    dqn_update_batch16_density_p0.003
+    forward_noiseless            forward_statevector_noiseless
+    forward_batch16_noiseless    16 x forward_statevector_noiseless
+    forward_gradient_noiseless   forward_gradient_statevector_noiseless
+    dqn_update_batch16_noiseless dqn_update_batch16_statevector_noiseless
+
+The ratio is peer time / decohere time (how many times faster decohere is).
+Noisy TFQ is a 100-trajectory estimate; decohere's noisy figures are the exact density matrix.
+"""
+
+import argparse
+import json
+import sys
+
+# workload -> (decohere metric without precision suffix, multiplier)
+MAP = {
+    "forward_p0.003": ("forward_density_p0.003", 1),
+    "forward_batch16_p0.003": ("forward_density_p0.003", 16),
+    "forward_gradient_p0.003": ("forward_gradient_density_p0.003", 1),
+    "dqn_update_batch16_p0.003": ("dqn_update_batch16_density_p0.003", 1),
+    "forward_noiseless": ("forward_statevector_noiseless", 1),
+    "forward_batch16_noiseless": ("forward_statevector_noiseless", 16),
+    "forward_gradient_noiseless": ("forward_gradient_statevector_noiseless", 1),
+    "dqn_update_batch16_noiseless": ("dqn_update_batch16_statevector_noiseless", 1),
+}
+ORDER = list(MAP)
+TO_US = {"ns": 1e-3, "us": 1.0, "µs": 1.0, "ms": 1e3, "s": 1e6}
+
+
+def read_jsonl(path):
+    out = []
+    with open(path) as f:
+        for line in f:
+            line = line.strip()
+            if not line.startswith("{"):
+                continue
+            try:
+                out.append(json.loads(line))
+            except json.JSONDecodeError:
+                continue
+    return out
+
+
+def fmt_time(us):
+    if us is None:
+        return "—"
+    if us >= 1e6:
+        return f"{us / 1e6:.2f} s"
+    if us >= 1e3:
+        return f"{us / 1e3:.2f} ms"
+    return f"{us:.2f} µs"
+
+
+def fmt_ratio(r):
+    if r is None:
+        return "—"
+    if r >= 100:
+        return f"{r:,.0f}×"
+    return f"{r:.1f}×"
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("peers", nargs="+", help="JSON-lines files from bench_peers.py")
+    ap.add_argument("--decohere", help="JSON-lines file from `decohere bench --json`")
+    ap.add_argument("--markdown", action="store_true", help="a Markdown table (default: aligned text)")
+    args = ap.parse_args()
+
+    rows = []
+    for p in args.peers:
+        try:
+            rows += [r for r in read_jsonl(p) if "peer" in r and "workload" in r]
+        except FileNotFoundError:
+            print(f"note: {p} not found, skipped", file=sys.stderr)
+    dec = {}
+    if args.decohere:
+        try:
+            for m in read_jsonl(args.decohere):
+                if "metric" in m and m.get("unit") in TO_US:
+                    dec[m["metric"]] = m["value"] * TO_US[m["unit"]]
+        except FileNotFoundError:
+            print(f"note: {args.decohere} not found; no ratios", file=sys.stderr)
+    if not rows:
+        print("no peer figures", file=sys.stderr)
+        return 1
+
+    def key(r):
+        w = r["workload"]
+        return (ORDER.index(w) if w in ORDER else len(ORDER), w, r["peer"])
+
+    head = ["workload", "peer", "peer time", "decohere f64", "ratio f64", "decohere f32", "ratio f32"]
+    table = []
+    for r in sorted(rows, key=key):
+        t = r["value"] * TO_US.get(r.get("unit", "ms"), 1e3)
+        cells = [r["workload"], r["peer"], fmt_time(t)]
+        base, mult = MAP.get(r["workload"], (None, 1))
+        for prec in ("f64", "f32"):
+            d = dec.get(f"{base}_{prec}") if base else None
+            d = d * mult if d is not None else None
+            cells += [fmt_time(d) + (f" ({mult} fwd)" if d is not None and mult != 1 else ""), fmt_ratio(t / d if d else None)]
+        table.append(cells)
+
+    if args.markdown:
+        print("| " + " | ".join(head) + " |")
+        print("|" + "|".join("---" if i < 2 else "---:" for i in range(len(head))) + "|")
+        for c in table:
+            print("| " + " | ".join(c) + " |")
+    else:
+        widths = [max(len(h), *(len(c[i]) for c in table)) for i, h in enumerate(head)]
+        line = lambda cs: "  ".join(c.ljust(w) if i < 2 else c.rjust(w) for i, (c, w) in enumerate(zip(cs, widths)))  # noqa: E731
+        print(line(head))
+        print(line(["-" * w for w in widths]))
+        for c in table:
+            print(line(c))
+    if not dec:
+        print("(no decohere figures: ratios left empty)", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
