@@ -17,6 +17,8 @@ pub mod encoding;
 pub mod env;
 pub mod error;
 pub mod estimator;
+#[cfg(feature = "fast")]
+pub mod fast;
 pub mod gate;
 pub mod gradient;
 pub mod measure;

@@ -14,6 +14,24 @@ use crate::rng::{uniform, DefaultRng};
 use crate::state::QuantumState;
 use crate::Real;
 
+#[cfg(feature = "fast")]
+use crate::fast::{
+    pauli::{PauliProgram, PauliTape},
+    statevector::{FastStateTape, StateProgram},
+};
+
+/// The compiled engines of the exact estimator (feature `fast`): programs compiled once per parameter vector
+/// and bound per sample, in the Pauli basis (noisy) or on the statevector (noiseless). They give the reference
+/// tapes' results (within 1e-12 in f64, `core/tests/fast_equivalence.rs`) several times faster, at the cost of
+/// a compiled program beside the circuit — which a microcontroller's RAM may not afford.
+#[cfg(feature = "fast")]
+struct Fast<T, const D: usize, const K: usize, const CAP: usize> {
+    pauli_program: PauliProgram<T, CAP>,
+    pauli: PauliTape<T, D, K>,
+    state_program: StateProgram<T, CAP>,
+    state: FastStateTape<T, D>,
+}
+
 /// A VQC Q-function on `n = log2(D)` qubits with gate capacity `CAP` and `K` density-matrix checkpoints.
 ///
 /// Parameters: λ (`L·n`, init 1), θ (`(L+1)·n·3`, init U(0, π)), w (one per observable, init 1) — the
@@ -29,6 +47,8 @@ pub struct Vqc<T, const D: usize, const K: usize, const CAP: usize> {
     groups: [ParamGroup; 3],
     dm: DensityTape<T, D, K>,
     sv: StateTape<T, D>,
+    #[cfg(feature = "fast")]
+    fast: Fast<T, D, K, CAP>,
 }
 
 impl<T: Real, const D: usize, const K: usize, const CAP: usize> Vqc<T, D, K, CAP> {
@@ -75,6 +95,13 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> Vqc<T, D, K, CAP
             ],
             dm: DensityTape::new(),
             sv: StateTape::new(),
+            #[cfg(feature = "fast")]
+            fast: Fast {
+                pauli_program: PauliProgram::new(),
+                pauli: PauliTape::new(),
+                state_program: StateProgram::new(),
+                state: FastStateTape::new(),
+            },
         })
     }
 
@@ -120,9 +147,29 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> Vqc<T, D, K, CAP
         let k = self.outputs;
         let noiseless = self.noise.is_noiseless();
         match self.estimator {
+            #[cfg(feature = "fast")]
+            Estimator::Exact | Estimator::Shots { .. } if noiseless => {
+                let f = &mut self.fast;
+                if !f.state_program.matches(&self.circuit, cp) {
+                    f.state_program.compile_into(&self.circuit, cp)?;
+                }
+                f.state_program.bind(&self.circuit, cp, obs)?;
+                f.state.forward(&f.state_program, &self.observables[..k], &mut out[..k])?
+            }
+            #[cfg(feature = "fast")]
+            Estimator::Exact | Estimator::Shots { .. } => {
+                let f = &mut self.fast;
+                if !f.pauli_program.matches(&self.circuit, cp, &self.noise) {
+                    f.pauli_program.compile_into(&self.circuit, cp, &self.noise)?;
+                }
+                f.pauli_program.bind(&self.circuit, cp, obs)?;
+                f.pauli.forward(&f.pauli_program, &self.observables[..k], &mut out[..k])?
+            }
+            #[cfg(not(feature = "fast"))]
             Estimator::Exact | Estimator::Shots { .. } if noiseless => {
                 self.sv.forward(&self.circuit, cp, obs, &self.observables[..k], &mut out[..k])?
             }
+            #[cfg(not(feature = "fast"))]
             Estimator::Exact | Estimator::Shots { .. } => {
                 self.dm.forward(&self.circuit, cp, obs, &self.noise, &self.observables[..k], &mut out[..k])?
             }
@@ -242,10 +289,22 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> QFunction<T> for
         let obs_k = &self.observables[..k];
         let noiseless = self.noise.is_noiseless();
         match self.estimator {
+            #[cfg(feature = "fast")]
+            Estimator::Exact if noiseless => {
+                let f = &mut self.fast;
+                f.state.backward(&f.state_program, &self.circuit, cp, obs, obs_k, &weights[..k], cg)
+            }
+            #[cfg(feature = "fast")]
+            Estimator::Exact => {
+                let f = &mut self.fast;
+                f.pauli.backward(&f.pauli_program, &self.circuit, cp, obs, obs_k, &weights[..k], cg)
+            }
+            #[cfg(not(feature = "fast"))]
             Estimator::Exact if noiseless => self.sv.backward(&self.circuit, cp, obs, obs_k, &weights[..k], cg),
             Estimator::Trajectories { .. } if noiseless => {
                 self.sv.backward(&self.circuit, cp, obs, obs_k, &weights[..k], cg)
             }
+            #[cfg(not(feature = "fast"))]
             Estimator::Exact => self.dm.backward(&self.circuit, cp, obs, &self.noise, obs_k, &weights[..k], cg),
             Estimator::Trajectories { count } => {
                 let mut replay = rng_start;

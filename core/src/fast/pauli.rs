@@ -258,7 +258,11 @@ impl<T: Real, const CAP: usize> PauliProgram<T, CAP> {
                                 Angle::Fixed(x) => x,
                                 _ => T::zero(),
                             };
-                            let m = op.kind.resolve(angle, circuit.unitary_of(op)).matrix().ok_or(Error::UnsupportedChannel)?;
+                            let m = op
+                                .kind
+                                .resolve(angle, circuit.unitary_of(op))
+                                .matrix()
+                                .ok_or(Error::UnsupportedChannel)?;
                             Self::static_map(&mut open[a], &Affine::linear(ptm::unitary_ptm(&m)), true);
                         }
                     }
@@ -436,8 +440,15 @@ impl<T: Real, const CAP: usize> PauliProgram<T, CAP> {
         if self.n_twos >= CAP {
             return Err(cap_err::<CAP>(1));
         }
-        self.twos[self.n_twos] =
-            Two { a: a as u8, b: b as u8, kind, pre: [pending[a], pending[b]], post, dest: [0; 16], fac: [T::zero(); 16] };
+        self.twos[self.n_twos] = Two {
+            a: a as u8,
+            b: b as u8,
+            kind,
+            pre: [pending[a], pending[b]],
+            post,
+            dest: [0; 16],
+            fac: [T::zero(); 16],
+        };
         pending[a] = T::one();
         pending[b] = T::one();
         let idx = self.n_twos as u16;

@@ -204,10 +204,8 @@ pub const CNOT: Clifford2 = Clifford2 {
 };
 
 /// The identity on two qubits (for pure scalings).
-pub const IDENTITY2: Clifford2 = Clifford2 {
-    dest: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15],
-    sign: [1; 16],
-};
+pub const IDENTITY2: Clifford2 =
+    Clifford2 { dest: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15], sign: [1; 16] };
 
 #[cfg(test)]
 mod tests {
@@ -315,7 +313,7 @@ mod tests {
                 assert_eq!(m, a);
             }
         }
-        let h = GateKind::H.resolve(0.0, &[[c(0.0, 0.0); 2]; 2]).matrix().unwrap();
+        let h = GateKind::H.resolve(0.0f64, &[[c(0.0f64, 0.0); 2]; 2]).matrix().unwrap();
         let r = unitary_ptm(&mat2_mul(&h, &h));
         assert!((r[0][0] - 1.0).abs() < 1e-14 && (r[2][2] - 1.0).abs() < 1e-14);
     }

@@ -52,7 +52,13 @@ struct Static<T> {
 enum Atom<T> {
     Static(u16),
     /// `c`, `s`: cosine and sine of half the angle.
-    Gate { op: u16, axis: u8, dynamic: bool, c: T, s: T },
+    Gate {
+        op: u16,
+        axis: u8,
+        dynamic: bool,
+        c: T,
+        s: T,
+    },
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -1,0 +1,344 @@
+//! The fast engines against the reference ones: random circuits with every gate, angle source, channel and
+//! placement on 1–5 qubits give the same expectations and gradients as `DensityTape` / `StateTape` (1e-12 in
+//! f64, 1e-5 in f32), with any number of checkpoints; and `Vqc` gives the reference results.
+
+use decohere_core::complex::{c, Mat2};
+use decohere_core::fast::pauli::{PauliProgram, PauliTape};
+use decohere_core::fast::statevector::{FastStateTape, StateProgram};
+use decohere_core::gradient::{DensityTape, StateTape};
+use decohere_core::rng::{below, seeded, uniform, DefaultRng};
+use decohere_core::{
+    Angle, Channel, Circuit, Encoding, Estimator, GateKind, NoiseModel, PauliString, QFunction, Real, Reupload, Vqc,
+};
+
+const CAP: usize = 128;
+
+fn unitary<T: Real>(rng: &mut DefaultRng) -> Mat2<T> {
+    // e^{iφ}·RZ(a)·RY(b)·RZ(d).
+    let (a, b, d, phi): (f64, f64, f64, f64) =
+        (uniform(rng, -3.0, 3.0), uniform(rng, -3.0, 3.0), uniform(rng, -3.0, 3.0), uniform(rng, -3.0, 3.0));
+    let (cb, sb) = ((b / 2.0).cos(), (b / 2.0).sin());
+    let e = |x: f64| c(T::of(x.cos()), T::of(x.sin()));
+    let m = |z: num_complex::Complex<T>, r: f64| z * T::of(r);
+    [
+        [m(e(phi - a / 2.0 - d / 2.0), cb), m(e(phi - a / 2.0 + d / 2.0), -sb)],
+        [m(e(phi + a / 2.0 - d / 2.0), sb), m(e(phi + a / 2.0 + d / 2.0), cb)],
+    ]
+}
+
+fn angle<T: Real>(rng: &mut DefaultRng, n_params: &mut u16, n_inputs: usize) -> Angle<T> {
+    match below(rng, 3) {
+        0 => Angle::Fixed(T::of(uniform(rng, -3.0, 3.0))),
+        1 => {
+            *n_params += 1;
+            // Parameters are shared now and then.
+            Angle::Param(if *n_params > 2 && below(rng, 4) == 0 {
+                below(rng, *n_params as usize) as u16
+            } else {
+                *n_params - 1
+            })
+        }
+        _ => {
+            *n_params += 1;
+            let encoding = [Encoding::Tanh, Encoding::Arctan, Encoding::Identity][below(rng, 3)];
+            Angle::Encoded { input: below(rng, n_inputs) as u16, scale: *n_params - 1, encoding }
+        }
+    }
+}
+
+/// A random circuit on `n` qubits with every gate kind and angle source.
+fn random_circuit<T: Real>(n: usize, gates: usize, rng: &mut DefaultRng) -> (Circuit<T, CAP>, Vec<T>, Vec<T>) {
+    let mut c = Circuit::new(n).unwrap();
+    let mut np = 0u16;
+    let n_inputs = n;
+    for _ in 0..gates {
+        if below(rng, 8) == 0 {
+            c.new_moment();
+        }
+        let q = below(rng, n);
+        let two = n >= 2 && below(rng, 3) == 0;
+        if two {
+            let mut r = below(rng, n - 1);
+            if r >= q {
+                r += 1;
+            }
+            match below(rng, 3) {
+                0 => c.append(GateKind::Cz, &[q, r], Angle::Fixed(T::zero())).unwrap(),
+                1 => c.append(GateKind::Cnot, &[q, r], Angle::Fixed(T::zero())).unwrap(),
+                _ => {
+                    let a = angle(rng, &mut np, n_inputs);
+                    c.append(GateKind::CPhase, &[q, r], a).unwrap()
+                }
+            }
+        } else {
+            match below(rng, 10) {
+                0..=2 => {
+                    let kind = [GateKind::Rx, GateKind::Ry, GateKind::Rz][below(rng, 3)];
+                    let a = angle(rng, &mut np, n_inputs);
+                    c.append(kind, &[q], a).unwrap();
+                }
+                3..=4 => {
+                    let kind = [GateKind::Rx, GateKind::Ry, GateKind::Rz][below(rng, 3)];
+                    let a = angle(rng, &mut np, n_inputs);
+                    c.append(kind, &[q], a).unwrap();
+                }
+                5 => c.append(GateKind::H, &[q], Angle::Fixed(T::zero())).unwrap(),
+                6 => {
+                    let kind = [GateKind::X, GateKind::Y, GateKind::Z][below(rng, 3)];
+                    c.append(kind, &[q], Angle::Fixed(T::zero())).unwrap()
+                }
+                7 => c.append(GateKind::S, &[q], Angle::Fixed(T::zero())).unwrap(),
+                _ => c.append_unitary(q, unitary(rng)).unwrap(),
+            }
+        }
+    }
+    let params = (0..c.param_len()).map(|_| T::of(uniform(rng, -2.5, 2.5))).collect();
+    let inputs = (0..n_inputs).map(|_| T::of(uniform(rng, -1.5, 1.5))).collect();
+    (c, params, inputs)
+}
+
+fn channels<T: Real>(rng: &mut DefaultRng) -> Vec<Channel<T>> {
+    let mut p = || T::of(uniform(rng, 0.0, 0.2));
+    vec![
+        Channel::depolarize(p()).unwrap(),
+        Channel::amplitude_damp(p()).unwrap(),
+        Channel::phase_damp(p()).unwrap(),
+        Channel::bit_flip(p()).unwrap(),
+        Channel::pauli(p(), p(), p()).unwrap(),
+    ]
+}
+
+fn noise_models<T: Real>(rng: &mut DefaultRng) -> Vec<NoiseModel<T>> {
+    let mut v = vec![NoiseModel::Noiseless];
+    let chs = channels::<T>(rng);
+    for ch in &chs {
+        v.push(NoiseModel::PerMoment(*ch));
+        v.push(NoiseModel::per_gate(*ch, None).unwrap());
+        let p2 = T::of(uniform(rng, 0.0, 0.3));
+        v.push(NoiseModel::per_gate(*ch, Some(Channel::depolarize2(p2).unwrap())).unwrap());
+    }
+    // Depolarizing before amplitude damping on the same qubits: pending factors must be applied first.
+    v.push(NoiseModel::per_gate(chs[0], Some(Channel::depolarize2(T::of(0.1)).unwrap())).unwrap());
+    v
+}
+
+fn observables(n: usize, rng: &mut DefaultRng) -> (Vec<PauliString>, Vec<f64>) {
+    let mut obs = vec![PauliString::z(0), PauliString::IDENTITY];
+    for _ in 0..4 {
+        let mut p = PauliString::IDENTITY;
+        for q in 0..n {
+            match below(rng, 4) {
+                1 => p.x |= 1 << q,
+                2 => {
+                    p.x |= 1 << q;
+                    p.z |= 1 << q
+                }
+                3 => p.z |= 1 << q,
+                _ => {}
+            }
+        }
+        obs.push(p);
+    }
+    let w = obs.iter().map(|_| uniform(rng, -1.5, 1.5)).collect();
+    (obs, w)
+}
+
+fn close<T: Real>(what: &str, fast: &[T], reference: &[T], tol: f64) {
+    let scale = reference.iter().fold(1.0f64, |m, x| m.max(x.as_f64().abs()));
+    for (i, (a, b)) in fast.iter().zip(reference).enumerate() {
+        let d = (a.as_f64() - b.as_f64()).abs();
+        assert!(d <= tol * scale, "{what}[{i}]: fast {a:?} vs reference {b:?} (|Δ| = {d:e})");
+    }
+}
+
+/// Fast vs reference on one circuit, every noise model, three checkpoint counts.
+fn check_circuit<T: Real, const D: usize>(seed: u64, gates: usize, tol: f64) {
+    let mut rng = seeded(seed);
+    let n = D.trailing_zeros() as usize;
+    let (c, params, inputs) = random_circuit::<T>(n, gates, &mut rng);
+    let (obs, w) = observables(n, &mut rng);
+    let w: Vec<T> = w.into_iter().map(T::of).collect();
+    let k = obs.len();
+    for noise in noise_models::<T>(&mut rng) {
+        let what = format!("seed {seed} n {n} {noise:?}");
+        let mut reference = Box::new(DensityTape::<T, D, 64>::new());
+        let mut e_ref = vec![T::zero(); k];
+        reference.forward(&c, &params, &inputs, &noise, &obs, &mut e_ref).unwrap();
+        let mut g_ref = vec![T::zero(); params.len()];
+        reference.backward(&c, &params, &inputs, &noise, &obs, &w, &mut g_ref).unwrap();
+
+        let mut prog = Box::new(PauliProgram::<T, CAP>::compile(&c, &params, &noise).unwrap());
+        prog.bind(&c, &params, &inputs).unwrap();
+        let mut e = vec![T::zero(); k];
+        let mut g = vec![T::zero(); params.len()];
+        fn run<T: Real, const D: usize, const K: usize>(
+            prog: &PauliProgram<T, CAP>,
+            c: &Circuit<T, CAP>,
+            params: &[T],
+            inputs: &[T],
+            obs: &[PauliString],
+            w: &[T],
+            e: &mut [T],
+            g: &mut [T],
+        ) {
+            let mut tape = Box::new(PauliTape::<T, D, K>::new());
+            tape.forward(prog, obs, e).unwrap();
+            g.iter_mut().for_each(|x| *x = T::zero());
+            tape.backward(prog, c, params, inputs, obs, w, g).unwrap();
+        }
+        run::<T, D, 256>(&prog, &c, &params, &inputs, &obs, &w, &mut e, &mut g);
+        close(&format!("{what} pauli expectations"), &e, &e_ref, tol);
+        close(&format!("{what} pauli gradient"), &g, &g_ref, tol);
+        run::<T, D, 3>(&prog, &c, &params, &inputs, &obs, &w, &mut e, &mut g);
+        close(&format!("{what} pauli gradient, 3 checkpoints"), &g, &g_ref, tol);
+        run::<T, D, 1>(&prog, &c, &params, &inputs, &obs, &w, &mut e, &mut g);
+        close(&format!("{what} pauli gradient, 1 checkpoint"), &g, &g_ref, tol);
+        // A program recompiled in place, and the cache key.
+        assert!(prog.matches(&c, &params, &noise));
+        let mut other = params.clone();
+        if let Some(x) = other.first_mut() {
+            *x = *x + T::one();
+            let param_gates = c.ops().iter().any(|o| o.angle == Angle::Param(0));
+            assert_eq!(prog.matches(&c, &other, &noise), !param_gates, "{what}");
+        }
+
+        if noise.is_noiseless() {
+            let mut sv = StateTape::<T, D>::new();
+            let mut e_sv = vec![T::zero(); k];
+            sv.forward(&c, &params, &inputs, &obs, &mut e_sv).unwrap();
+            let mut g_sv = vec![T::zero(); params.len()];
+            sv.backward(&c, &params, &inputs, &obs, &w, &mut g_sv).unwrap();
+            let mut sp = Box::new(StateProgram::<T, CAP>::compile(&c, &params).unwrap());
+            sp.bind(&c, &params, &inputs).unwrap();
+            let mut fast = FastStateTape::<T, D>::new();
+            fast.forward(&sp, &obs, &mut e).unwrap();
+            close(&format!("{what} statevector expectations"), &e, &e_sv, tol);
+            g.iter_mut().for_each(|x| *x = T::zero());
+            fast.backward(&sp, &c, &params, &inputs, &obs, &w, &mut g).unwrap();
+            close(&format!("{what} statevector gradient"), &g, &g_sv, tol);
+            close(&format!("{what} statevector vs density"), &g, &g_ref, tol);
+            assert!(sp.matches(&c, &params));
+        }
+    }
+}
+
+fn all_sizes<T: Real>(tol: f64, seeds: u64) {
+    for seed in 0..seeds {
+        let gates = 4 + (seed as usize * 7) % 40;
+        check_circuit::<T, 2>(seed, gates, tol);
+        check_circuit::<T, 4>(100 + seed, gates, tol);
+        check_circuit::<T, 8>(200 + seed, gates, tol);
+        check_circuit::<T, 16>(300 + seed, gates, tol);
+        check_circuit::<T, 32>(400 + seed, gates, tol);
+    }
+}
+
+#[test]
+fn random_circuits_match_the_reference_f64() {
+    all_sizes::<f64>(1e-12, 12);
+}
+
+#[test]
+fn random_circuits_match_the_reference_f32() {
+    all_sizes::<f32>(1e-5, 4);
+}
+
+#[test]
+fn long_single_qubit_runs_split_into_blocks() {
+    // More single-qubit operations on a qubit than one block collects, under non-unital noise.
+    let mut rng = seeded(9);
+    let mut c = Circuit::<f64, CAP>::new(2).unwrap();
+    for i in 0..60 {
+        let kind = [GateKind::Rx, GateKind::Ry, GateKind::Rz][i % 3];
+        c.append(kind, &[0], Angle::Param(i as u16)).unwrap();
+    }
+    c.append(GateKind::Cnot, &[0, 1], Angle::Fixed(0.0)).unwrap();
+    let params: Vec<f64> = (0..60).map(|_| uniform(&mut rng, -2.0, 2.0)).collect();
+    let obs = [PauliString::parse("Z0Z1").unwrap(), PauliString::parse("X0").unwrap()];
+    let w = [0.7, -1.1];
+    for noise in [NoiseModel::Noiseless, NoiseModel::PerMoment(Channel::amplitude_damp(0.01).unwrap())] {
+        let mut reference = Box::new(DensityTape::<f64, 4, 64>::new());
+        let (mut e_ref, mut e) = ([0.0; 2], [0.0; 2]);
+        reference.forward(&c, &params, &[], &noise, &obs, &mut e_ref).unwrap();
+        let mut g_ref = vec![0.0; 60];
+        reference.backward(&c, &params, &[], &noise, &obs, &w, &mut g_ref).unwrap();
+        let mut prog = PauliProgram::<f64, CAP>::compile(&c, &params, &noise).unwrap();
+        prog.bind(&c, &params, &[]).unwrap();
+        let mut tape = Box::new(PauliTape::<f64, 4, 8>::new());
+        tape.forward(&prog, &obs, &mut e).unwrap();
+        let mut g = vec![0.0; 60];
+        tape.backward(&prog, &c, &params, &[], &obs, &w, &mut g).unwrap();
+        close("long run expectations", &e, &e_ref, 1e-12);
+        close("long run gradient", &g, &g_ref, 1e-12);
+    }
+}
+
+type Q4 = Vqc<f64, 16, 48, 128>;
+
+/// `Vqc` (fast engines inside) against the reference tapes run on its circuit.
+#[test]
+fn vqc_matches_the_reference_on_the_reuploading_circuit() {
+    let shape = Reupload { qubits: 4, layers: 5, encoding: Encoding::Tanh };
+    let obs = [PauliString::parse("Z0Z1").unwrap(), PauliString::parse("Z2Z3").unwrap()];
+    for noise in [NoiseModel::Noiseless, NoiseModel::per_moment_depolarize(0.003).unwrap()] {
+        let mut q = Box::new(Q4::new(shape, &obs, noise, Estimator::Exact).unwrap());
+        let mut rng = seeded(5);
+        let mut params = vec![0.0; q.param_len()];
+        q.init(&mut params, &mut rng).unwrap();
+        for x in params.iter_mut() {
+            *x += uniform::<f64, _>(&mut rng, -0.3, 0.3);
+        }
+        let np = q.circuit().param_len();
+        for sample in 0..6 {
+            let s: Vec<f64> = (0..4).map(|_| uniform(&mut rng, -2.0, 2.0)).collect();
+            // Reference: the tapes on the same circuit.
+            let mut e = [0.0; 2];
+            if noise.is_noiseless() {
+                let mut sv = StateTape::<f64, 16>::new();
+                sv.forward(q.circuit(), &params[..np], &s, &obs, &mut e).unwrap();
+            } else {
+                let mut dm = Box::new(DensityTape::<f64, 16, 48>::new());
+                dm.forward(q.circuit(), &params[..np], &s, &noise, &obs, &mut e).unwrap();
+            }
+            let mut out = [0.0; 2];
+            q.expectations(&params, &s, &mut out, &mut rng).unwrap();
+            close("vqc expectations", &out, &e, 1e-12);
+            // forward_vjp with a loss on action `sample % 2`.
+            let a = sample % 2;
+            let mut grad = vec![0.0; q.param_len()];
+            let mut qv = [0.0; 2];
+            q.forward_vjp(
+                &params,
+                &s,
+                &mut qv,
+                &mut |_q: &[f64], d: &mut [f64]| {
+                    d.iter_mut().for_each(|x| *x = 0.0);
+                    d[a] = 1.0;
+                },
+                &mut grad,
+                &mut rng,
+            )
+            .unwrap();
+            let wa = params[np + a];
+            let mut weights = [0.0; 2];
+            weights[a] = 0.5 * wa;
+            let mut g_ref = vec![0.0; q.param_len()];
+            if noise.is_noiseless() {
+                let mut sv = StateTape::<f64, 16>::new();
+                sv.forward(q.circuit(), &params[..np], &s, &obs, &mut e).unwrap();
+                sv.backward(q.circuit(), &params[..np], &s, &obs, &weights, &mut g_ref[..np]).unwrap();
+            } else {
+                let mut dm = Box::new(DensityTape::<f64, 16, 48>::new());
+                dm.forward(q.circuit(), &params[..np], &s, &noise, &obs, &mut e).unwrap();
+                dm.backward(q.circuit(), &params[..np], &s, &noise, &obs, &weights, &mut g_ref[..np]).unwrap();
+            }
+            g_ref[np + a] = 0.5 * (e[a] + 1.0);
+            close("vqc q-values", &qv, &[(e[0] + 1.0) * 0.5 * params[np], (e[1] + 1.0) * 0.5 * params[np + 1]], 1e-12);
+            close("vqc gradient", &grad, &g_ref, 1e-12);
+            // Alternate two parameter vectors, as a DQN update does (online and target): both cached.
+            if sample == 3 {
+                params[np - 1] += 0.25;
+            }
+        }
+    }
+}
