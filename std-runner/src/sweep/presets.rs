@@ -49,8 +49,8 @@ pub fn sweep_preset(name: &str) -> Result<SweepConfig> {
                 task("seed003-frozenlake-mlp"),
                 task("seed003-gridworld"),
                 task("seed003-gridworld-mlp"),
-                Task { episodes: Some(300), eval_episodes: Some(20), eval_env: v0(), ..task("seed003-cartpole") },
-                Task { episodes: Some(300), eval_episodes: Some(20), eval_env: v0(), ..task("seed003-cartpole-mlp") },
+                Task { eval_env: v0(), ..task("seed003-cartpole") },
+                Task { eval_env: v0(), ..task("seed003-cartpole-mlp") },
             ],
         },
         "seed003" => {
@@ -95,7 +95,7 @@ pub fn sweep_preset(name: &str) -> Result<SweepConfig> {
             seeds: (0..5).collect(),
             tasks: vec![
                 task("seed003-frozenlake"),
-                Task { episodes: Some(300), eval_episodes: Some(20), eval_env: v0(), ..task("seed003-cartpole") },
+                Task { eval_env: v0(), ..task("seed003-cartpole") },
             ],
         },
         "tiny" => SweepConfig {

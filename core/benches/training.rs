@@ -1,0 +1,78 @@
+//! Criterion benchmarks of what training costs: one sample's forward and forward + gradient through the
+//! `Vqc` (compiled engines when the `fast` feature is on), and one full DQN update of batch 16 (16 target
+//! forwards + 16 forwards with gradients) — 4 qubits, 5 layers, exact density matrix under per-moment
+//! depolarize(0.003), and noiseless on the statevector; f64 and f32.
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use decohere_core::rng::{seeded, uniform};
+use decohere_core::{Dqn, DqnConfig, Encoding, Estimator, NoiseModel, PauliString, QFunction, Real, Reupload, Vqc};
+use std::hint::black_box;
+use std::time::Duration;
+
+type Model<T> = Vqc<T, 16, 48, 128>;
+
+fn model<T: Real>(noisy: bool) -> Box<Model<T>> {
+    let shape = Reupload { qubits: 4, layers: 5, encoding: Encoding::Tanh };
+    let obs = [PauliString::parse("Z0Z1").unwrap(), PauliString::parse("Z2Z3").unwrap()];
+    let noise = if noisy { NoiseModel::per_moment_depolarize(T::of(0.003)).unwrap() } else { NoiseModel::Noiseless };
+    Box::new(Vqc::new(shape, &obs, noise, Estimator::Exact).unwrap())
+}
+
+fn per_sample<T: Real>(c: &mut Criterion, name: &str) {
+    for noisy in [true, false] {
+        let kind = if noisy { "density_p0.003" } else { "statevector_noiseless" };
+        let mut q = model::<T>(noisy);
+        let mut rng = seeded(1);
+        let mut params = vec![T::zero(); q.param_len()];
+        q.init(&mut params, &mut rng).unwrap();
+        let obs: Vec<T> = (0..4).map(|_| uniform(&mut rng, -1.0, 1.0)).collect();
+        let mut out = [T::zero(); 2];
+        let mut grad = vec![T::zero(); q.param_len()];
+        c.bench_function(&format!("vqc_forward_{kind}_{name}"), |b| {
+            b.iter(|| q.forward(black_box(&params), black_box(&obs), &mut out, &mut rng).unwrap())
+        });
+        c.bench_function(&format!("vqc_forward_gradient_{kind}_{name}"), |b| {
+            b.iter(|| {
+                q.forward_vjp(
+                    &params,
+                    black_box(&obs),
+                    &mut out,
+                    &mut |_, d: &mut [T]| d.fill(T::one()),
+                    &mut grad,
+                    &mut rng,
+                )
+                .unwrap()
+            })
+        });
+    }
+}
+
+fn update<T: Real>(c: &mut Criterion, name: &str) {
+    for noisy in [true, false] {
+        let kind = if noisy { "density_p0.003" } else { "statevector_noiseless" };
+        let mut cfg = DqnConfig::TFQ;
+        cfg.memory = 1000;
+        let mut agent = Box::new(Dqn::<T, _, 128, 4, 1000>::new(*model::<T>(noisy), cfg, 3).unwrap());
+        let mut rng = seeded(2);
+        for i in 0..200 {
+            let s: [T; 4] = std::array::from_fn(|_| uniform(&mut rng, -1.0, 1.0));
+            let n: [T; 4] = std::array::from_fn(|_| uniform(&mut rng, -1.0, 1.0));
+            agent.observe(&s, i % 2, T::one(), &n, i % 7 == 0).unwrap();
+        }
+        c.bench_function(&format!("dqn_update_batch16_{kind}_{name}"), |b| b.iter(|| agent.update().unwrap()));
+    }
+}
+
+fn benches(c: &mut Criterion) {
+    per_sample::<f64>(c, "f64");
+    per_sample::<f32>(c, "f32");
+    update::<f64>(c, "f64");
+    update::<f32>(c, "f32");
+}
+
+criterion_group! {
+    name = training;
+    config = Criterion::default().sample_size(20).warm_up_time(Duration::from_millis(500)).measurement_time(Duration::from_secs(2));
+    targets = benches
+}
+criterion_main!(training);
