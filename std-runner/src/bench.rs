@@ -1,7 +1,8 @@
 //! `decohere bench`: the project's own speed figures for the workloads peers are timed on — the 4-qubit,
 //! 5-layer re-uploading circuit with per-moment depolarize(0.003): forward, forward + gradient, a full DQN
 //! update of batch 16, exact density matrix and noiseless statevector, f64 and f32 — as the median of many
-//! repetitions, plus the cost curve over 2–10 qubits.
+//! repetitions, plus the cost curve over 2–10 qubits. `forward_*` and `dqn_update_*` are what training runs
+//! (the `Vqc` on its compiled engines); `reference_*` time the reference tapes on the same circuit.
 
 use crate::error::Result;
 use clap::Args;
@@ -76,20 +77,48 @@ fn circuit_workloads<T: Real>(name: &str, reps: usize, out: &mut Vec<Metric>) ->
     let mut sv = StateTape::<T, 16>::new();
     let push = |out: &mut Vec<Metric>, m: String, v: f64| out.push(Metric { metric: m, unit: "us", value: v, reps });
     let v = time_us(reps, 50, || dm.forward(&c, &params, &x, &noise, &obs, &mut e).unwrap_or(()));
-    push(out, format!("forward_density_p0.003_{name}"), v);
+    push(out, format!("reference_forward_density_p0.003_{name}"), v);
     let v = time_us(reps, 20, || {
         dm.forward(&c, &params, &x, &noise, &obs, &mut e).unwrap_or(());
         dm.backward(&c, &params, &x, &noise, &obs, &w, &mut grad).unwrap_or(());
     });
-    push(out, format!("forward_gradient_density_p0.003_{name}"), v);
+    push(out, format!("reference_forward_gradient_density_p0.003_{name}"), v);
     let v = time_us(reps, 500, || sv.forward(&c, &params, &x, &obs, &mut e).unwrap_or(()));
-    push(out, format!("forward_statevector_noiseless_{name}"), v);
+    push(out, format!("reference_forward_statevector_noiseless_{name}"), v);
     let v = time_us(reps, 200, || {
         sv.forward(&c, &params, &x, &obs, &mut e).unwrap_or(());
         sv.backward(&c, &params, &x, &obs, &w, &mut grad).unwrap_or(());
     });
-    push(out, format!("forward_gradient_statevector_noiseless_{name}"), v);
+    push(out, format!("reference_forward_gradient_statevector_noiseless_{name}"), v);
     black_box(&grad);
+    Ok(())
+}
+
+/// The model-level figures: `Vqc` forward and forward + gradient of one sample, on the engines training uses
+/// (compiled Pauli-basis and statevector programs).
+fn model_workloads<T: Real>(name: &str, reps: usize, out: &mut Vec<Metric>) -> Result<()> {
+    let shape = Reupload { qubits: 4, layers: 5, encoding: Encoding::Tanh };
+    let obs = [PauliString::parse("Z0Z1")?, PauliString::parse("Z2Z3")?];
+    for noisy in [true, false] {
+        let noise = if noisy { NoiseModel::per_moment_depolarize(T::of(P))? } else { NoiseModel::Noiseless };
+        let mut q = Box::new(Vqc::<T, 16, 48, 128>::new(shape, &obs, noise, Estimator::Exact)?);
+        let mut rng = seeded(1);
+        let mut params = vec![T::zero(); q.param_len()];
+        q.init(&mut params, &mut rng)?;
+        let x: Vec<T> = (0..4).map(|_| uniform(&mut rng, -1.0, 1.0)).collect();
+        let mut qv = [T::zero(); 2];
+        let mut grad = vec![T::zero(); q.param_len()];
+        let kind = if noisy { "density_p0.003" } else { "statevector_noiseless" };
+        let v = time_us(reps, if noisy { 200 } else { 2000 }, || {
+            q.forward(&params, &x, &mut qv, &mut rng).unwrap_or(());
+        });
+        out.push(Metric { metric: format!("forward_{kind}_{name}"), unit: "us", value: v, reps });
+        let v = time_us(reps, if noisy { 100 } else { 1000 }, || {
+            q.forward_vjp(&params, &x, &mut qv, &mut |_, d: &mut [T]| d.fill(T::one()), &mut grad, &mut rng)
+                .unwrap_or(());
+        });
+        out.push(Metric { metric: format!("forward_gradient_{kind}_{name}"), unit: "us", value: v, reps });
+    }
     Ok(())
 }
 
@@ -146,6 +175,8 @@ fn cost_curve<const D: usize>(reps: usize, out: &mut Vec<Metric>) -> Result<()> 
 pub fn bench_cmd(a: BenchArgs) -> Result<()> {
     let reps = if a.quick { 5 } else { 21 };
     let mut out = Vec::new();
+    model_workloads::<f64>("f64", reps, &mut out)?;
+    model_workloads::<f32>("f32", reps, &mut out)?;
     circuit_workloads::<f64>("f64", reps, &mut out)?;
     circuit_workloads::<f32>("f32", reps, &mut out)?;
     for noisy in [true, false] {

@@ -93,10 +93,7 @@ pub fn sweep_preset(name: &str) -> Result<SweepConfig> {
             placements: vec![Placement::PerMoment],
             estimators: ["exact", "trajectories:100", "shots:1000"].iter().filter_map(|s| s.parse().ok()).collect(),
             seeds: (0..5).collect(),
-            tasks: vec![
-                task("seed003-frozenlake"),
-                Task { eval_env: v0(), ..task("seed003-cartpole") },
-            ],
+            tasks: vec![task("seed003-frozenlake"), Task { eval_env: v0(), ..task("seed003-cartpole") }],
         },
         "tiny" => SweepConfig {
             name: "tiny".into(),
