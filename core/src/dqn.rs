@@ -363,9 +363,11 @@ impl<T: Real, Q: QFunction<T>, const P: usize, const OBS: usize, const CAP: usiz
         let gamma = T::of(self.config.gamma);
         let inv_b = T::one() / T::of(b as f64);
         self.grad[..n].iter_mut().for_each(|g| *g = T::zero());
-        let mut total = T::zero();
-        for &i in &idx[..b] {
-            let t = *self.replay.get(i).ok_or(Error::IndexOutOfRange { index: i, len: self.replay.len() })?;
+        // All targets first, then all gradients: each phase evaluates one parameter vector, so a model that
+        // compiles a program per parameter vector compiles twice per update instead of twice per sample.
+        let mut targets = [T::zero(); MAX_BATCH];
+        for (slot, &i) in targets.iter_mut().zip(&idx[..b]) {
+            let t = self.replay.get(i).ok_or(Error::IndexOutOfRange { index: i, len: self.replay.len() })?;
             let mut y = t.reward;
             if !t.terminated {
                 let mut qt = [T::zero(); MAX_OUTPUTS];
@@ -379,6 +381,11 @@ impl<T: Real, Q: QFunction<T>, const P: usize, const OBS: usize, const CAP: usiz
                 };
                 y = y + gamma * next;
             }
+            *slot = y;
+        }
+        let mut total = T::zero();
+        for (&y, &i) in targets.iter().zip(&idx[..b]) {
+            let t = *self.replay.get(i).ok_or(Error::IndexOutOfRange { index: i, len: self.replay.len() })?;
             let a = t.action as usize;
             let loss_kind = self.config.loss;
             let mut sample_loss = T::zero();
