@@ -15,28 +15,20 @@ use crate::state::QuantumState;
 use crate::Real;
 
 #[cfg(feature = "fast")]
-use crate::fast::{
-    pauli::{PauliProgram, PauliTape},
-    statevector::{FastStateTape, StateProgram},
-};
-
-/// The compiled engines of the exact estimator (feature `fast`): programs compiled once per parameter vector
-/// and bound per sample, in the Pauli basis (noisy) or on the statevector (noiseless). They give the reference
-/// tapes' results (within 1e-12 in f64, `core/tests/fast_equivalence.rs`) several times faster, at the cost of
-/// a compiled program beside the circuit — which a microcontroller's RAM may not afford.
-#[cfg(feature = "fast")]
-struct Fast<T, const D: usize, const K: usize, const CAP: usize> {
-    pauli_program: PauliProgram<T, CAP>,
-    pauli: PauliTape<T, D, K>,
-    state_program: StateProgram<T, CAP>,
-    state: FastStateTape<T, D>,
-}
+use crate::fast::exact::ExactEngine;
 
 /// A VQC Q-function on `n = log2(D)` qubits with gate capacity `CAP` and `K` density-matrix checkpoints.
 ///
 /// Parameters: λ (`L·n`, init 1), θ (`(L+1)·n·3`, init U(0, π)), w (one per observable, init 1) — the
 /// tutorial's three groups, in that order. The struct holds its simulation workspace (`(K + 3)·D²` complex
 /// numbers): keep big ones in a `Box` or a static.
+///
+/// With the `fast` feature the exact expectations (of the exact and shot estimators) and exact gradients come
+/// from the compiled engines of [`crate::fast`] — the Pauli basis under noise, a fused statevector without —
+/// with programs cached for the last two parameter vectors (a DQN update alternates the target and online
+/// networks). They give the reference tapes' results (within 1e-12 in f64, `core/tests/fast_equivalence.rs`)
+/// several times faster, for about `2·600·CAP` bytes of programs and `(K + 2)·D²` reals more; a circuit whose
+/// program does not fit them runs on the reference tapes.
 pub struct Vqc<T, const D: usize, const K: usize, const CAP: usize> {
     shape: Reupload,
     circuit: Circuit<T, CAP>,
@@ -48,7 +40,9 @@ pub struct Vqc<T, const D: usize, const K: usize, const CAP: usize> {
     dm: DensityTape<T, D, K>,
     sv: StateTape<T, D>,
     #[cfg(feature = "fast")]
-    fast: Fast<T, D, K, CAP>,
+    fast: ExactEngine<T, D, K, CAP>,
+    /// Exact expectations on the reference tapes even with the compiled engines built in.
+    reference: bool,
 }
 
 impl<T: Real, const D: usize, const K: usize, const CAP: usize> Vqc<T, D, K, CAP> {
@@ -96,12 +90,8 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> Vqc<T, D, K, CAP
             dm: DensityTape::new(),
             sv: StateTape::new(),
             #[cfg(feature = "fast")]
-            fast: Fast {
-                pauli_program: PauliProgram::new(),
-                pauli: PauliTape::new(),
-                state_program: StateProgram::new(),
-                state: FastStateTape::new(),
-            },
+            fast: ExactEngine::new(),
+            reference: false,
         })
     }
 
@@ -131,6 +121,17 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> Vqc<T, D, K, CAP
         self.noise = noise;
         Ok(())
     }
+    /// Runs the exact estimator on the reference tapes (`true`) or, with the `fast` feature, on the compiled
+    /// engines (`false`, the default). Their results agree to rounding; this reproduces a build without the
+    /// feature bit for bit — e.g. a microcontroller's training run, where last-bit differences grow through
+    /// Adam. Without the feature the reference tapes are all there is.
+    pub fn set_reference_engines(&mut self, reference: bool) {
+        self.reference = reference;
+    }
+    /// Whether the exact estimator runs on the reference tapes (see [`Vqc::set_reference_engines`]).
+    pub fn reference_engines(&self) -> bool {
+        self.reference || cfg!(not(feature = "fast"))
+    }
     /// Changes the estimator.
     pub fn set_estimator(&mut self, estimator: Estimator) -> Result<()> {
         if matches!(estimator, Estimator::Trajectories { count: 0 } | Estimator::Shots { count: 0, .. }) {
@@ -146,30 +147,18 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> Vqc<T, D, K, CAP
         let cp = &params[..self.circuit.param_len()];
         let k = self.outputs;
         let noiseless = self.noise.is_noiseless();
+        // The compiled engines give the exact expectations (which shots then sample) when they handle the circuit.
+        #[cfg(feature = "fast")]
+        let done = !self.reference
+            && matches!(self.estimator, Estimator::Exact | Estimator::Shots { .. })
+            && self.fast.forward(&self.circuit, cp, obs, &self.noise, &self.observables[..k], &mut out[..k])?;
+        #[cfg(not(feature = "fast"))]
+        let done = false;
         match self.estimator {
-            #[cfg(feature = "fast")]
-            Estimator::Exact | Estimator::Shots { .. } if noiseless => {
-                let f = &mut self.fast;
-                if !f.state_program.matches(&self.circuit, cp) {
-                    f.state_program.compile_into(&self.circuit, cp)?;
-                }
-                f.state_program.bind(&self.circuit, cp, obs)?;
-                f.state.forward(&f.state_program, &self.observables[..k], &mut out[..k])?
-            }
-            #[cfg(feature = "fast")]
-            Estimator::Exact | Estimator::Shots { .. } => {
-                let f = &mut self.fast;
-                if !f.pauli_program.matches(&self.circuit, cp, &self.noise) {
-                    f.pauli_program.compile_into(&self.circuit, cp, &self.noise)?;
-                }
-                f.pauli_program.bind(&self.circuit, cp, obs)?;
-                f.pauli.forward(&f.pauli_program, &self.observables[..k], &mut out[..k])?
-            }
-            #[cfg(not(feature = "fast"))]
+            _ if done => {}
             Estimator::Exact | Estimator::Shots { .. } if noiseless => {
                 self.sv.forward(&self.circuit, cp, obs, &self.observables[..k], &mut out[..k])?
             }
-            #[cfg(not(feature = "fast"))]
             Estimator::Exact | Estimator::Shots { .. } => {
                 self.dm.forward(&self.circuit, cp, obs, &self.noise, &self.observables[..k], &mut out[..k])?
             }
@@ -288,23 +277,19 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> QFunction<T> for
         let (cp, cg) = (&params[..np], &mut grad[..np]);
         let obs_k = &self.observables[..k];
         let noiseless = self.noise.is_noiseless();
+        // The compiled engines differentiate the exact forward pass they ran.
+        #[cfg(feature = "fast")]
+        if !self.reference
+            && self.estimator == Estimator::Exact
+            && self.fast.backward(&self.circuit, cp, obs, obs_k, &weights[..k], cg)?
+        {
+            return Ok(());
+        }
         match self.estimator {
-            #[cfg(feature = "fast")]
-            Estimator::Exact if noiseless => {
-                let f = &mut self.fast;
-                f.state.backward(&f.state_program, &self.circuit, cp, obs, obs_k, &weights[..k], cg)
-            }
-            #[cfg(feature = "fast")]
-            Estimator::Exact => {
-                let f = &mut self.fast;
-                f.pauli.backward(&f.pauli_program, &self.circuit, cp, obs, obs_k, &weights[..k], cg)
-            }
-            #[cfg(not(feature = "fast"))]
             Estimator::Exact if noiseless => self.sv.backward(&self.circuit, cp, obs, obs_k, &weights[..k], cg),
             Estimator::Trajectories { .. } if noiseless => {
                 self.sv.backward(&self.circuit, cp, obs, obs_k, &weights[..k], cg)
             }
-            #[cfg(not(feature = "fast"))]
             Estimator::Exact => self.dm.backward(&self.circuit, cp, obs, &self.noise, obs_k, &weights[..k], cg),
             Estimator::Trajectories { count } => {
                 let mut replay = rng_start;

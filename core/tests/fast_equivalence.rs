@@ -1,6 +1,7 @@
 //! The fast engines against the reference ones: random circuits with every gate, angle source, channel and
 //! placement on 1–5 qubits give the same expectations and gradients as `DensityTape` / `StateTape` (1e-12 in
 //! f64, 1e-5 in f32), with any number of checkpoints; and `Vqc` gives the reference results.
+#![cfg(feature = "fast")]
 
 use decohere_core::complex::{c, Mat2};
 use decohere_core::fast::pauli::{PauliProgram, PauliTape};
@@ -171,6 +172,7 @@ fn check_circuit<T: Real, const D: usize>(seed: u64, gates: usize, tol: f64) {
         prog.bind(&c, &params, &inputs).unwrap();
         let mut e = vec![T::zero(); k];
         let mut g = vec![T::zero(); params.len()];
+        #[allow(clippy::too_many_arguments)]
         fn run<T: Real, const D: usize, const K: usize>(
             prog: &PauliProgram<T, CAP>,
             c: &Circuit<T, CAP>,
@@ -198,8 +200,9 @@ fn check_circuit<T: Real, const D: usize>(seed: u64, gates: usize, tol: f64) {
         let mut other = params.clone();
         if let Some(x) = other.first_mut() {
             *x = *x + T::one();
+            // A program must never be reused for parameters its gates read differently.
             let param_gates = c.ops().iter().any(|o| o.angle == Angle::Param(0));
-            assert_eq!(prog.matches(&c, &other, &noise), !param_gates, "{what}");
+            assert!(!(param_gates && prog.matches(&c, &other, &noise)), "{what}");
         }
 
         if noise.is_noiseless() {
@@ -210,13 +213,20 @@ fn check_circuit<T: Real, const D: usize>(seed: u64, gates: usize, tol: f64) {
             sv.backward(&c, &params, &inputs, &obs, &w, &mut g_sv).unwrap();
             let mut sp = Box::new(StateProgram::<T, CAP>::compile(&c, &params).unwrap());
             sp.bind(&c, &params, &inputs).unwrap();
-            let mut fast = FastStateTape::<T, D>::new();
+            // With a slot per step (states kept), and with one (states undone).
+            let mut fast = Box::new(FastStateTape::<T, D, 256>::new());
             fast.forward(&sp, &obs, &mut e).unwrap();
             close(&format!("{what} statevector expectations"), &e, &e_sv, tol);
             g.iter_mut().for_each(|x| *x = T::zero());
             fast.backward(&sp, &c, &params, &inputs, &obs, &w, &mut g).unwrap();
             close(&format!("{what} statevector gradient"), &g, &g_sv, tol);
             close(&format!("{what} statevector vs density"), &g, &g_ref, tol);
+            let mut undoing = FastStateTape::<T, D, 1>::new();
+            undoing.forward(&sp, &obs, &mut e).unwrap();
+            close(&format!("{what} statevector expectations, undoing"), &e, &e_sv, tol);
+            g.iter_mut().for_each(|x| *x = T::zero());
+            undoing.backward(&sp, &c, &params, &inputs, &obs, &w, &mut g).unwrap();
+            close(&format!("{what} statevector gradient, undoing"), &g, &g_sv, tol);
             assert!(sp.matches(&c, &params));
         }
     }
@@ -340,5 +350,33 @@ fn vqc_matches_the_reference_on_the_reuploading_circuit() {
                 params[np - 1] += 0.25;
             }
         }
+    }
+}
+
+/// `set_reference_engines(true)` reproduces the reference tapes bit for bit (a build without `fast`).
+#[test]
+fn reference_engines_reproduce_the_tapes_exactly() {
+    let shape = Reupload { qubits: 4, layers: 5, encoding: Encoding::Tanh };
+    let obs = [PauliString::parse("Z0Z1").unwrap(), PauliString::parse("Z2Z3").unwrap()];
+    for noise in [NoiseModel::Noiseless, NoiseModel::per_moment_depolarize(0.003).unwrap()] {
+        let mut q = Box::new(Q4::new(shape, &obs, noise, Estimator::Exact).unwrap());
+        assert!(!q.reference_engines());
+        q.set_reference_engines(true);
+        assert!(q.reference_engines());
+        let mut rng = seeded(6);
+        let mut params = vec![0.0; q.param_len()];
+        q.init(&mut params, &mut rng).unwrap();
+        let np = q.circuit().param_len();
+        let s = [0.3, -1.2, 0.8, 2.0];
+        let mut e = [0.0; 2];
+        q.expectations(&params, &s, &mut e, &mut rng).unwrap();
+        let mut r = [0.0; 2];
+        if noise.is_noiseless() {
+            StateTape::<f64, 16>::new().forward(q.circuit(), &params[..np], &s, &obs, &mut r).unwrap();
+        } else {
+            let mut dm = Box::new(DensityTape::<f64, 16, 48>::new());
+            dm.forward(q.circuit(), &params[..np], &s, &noise, &obs, &mut r).unwrap();
+        }
+        assert_eq!(e.map(f64::to_bits), r.map(f64::to_bits));
     }
 }

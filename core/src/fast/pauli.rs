@@ -20,12 +20,11 @@
 //! [`crate::gradient::DensityTape`].
 
 use super::ptm::{self, Affine, Clifford2, Mat3};
-use super::{axis_of, same, source, Source};
+use super::{axis_of, same, source, Grad, Source, NO_SPLIT};
 use crate::channel::Channel;
 use crate::circuit::{Angle, Circuit, MAX_QUBITS};
 use crate::error::{Error, Result};
 use crate::gate::GateKind;
-use crate::gradient::accumulate;
 use crate::noise::NoiseModel;
 use crate::pauli::PauliString;
 use crate::state::{bit, qubits_of};
@@ -49,8 +48,17 @@ struct Block {
     general: bool,
     /// Holds a trainable gate.
     trainable: bool,
+    /// Holds an encoded rotation: its map is rebuilt by `bind`.
+    dynamic: bool,
+    /// Index of its map (for the bound sample) in `mats`.
+    map: u16,
     atoms: (u16, u16),
     parts: (u16, u16),
+    /// Rotation blocks: the gates with compiled gradient directions, the atom of the last encoded rotation
+    /// (earlier gates walk from it per sample) and the rotation after it (in `mats`).
+    grads: (u16, u16),
+    split: u16,
+    tail: u16,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -74,7 +82,7 @@ enum TwoKind {
 }
 
 /// A two-qubit step on qubits `(a, b)`: pending single-qubit factors `pre` before it, a two-qubit
-/// depolarizing factor `post` after it; Cliffords have both folded into `dest`/`fac` (index `4·P_a + P_b`).
+/// depolarizing factor `post` after it (both folded into the gate's pass).
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Two<T> {
     a: u8,
@@ -82,8 +90,62 @@ struct Two<T> {
     kind: TwoKind,
     pre: [T; 2],
     post: T,
-    dest: [u8; 16],
-    fac: [T; 16],
+}
+
+impl<T: Real> Two<T> {
+    /// The signed permutation of a Clifford step with its factors folded in: `U(P) = fac·DEST(P)` on the
+    /// entries `4·P_a + P_b`.
+    fn folded(&self) -> ([u8; 16], [T; 16]) {
+        let table: &Clifford2 = match self.kind {
+            TwoKind::Cz => &ptm::CZ,
+            TwoKind::Cnot => &ptm::CNOT,
+            _ => &ptm::IDENTITY2,
+        };
+        let mut fac = [T::zero(); 16];
+        for (l, f) in fac.iter_mut().enumerate() {
+            let mut v = if table.sign[l] < 0 { -T::one() } else { T::one() };
+            if l / 4 != 0 {
+                v = v * self.pre[0];
+            }
+            if l % 4 != 0 {
+                v = v * self.pre[1];
+            }
+            if l != 0 {
+                v = v * self.post;
+            }
+            *f = v;
+        }
+        (table.dest, fac)
+    }
+
+    /// CZ's factors by row class `2·x_hi + x_lo` and quadruple slot `2·z_hi + z_lo` (`hi`: the qubit with the
+    /// higher basis bit, i.e. the lower index): pending factors where a qubit is not I, −1 where both carry
+    /// X or Y with different z, the pair factor everywhere but II.
+    fn cz_weights(&self) -> [[T; 4]; 4] {
+        let (pre_hi, pre_lo) = if self.a < self.b { (self.pre[0], self.pre[1]) } else { (self.pre[1], self.pre[0]) };
+        let mut w = [[T::one(); 4]; 4];
+        for (r, row) in w.iter_mut().enumerate() {
+            let (xh, xl) = (r & 2 != 0, r & 1 != 0);
+            for (sl, f) in row.iter_mut().enumerate() {
+                let (zh, zl) = (sl & 2 != 0, sl & 1 != 0);
+                let mut v = T::one();
+                if xh || zh {
+                    v = v * pre_hi;
+                }
+                if xl || zl {
+                    v = v * pre_lo;
+                }
+                if xh || zh || xl || zl {
+                    v = v * self.post;
+                }
+                if xh && xl && zh != zl {
+                    v = -v;
+                }
+                *f = v;
+            }
+        }
+        w
+    }
 }
 
 /// A circuit and noise model compiled for one parameter vector. Bind a sample's inputs with
@@ -104,12 +166,20 @@ pub struct PauliProgram<T, const CAP: usize> {
     n_mats: usize,
     twos: [Two<T>; CAP],
     n_twos: usize,
+    grads: [Grad<T>; CAP],
+    n_grads: usize,
     dynamic: [u16; CAP],
     n_dynamic: usize,
+    dynamic_blocks: [u16; CAP],
+    n_dynamic_blocks: usize,
     /// Per op: `(cos θ, sin θ)` of an encoded rotation, `(cos θ/2, sin θ/2)` of a CPhase (set by `bind`).
     cs: [(T, T); CAP],
+    /// Per op: the encoding's derivative `f'(λ·s)` (set by `bind`).
+    dfac: [T; CAP],
     final_scale: [T; MAX_QUBITS],
+    /// Per op: the parameter a trainable gate read; or (`key_params`) the parameter vector itself.
     key: [T; CAP],
+    key_params: Option<usize>,
     noise: NoiseModel<T>,
     valid: bool,
     bound: bool,
@@ -151,16 +221,19 @@ fn cap_err<const CAP: usize>(what: usize) -> Error {
 impl<T: Real, const CAP: usize> PauliProgram<T, CAP> {
     /// An empty (invalid) program, to compile into.
     pub fn new() -> Self {
-        let two = Two {
-            a: 0,
-            b: 0,
-            kind: TwoKind::Identity,
-            pre: [T::one(); 2],
-            post: T::one(),
-            dest: [0; 16],
-            fac: [T::zero(); 16],
+        let two = Two { a: 0, b: 0, kind: TwoKind::Identity, pre: [T::one(); 2], post: T::one() };
+        let block = Block {
+            q: 0,
+            general: false,
+            trainable: false,
+            dynamic: false,
+            map: 0,
+            atoms: (0, 0),
+            parts: (0, 0),
+            grads: (0, 0),
+            split: NO_SPLIT,
+            tail: 0,
         };
-        let block = Block { q: 0, general: false, trainable: false, atoms: (0, 0), parts: (0, 0) };
         PauliProgram {
             n: 0,
             n_ops: 0,
@@ -176,11 +249,17 @@ impl<T: Real, const CAP: usize> PauliProgram<T, CAP> {
             n_mats: 0,
             twos: [two; CAP],
             n_twos: 0,
+            grads: [Grad { op: 0, v: [T::zero(); 3] }; CAP],
+            n_grads: 0,
             dynamic: [0; CAP],
             n_dynamic: 0,
+            dynamic_blocks: [0; CAP],
+            n_dynamic_blocks: 0,
             cs: [(T::one(), T::zero()); CAP],
+            dfac: [T::zero(); CAP],
             final_scale: [T::one(); MAX_QUBITS],
             key: [T::zero(); CAP],
+            key_params: None,
             noise: NoiseModel::Noiseless,
             valid: false,
             bound: false,
@@ -205,6 +284,10 @@ impl<T: Real, const CAP: usize> PauliProgram<T, CAP> {
         if !self.valid || self.n_ops != circuit.ops().len() || self.noise != *noise {
             return false;
         }
+        if let Some(n) = self.key_params {
+            // The whole parameter vector was kept: one contiguous comparison.
+            return params.len() >= n && super::same_slices(&params[..n], &self.key[..n]);
+        }
         circuit.ops().iter().zip(&self.key).all(|(op, k)| match op.angle {
             Angle::Param(i) => params.get(i as usize).is_some_and(|p| same(*p, *k)),
             _ => true,
@@ -228,7 +311,9 @@ impl<T: Real, const CAP: usize> PauliProgram<T, CAP> {
         self.n_parts = 0;
         self.n_mats = 0;
         self.n_twos = 0;
+        self.n_grads = 0;
         self.n_dynamic = 0;
+        self.n_dynamic_blocks = 0;
         let mut pending = [T::one(); MAX_QUBITS];
         let mut open = [Open::<T>::new(); MAX_QUBITS];
         let mut failed: Option<Error> = None;
@@ -298,10 +383,20 @@ impl<T: Real, const CAP: usize> PauliProgram<T, CAP> {
             self.flush(o, q)?;
         }
         self.final_scale = pending;
-        self.fold_cliffords();
+        self.set_key(circuit, params);
         self.noise = *noise;
         self.valid = true;
         Ok(())
+    }
+
+    /// Keeps the parameter vector when it fits (then `matches` compares it directly).
+    fn set_key(&mut self, circuit: &Circuit<T, CAP>, params: &[T]) {
+        let n = circuit.param_len();
+        self.key_params = None;
+        if n <= CAP {
+            self.key[..n].copy_from_slice(&params[..n]);
+            self.key_params = Some(n);
+        }
     }
 
     fn push_dynamic(&mut self, op: usize) -> Result<()> {
@@ -393,19 +488,62 @@ impl<T: Real, const CAP: usize> PauliProgram<T, CAP> {
                 }
             }
         }
-        if let Some(a) = acc {
-            let mi = self.push_mat(a)?;
-            self.push_part(Part::Static(mi))?;
-        }
-        if self.n_blocks >= 3 * CAP {
+        let dynamic = self.n_parts > p0;
+        let map = match acc {
+            // Without encoded rotations the whole block is one static map.
+            Some(a) if !dynamic => self.push_mat(a)?,
+            Some(a) => {
+                let mi = self.push_mat(a)?;
+                self.push_part(Part::Static(mi))?;
+                self.push_mat(Affine::identity())?
+            }
+            None => self.push_mat(Affine::identity())?,
+        };
+        if self.n_blocks >= 3 * CAP || (dynamic && self.n_dynamic_blocks >= CAP) {
             return Err(cap_err::<CAP>(3));
+        }
+        if dynamic {
+            self.dynamic_blocks[self.n_dynamic_blocks] = self.n_blocks as u16;
+            self.n_dynamic_blocks += 1;
+        }
+        // Gradient directions Q_k e_k from the block's end back to its last encoded rotation.
+        let g0 = self.n_grads;
+        let (mut split, mut tail) = (NO_SPLIT, 0);
+        if o.trainable && !o.general {
+            let mut cur = ptm::identity::<T>();
+            for k in (0..o.len).rev() {
+                match o.atoms[k] {
+                    Atom::Static(mi) => cur = ptm::mul(&cur, &self.mats.as_flattened()[mi as usize].m),
+                    Atom::Gate { op, axis, dynamic, c, s } => {
+                        let a = axis as usize;
+                        if self.n_grads >= CAP {
+                            return Err(cap_err::<CAP>(1));
+                        }
+                        self.grads[self.n_grads] = Grad { op, v: [cur[0][a], cur[1][a], cur[2][a]] };
+                        self.n_grads += 1;
+                        if dynamic {
+                            if k > 0 {
+                                split = k as u16;
+                                tail = self.push_mat(Affine::linear(cur))?;
+                            }
+                            break;
+                        }
+                        ptm::rotate_columns(&mut cur, a, c, s);
+                    }
+                }
+            }
         }
         self.blocks.as_flattened_mut()[self.n_blocks] = Block {
             q: q as u8,
             general: o.general,
             trainable: o.trainable,
+            dynamic,
+            map,
             atoms: (a0 as u16, self.n_atoms as u16),
             parts: (p0 as u16, self.n_parts as u16),
+            grads: (g0 as u16, self.n_grads as u16),
+            split,
+            tail,
         };
         self.n_blocks += 1;
         self.push_step(Step::Block((self.n_blocks - 1) as u16))?;
@@ -440,15 +578,7 @@ impl<T: Real, const CAP: usize> PauliProgram<T, CAP> {
         if self.n_twos >= CAP {
             return Err(cap_err::<CAP>(1));
         }
-        self.twos[self.n_twos] = Two {
-            a: a as u8,
-            b: b as u8,
-            kind,
-            pre: [pending[a], pending[b]],
-            post,
-            dest: [0; 16],
-            fac: [T::zero(); 16],
-        };
+        self.twos[self.n_twos] = Two { a: a as u8, b: b as u8, kind, pre: [pending[a], pending[b]], post };
         pending[a] = T::one();
         pending[b] = T::one();
         let idx = self.n_twos as u16;
@@ -500,45 +630,45 @@ impl<T: Real, const CAP: usize> PauliProgram<T, CAP> {
         Ok(())
     }
 
-    fn fold_cliffords(&mut self) {
-        for two in &mut self.twos[..self.n_twos] {
-            let table: &Clifford2 = match two.kind {
-                TwoKind::Cz => &ptm::CZ,
-                TwoKind::Cnot => &ptm::CNOT,
-                TwoKind::Identity => &ptm::IDENTITY2,
-                TwoKind::CPhase { .. } => continue,
-            };
-            for l in 0..16 {
-                let mut f = if table.sign[l] < 0 { -T::one() } else { T::one() };
-                if l / 4 != 0 {
-                    f = f * two.pre[0];
-                }
-                if l % 4 != 0 {
-                    f = f * two.pre[1];
-                }
-                if table.dest[l] != 0 {
-                    f = f * two.post;
-                }
-                two.dest[l] = table.dest[l];
-                two.fac[l] = f;
-            }
-        }
-    }
-
     /// Resolves the encoded rotations (and CPhase angles) for one sample.
     pub fn bind(&mut self, circuit: &Circuit<T, CAP>, params: &[T], inputs: &[T]) -> Result<()> {
-        circuit.check_lengths(params, inputs)?;
+        self.bound = false;
+        super::check_sample(circuit, params, inputs)?;
         if !self.valid || self.n_ops != circuit.ops().len() {
             return Err(Error::LengthMismatch { got: circuit.ops().len(), expected: self.n_ops });
         }
+        let mut finite = true;
         for &i in &self.dynamic[..self.n_dynamic] {
             let op = &circuit.ops()[i as usize];
-            let angle = circuit.angle_of(op, params, inputs);
-            let (s, c) = if op.kind == GateKind::CPhase { (angle * T::of(0.5)).sin_cos() } else { angle.sin_cos() };
+            let (angle, d) = super::encoded(op, params, inputs);
+            finite &= angle.is_finite();
+            let (s, c) = if op.kind == GateKind::CPhase {
+                (angle * T::of(0.5)).sin_cos()
+            } else {
+                super::sin_cos_doubled(angle)
+            };
             self.cs[i as usize] = (c, s);
+            self.dfac[i as usize] = d;
+        }
+        if !finite {
+            return Err(Error::NonFinite);
+        }
+        for k in 0..self.n_dynamic_blocks {
+            let b = self.blocks.as_flattened()[self.dynamic_blocks[k] as usize];
+            let m = self.parts_map(&b);
+            self.mats.as_flattened_mut()[b.map as usize] = m;
         }
         self.bound = true;
         Ok(())
+    }
+
+    /// Whether the gradient needs the state before `step`.
+    #[inline]
+    fn needs_state(&self, step: Step) -> bool {
+        match step {
+            Step::Block(bi) => self.block(bi).trainable,
+            Step::Two(ti) => matches!(self.twos[ti as usize].kind, TwoKind::CPhase { .. }),
+        }
     }
 
     fn block(&self, i: u16) -> &Block {
@@ -546,30 +676,51 @@ impl<T: Real, const CAP: usize> PauliProgram<T, CAP> {
     }
 
     /// The block's map for the bound sample.
-    fn block_map(&self, b: &Block) -> Affine<T> {
+    #[inline]
+    fn block_map(&self, b: &Block) -> &Affine<T> {
+        &self.mats.as_flattened()[b.map as usize]
+    }
+
+    /// The block's map from its parts (static products and encoded rotations).
+    fn parts_map(&self, b: &Block) -> Affine<T> {
         let mut acc: Option<Affine<T>> = None;
+        // A rotation not yet multiplied in: the map so far is `rot ∘ acc`.
+        let mut rot: Option<(usize, T, T)> = None;
         for part in &self.parts.as_flattened()[b.parts.0 as usize..b.parts.1 as usize] {
             match *part {
                 Part::Static(mi) => {
                     let m = &self.mats.as_flattened()[mi as usize];
-                    acc = Some(match acc {
-                        None => *m,
-                        Some(a) => m.after(&a),
-                    });
-                }
-                Part::Dynamic { op, axis } => {
-                    let (c, s) = self.cs[op as usize];
-                    acc = Some(match acc {
-                        None => Affine::linear(ptm::axis_rotation(axis as usize, c, s)),
-                        Some(mut a) => {
-                            rotate_affine(&mut a, axis as usize, c, s);
-                            a
+                    acc = Some(match (acc, rot.take()) {
+                        (None, None) => *m,
+                        (None, Some((a, c, s))) => {
+                            // m ∘ R: two columns of m mix; the translation stays.
+                            let mut r = *m;
+                            ptm::rotate_columns(&mut r.m, a, c, s);
+                            r
+                        }
+                        (Some(x), None) => m.after(&x),
+                        (Some(mut x), Some((a, c, s))) => {
+                            rotate_affine(&mut x, a, c, s);
+                            m.after(&x)
                         }
                     });
                 }
+                Part::Dynamic { op, axis } => {
+                    if let Some((a, c, s)) = rot.take() {
+                        let mut x = acc.unwrap_or_else(Affine::identity);
+                        rotate_affine(&mut x, a, c, s);
+                        acc = Some(x);
+                    }
+                    let (c, s) = self.cs[op as usize];
+                    rot = Some((axis as usize, c, s));
+                }
             }
         }
-        acc.unwrap_or_else(Affine::identity)
+        let mut x = acc.unwrap_or_else(Affine::identity);
+        if let Some((a, c, s)) = rot {
+            rotate_affine(&mut x, a, c, s);
+        }
+        x
     }
 
     fn atom_cs(&self, atom: &Atom<T>) -> Option<(u16, usize, T, T)> {
@@ -613,9 +764,47 @@ fn rotate_affine<T: Real>(a: &mut Affine<T>, axis: usize, c: T, s: T) {
 // Kernels on `c[x][z]`. A qubit with basis bit `m` splits every row pair (x, x|m) and column pair (z, z|m)
 // into groups: I = c[x][z], Z = c[x][z|m], X = c[x|m][z], Y = c[x|m][z|m].
 
-/// Calls `f(i, x, y, z)` on every group of qubit bit `m`.
+/// Runs `$body` with the const `$M` equal to the qubit bit `$m` for the small bits (where loop overheads
+/// would dominate), 0 (meaning: use the runtime value) otherwise.
+macro_rules! by_mask {
+    ($m:expr, $M:ident, $body:expr) => {
+        match $m {
+            1 => {
+                const $M: usize = 1;
+                $body
+            }
+            2 => {
+                const $M: usize = 2;
+                $body
+            }
+            4 => {
+                const $M: usize = 4;
+                $body
+            }
+            8 => {
+                const $M: usize = 8;
+                $body
+            }
+            16 => {
+                const $M: usize = 16;
+                $body
+            }
+            _ => {
+                const $M: usize = 0;
+                $body
+            }
+        }
+    };
+}
+
+/// Calls `f(i, x, y, z)` on every group of qubit bit `m` (`M`: the same bit as a constant, or 0).
 #[inline(always)]
-fn groups<T, const D: usize>(c: &mut [[T; D]; D], m: usize, mut f: impl FnMut(&mut T, &mut T, &mut T, &mut T)) {
+fn groups<T, const D: usize, const M: usize>(
+    c: &mut [[T; D]; D],
+    m: usize,
+    mut f: impl FnMut(&mut T, &mut T, &mut T, &mut T),
+) {
+    let m = if M == 0 { m } else { M };
     for rows in c.chunks_exact_mut(2 * m) {
         let (lo, hi) = rows.split_at_mut(m);
         for (r0, r1) in lo.iter_mut().zip(hi.iter_mut()) {
@@ -632,12 +821,13 @@ fn groups<T, const D: usize>(c: &mut [[T; D]; D], m: usize, mut f: impl FnMut(&m
 
 /// Calls `f([i, x, y, z] of src, i, x, y, z of dst)` on every group of qubit bit `m`.
 #[inline(always)]
-fn groups2<T: Copy, const D: usize>(
+fn groups2<T: Copy, const D: usize, const M: usize>(
     src: &[[T; D]; D],
     dst: &mut [[T; D]; D],
     m: usize,
     mut f: impl FnMut([T; 4], &mut T, &mut T, &mut T, &mut T),
 ) {
+    let m = if M == 0 { m } else { M };
     for (srows, rows) in src.chunks_exact(2 * m).zip(dst.chunks_exact_mut(2 * m)) {
         let (slo, shi) = srows.split_at(m);
         let (lo, hi) = rows.split_at_mut(m);
@@ -665,20 +855,28 @@ fn groups2<T: Copy, const D: usize>(
 fn block_forward<T: Real, const D: usize>(c: &mut [[T; D]; D], m: usize, a: &Affine<T>) {
     let [[a00, a01, a02], [a10, a11, a12], [a20, a21, a22]] = a.m;
     if a.is_unital() {
-        groups(c, m, |_, x, y, z| {
-            let (vx, vy, vz) = (*x, *y, *z);
-            *x = a00 * vx + a01 * vy + a02 * vz;
-            *y = a10 * vx + a11 * vy + a12 * vz;
-            *z = a20 * vx + a21 * vy + a22 * vz;
-        });
+        by_mask!(
+            m,
+            M,
+            groups::<T, D, M>(c, m, |_, x, y, z| {
+                let (vx, vy, vz) = (*x, *y, *z);
+                *x = a00 * vx + a01 * vy + a02 * vz;
+                *y = a10 * vx + a11 * vy + a12 * vz;
+                *z = a20 * vx + a21 * vy + a22 * vz;
+            })
+        );
     } else {
         let [t0, t1, t2] = a.t;
-        groups(c, m, |i, x, y, z| {
-            let (vx, vy, vz, vi) = (*x, *y, *z, *i);
-            *x = a00 * vx + a01 * vy + a02 * vz + t0 * vi;
-            *y = a10 * vx + a11 * vy + a12 * vz + t1 * vi;
-            *z = a20 * vx + a21 * vy + a22 * vz + t2 * vi;
-        });
+        by_mask!(
+            m,
+            M,
+            groups::<T, D, M>(c, m, |i, x, y, z| {
+                let (vx, vy, vz, vi) = (*x, *y, *z, *i);
+                *x = a00 * vx + a01 * vy + a02 * vz + t0 * vi;
+                *y = a10 * vx + a11 * vy + a12 * vz + t1 * vi;
+                *z = a20 * vx + a21 * vy + a22 * vz + t2 * vi;
+            })
+        );
     }
 }
 
@@ -693,25 +891,33 @@ fn block_backward_rotation<T: Real, const D: usize>(
     let [[a00, a01, a02], [a10, a11, a12], [a20, a21, a22]] = *a;
     let (mut w0, mut w1, mut w2) = (T::zero(), T::zero(), T::zero());
     if want {
-        groups2(c, lambda, m, |[_, cx, cy, cz], _, x, y, z| {
-            let (lx, ly, lz) = (*x, *y, *z);
-            let nx = a00 * lx + a10 * ly + a20 * lz;
-            let ny = a01 * lx + a11 * ly + a21 * lz;
-            let nz = a02 * lx + a12 * ly + a22 * lz;
-            *x = nx;
-            *y = ny;
-            *z = nz;
-            w0 = w0 + (cy * nz - cz * ny);
-            w1 = w1 + (cz * nx - cx * nz);
-            w2 = w2 + (cx * ny - cy * nx);
-        });
+        by_mask!(
+            m,
+            M,
+            groups2::<T, D, M>(c, lambda, m, |[_, cx, cy, cz], _, x, y, z| {
+                let (lx, ly, lz) = (*x, *y, *z);
+                let nx = a00 * lx + a10 * ly + a20 * lz;
+                let ny = a01 * lx + a11 * ly + a21 * lz;
+                let nz = a02 * lx + a12 * ly + a22 * lz;
+                *x = nx;
+                *y = ny;
+                *z = nz;
+                w0 = w0 + (cy * nz - cz * ny);
+                w1 = w1 + (cz * nx - cx * nz);
+                w2 = w2 + (cx * ny - cy * nx);
+            })
+        );
     } else {
-        groups(lambda, m, |_, x, y, z| {
-            let (lx, ly, lz) = (*x, *y, *z);
-            *x = a00 * lx + a10 * ly + a20 * lz;
-            *y = a01 * lx + a11 * ly + a21 * lz;
-            *z = a02 * lx + a12 * ly + a22 * lz;
-        });
+        by_mask!(
+            m,
+            M,
+            groups::<T, D, M>(lambda, m, |_, x, y, z| {
+                let (lx, ly, lz) = (*x, *y, *z);
+                *x = a00 * lx + a10 * ly + a20 * lz;
+                *y = a01 * lx + a11 * ly + a21 * lz;
+                *z = a02 * lx + a12 * ly + a22 * lz;
+            })
+        );
     }
     [w0, w1, w2]
 }
@@ -720,13 +926,17 @@ fn block_backward_rotation<T: Real, const D: usize>(
 fn block_transpose<T: Real, const D: usize>(lambda: &mut [[T; D]; D], m: usize, a: &Affine<T>) {
     let [[a00, a01, a02], [a10, a11, a12], [a20, a21, a22]] = a.m;
     let [t0, t1, t2] = a.t;
-    groups(lambda, m, |i, x, y, z| {
-        let (lx, ly, lz) = (*x, *y, *z);
-        *x = a00 * lx + a10 * ly + a20 * lz;
-        *y = a01 * lx + a11 * ly + a21 * lz;
-        *z = a02 * lx + a12 * ly + a22 * lz;
-        *i = *i + t0 * lx + t1 * ly + t2 * lz;
-    });
+    by_mask!(
+        m,
+        M,
+        groups::<T, D, M>(lambda, m, |i, x, y, z| {
+            let (lx, ly, lz) = (*x, *y, *z);
+            *x = a00 * lx + a10 * ly + a20 * lz;
+            *y = a01 * lx + a11 * ly + a21 * lz;
+            *z = a02 * lx + a12 * ly + a22 * lz;
+            *i = *i + t0 * lx + t1 * ly + t2 * lz;
+        })
+    );
 }
 
 /// Correlations of a general block: `S[j][i] = Σ_g c_j λ_i`, `s[i] = Σ_g c_I λ_i` (c before, λ after); then
@@ -741,7 +951,7 @@ fn block_backward_general<T: Real, const D: usize>(
     let [t0, t1, t2] = a.t;
     let mut s_m = [[T::zero(); 3]; 3];
     let mut s_v = [T::zero(); 3];
-    groups2(c, lambda, m, |[ci, cx, cy, cz], i, x, y, z| {
+    groups2::<T, D, 0>(c, lambda, m, |[ci, cx, cy, cz], i, x, y, z| {
         let l = [*x, *y, *z];
         let cv = [cx, cy, cz];
         for j in 0..3 {
@@ -781,6 +991,7 @@ fn offsets<const D: usize>(ma: usize, mb: usize) -> [usize; 16] {
 
 /// Applies a signed, scaled permutation of every two-qubit group (`transpose`: its transpose).
 fn monomial<T: Real, const D: usize>(c: &mut [[T; D]; D], ma: usize, mb: usize, two: &Two<T>, transpose: bool) {
+    let (dest, fac) = two.folded();
     let off = offsets::<D>(ma, mb);
     let (lo, hi) = (ma.min(mb), ma.max(mb));
     let flat = c.as_flattened_mut();
@@ -794,14 +1005,79 @@ fn monomial<T: Real, const D: usize>(c: &mut [[T; D]; D], ma: usize, mb: usize, 
             }
             if transpose {
                 for l in 0..16 {
-                    flat[base + off[l]] = two.fac[l] * v[two.dest[l] as usize];
+                    flat[base + off[l]] = fac[l] * v[dest[l] as usize];
                 }
             } else {
                 for l in 0..16 {
-                    flat[base + off[two.dest[l] as usize]] = two.fac[l] * v[l];
+                    flat[base + off[dest[l] as usize]] = fac[l] * v[l];
                 }
             }
         }
+    }
+}
+
+/// Swaps the halves `z` and `z ⊕ m` of every row whose index has a bit of `rows` set (`M`: `m` as a constant,
+/// or 0).
+fn swap_columns<T: Copy, const D: usize, const M: usize>(c: &mut [[T; D]; D], m: usize, rows: usize) {
+    let m = if M == 0 { m } else { M };
+    for (x, row) in c.iter_mut().enumerate() {
+        if x & rows == 0 {
+            continue;
+        }
+        for chunk in row.chunks_exact_mut(2 * m) {
+            let (a, b) = chunk.split_at_mut(m);
+            a.swap_with_slice(b);
+        }
+    }
+}
+
+fn swap_columns_dispatch<T: Copy, const D: usize>(c: &mut [[T; D]; D], m: usize, rows: usize) {
+    match m {
+        1 => swap_columns::<T, D, 1>(c, m, rows),
+        2 => swap_columns::<T, D, 2>(c, m, rows),
+        4 => swap_columns::<T, D, 4>(c, m, rows),
+        8 => swap_columns::<T, D, 8>(c, m, rows),
+        _ => swap_columns::<T, D, 0>(c, m, rows),
+    }
+}
+
+/// CZ with its folded factors: scale each entry by its row class's weight (by source slot), then move it.
+/// CZ keeps rows; a row with `x_lo` set flips `z_hi` and one with `x_hi` set flips `z_lo`.
+fn cz<T: Real, const D: usize>(c: &mut [[T; D]; D], hi: usize, lo: usize, two: &Two<T>, transpose: bool) {
+    let rows = two.cz_weights();
+    let mut w = [[T::one(); D]; 4];
+    for (r, wr) in w.iter_mut().enumerate() {
+        let f = rows[r];
+        for (z, e) in wr.iter_mut().enumerate() {
+            *e = f[2 * (z & hi != 0) as usize + (z & lo != 0) as usize];
+        }
+    }
+    let scale = |c: &mut [[T; D]; D]| {
+        for (x, row) in c.iter_mut().enumerate() {
+            let wr = &w[2 * (x & hi != 0) as usize + (x & lo != 0) as usize];
+            for (e, f) in row.iter_mut().zip(wr.iter()) {
+                *e = *e * *f;
+            }
+        }
+    };
+    // Forward: new[z ⊕ μ] = f(z)·old[z]; transposed: new[z] = f(z)·old[z ⊕ μ].
+    if !transpose {
+        scale(c);
+    }
+    swap_columns_dispatch(c, hi, lo);
+    swap_columns_dispatch(c, lo, hi);
+    if transpose {
+        scale(c);
+    }
+}
+
+/// Applies a Clifford step: CZ row by row, others by 16-entry groups.
+#[inline]
+fn clifford<T: Real, const D: usize>(c: &mut [[T; D]; D], ma: usize, mb: usize, two: &Two<T>, transpose: bool) {
+    if two.kind == TwoKind::Cz {
+        cz(c, ma.max(mb), ma.min(mb), two, transpose);
+    } else {
+        monomial(c, ma, mb, two, transpose);
     }
 }
 
@@ -896,6 +1172,8 @@ pub struct PauliTape<T, const D: usize, const K: usize> {
     c: [[T; D]; D],
     lambda: [[T; D]; D],
     checkpoints: [[[T; D]; D]; K],
+    /// The step each checkpoint was taken before.
+    checkpoint_step: [usize; K],
     segment: usize,
     steps: usize,
 }
@@ -912,6 +1190,7 @@ impl<T: Real, const D: usize, const K: usize> PauliTape<T, D, K> {
             c: [[T::zero(); D]; D],
             lambda: [[T::zero(); D]; D],
             checkpoints: [[[T::zero(); D]; D]; K],
+            checkpoint_step: [0; K],
             segment: 1,
             steps: 0,
         }
@@ -951,7 +1230,7 @@ impl<T: Real, const D: usize, const K: usize> PauliTape<T, D, K> {
         match step {
             Step::Block(bi) => {
                 let b = prog.block(bi);
-                block_forward(c, bit(n, b.q as usize), &prog.block_map(b));
+                block_forward(c, bit(n, b.q as usize), prog.block_map(b));
             }
             Step::Two(ti) => {
                 let two = &prog.twos[ti as usize];
@@ -963,7 +1242,7 @@ impl<T: Real, const D: usize, const K: usize> PauliTape<T, D, K> {
                         cphase(c, ma, mb, co, si);
                         scale_pair(c, ma | mb, two.post);
                     }
-                    _ => monomial(c, ma, mb, two, false),
+                    _ => clifford(c, ma, mb, two, false),
                 }
             }
         }
@@ -979,13 +1258,20 @@ impl<T: Real, const D: usize, const K: usize> PauliTape<T, D, K> {
         Self::check(prog, observables, out)?;
         let steps = &prog.steps.as_flattened()[..prog.n_steps];
         self.steps = steps.len();
-        self.segment = steps.len().div_ceil(K).max(1);
+        // Only the states before steps with gradients are kept (every one if K allows).
+        let needed = steps.iter().filter(|s| prog.needs_state(**s)).count();
+        self.segment = needed.div_ceil(K).max(1);
         // |0…0⟩: ⟨P⟩ = 1 for every product of I and Z, 0 otherwise.
         self.c = [[T::zero(); D]; D];
         self.c[0] = [T::one(); D];
+        let mut j = 0;
         for (i, &step) in steps.iter().enumerate() {
-            if i % self.segment == 0 {
-                self.checkpoints[i / self.segment] = self.c;
+            if prog.needs_state(step) {
+                if j % self.segment == 0 {
+                    self.checkpoints[j / self.segment] = self.c;
+                    self.checkpoint_step[j / self.segment] = i;
+                }
+                j += 1;
             }
             Self::apply_step(prog, &mut self.c, step);
         }
@@ -1011,7 +1297,10 @@ impl<T: Real, const D: usize, const K: usize> PauliTape<T, D, K> {
         grad: &mut [T],
     ) -> Result<()> {
         Self::check(prog, observables, weights)?;
-        circuit.check_lengths(params, inputs)?;
+        // `bind` checked the values; the gradient only indexes them.
+        if params.len() < circuit.param_len() || inputs.len() < circuit.input_len() {
+            return Err(Error::LengthMismatch { got: params.len(), expected: circuit.param_len() });
+        }
         if grad.len() < circuit.param_len() {
             return Err(Error::LengthMismatch { got: grad.len(), expected: circuit.param_len() });
         }
@@ -1026,19 +1315,22 @@ impl<T: Real, const D: usize, const K: usize> PauliTape<T, D, K> {
         }
         let steps = &prog.steps.as_flattened()[..prog.n_steps];
         let ops = circuit.ops();
+        let mut j = steps.iter().filter(|s| prog.needs_state(**s)).count();
         for i in (0..steps.len()).rev() {
             let step = steps[i];
-            let needs_state = match step {
-                Step::Block(bi) => prog.block(bi).trainable,
-                Step::Two(ti) => matches!(prog.twos[ti as usize].kind, TwoKind::CPhase { .. }),
-            };
+            let needs_state = prog.needs_state(step);
             // The state before this step: its checkpoint, or recomputed from the segment's.
-            let seg = i / self.segment;
-            let from_checkpoint = i % self.segment == 0;
-            if needs_state && !from_checkpoint {
-                self.c = self.checkpoints[seg];
-                for &s in &steps[seg * self.segment..i] {
-                    Self::apply_step(prog, &mut self.c, s);
+            let mut seg = 0;
+            let mut from_checkpoint = false;
+            if needs_state {
+                j -= 1;
+                seg = j / self.segment;
+                from_checkpoint = j % self.segment == 0;
+                if !from_checkpoint {
+                    self.c = self.checkpoints[seg];
+                    for &s in &steps[self.checkpoint_step[seg]..i] {
+                        Self::apply_step(prog, &mut self.c, s);
+                    }
                 }
             }
             let state = if from_checkpoint { &self.checkpoints[seg] } else { &self.c };
@@ -1049,30 +1341,42 @@ impl<T: Real, const D: usize, const K: usize> PauliTape<T, D, K> {
                     let map = prog.block_map(b);
                     let atoms = &prog.atoms.as_flattened()[b.atoms.0 as usize..b.atoms.1 as usize];
                     if !b.general {
-                        let w = block_backward_rotation(state, &mut self.lambda, m, &map.m, b.trainable);
+                        let wb = block_backward_rotation(state, &mut self.lambda, m, &map.m, b.trainable);
                         if b.trainable {
-                            // ∂L/∂θ_k = (P_{k−1}ᵀ e_k)·ω: row `axis` of the rotations before gate k.
-                            let mut cur = ptm::identity::<T>();
-                            for atom in atoms {
-                                match prog.atom_cs(atom) {
-                                    None => {
-                                        if let Atom::Static(mi) = *atom {
-                                            cur = ptm::mul(&prog.mats.as_flattened()[mi as usize].m, &cur);
+                            // ω at the block's output: (Rc)×(Rλ) = R(c×λ) for a rotation R.
+                            let w = ptm::apply(&map.m, wb);
+                            // ∂L/∂θ_k = (Q_k e_k)·ω: column `axis` of the rotations after gate k.
+                            for gr in &prog.grads[b.grads.0 as usize..b.grads.1 as usize] {
+                                let g = gr.v[0] * w[0] + gr.v[1] * w[1] + gr.v[2] * w[2];
+                                super::accumulate(&ops[gr.op as usize], g, prog.dfac[gr.op as usize], inputs, grad);
+                            }
+                            if b.split != NO_SPLIT {
+                                let split = b.split as usize;
+                                let mut cur = prog.mats.as_flattened()[b.tail as usize].m;
+                                if let Some((_, axis, c, s)) = prog.atom_cs(&atoms[split]) {
+                                    ptm::rotate_columns(&mut cur, axis, c, s);
+                                }
+                                for atom in atoms[..split].iter().rev() {
+                                    match prog.atom_cs(atom) {
+                                        None => {
+                                            if let Atom::Static(mi) = *atom {
+                                                cur = ptm::mul(&cur, &prog.mats.as_flattened()[mi as usize].m);
+                                            }
                                         }
-                                    }
-                                    Some((op, axis, c, s)) => {
-                                        let v = cur[axis];
-                                        let g = v[0] * w[0] + v[1] * w[1] + v[2] * w[2];
-                                        accumulate(&ops[op as usize], g, params, inputs, grad);
-                                        ptm::rotate_rows(&mut cur, axis, c, s);
+                                        Some((op, axis, c, s)) => {
+                                            let g = cur[0][axis] * w[0] + cur[1][axis] * w[1] + cur[2][axis] * w[2];
+                                            let d = prog.dfac[op as usize];
+                                            super::accumulate(&ops[op as usize], g, d, inputs, grad);
+                                            ptm::rotate_columns(&mut cur, axis, c, s);
+                                        }
                                     }
                                 }
                             }
                         }
                     } else if !b.trainable {
-                        block_transpose(&mut self.lambda, m, &map);
+                        block_transpose(&mut self.lambda, m, map);
                     } else {
-                        let (sm, sv) = block_backward_general(state, &mut self.lambda, m, &map);
+                        let (sm, sv) = block_backward_general(state, &mut self.lambda, m, map);
                         for (k, atom) in atoms.iter().enumerate() {
                             let Some((op, axis, _, _)) = prog.atom_cs(atom) else { continue };
                             let mut p = Affine::identity();
@@ -1100,7 +1404,7 @@ impl<T: Real, const D: usize, const K: usize> PauliTape<T, D, K> {
                                 }
                                 g = g + mv[r] * sv[r];
                             }
-                            accumulate(&ops[op as usize], g, params, inputs, grad);
+                            super::accumulate(&ops[op as usize], g, prog.dfac[op as usize], inputs, grad);
                         }
                     }
                 }
@@ -1121,11 +1425,11 @@ impl<T: Real, const D: usize, const K: usize> PauliTape<T, D, K> {
                                 let g = half * zrot_trace(&self.c, &self.lambda, ma)
                                     + half * zrot_trace(&self.c, &self.lambda, mb)
                                     - half * zrot_trace(&self.c, &self.lambda, ma | mb);
-                                accumulate(&ops[op as usize], g, params, inputs, grad);
+                                super::accumulate(&ops[op as usize], g, prog.dfac[op as usize], inputs, grad);
                             }
                             scale2(&mut self.lambda, ma, mb, two.pre[0], two.pre[1]);
                         }
-                        _ => monomial(&mut self.lambda, ma, mb, two, true),
+                        _ => clifford(&mut self.lambda, ma, mb, two, true),
                     }
                 }
             }

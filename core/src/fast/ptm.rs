@@ -313,8 +313,8 @@ mod tests {
                 assert_eq!(m, a);
             }
         }
-        let h = GateKind::H.resolve(0.0f64, &[[c(0.0f64, 0.0); 2]; 2]).matrix().unwrap();
-        let r = unitary_ptm(&mat2_mul(&h, &h));
+        let h = GateKind::H.resolve(0.0f64, &[[c(0.0, 0.0); 2]; 2]).matrix().unwrap();
+        let r: Mat3<f64> = unitary_ptm(&mat2_mul(&h, &h));
         assert!((r[0][0] - 1.0).abs() < 1e-14 && (r[2][2] - 1.0).abs() < 1e-14);
     }
 }

@@ -216,6 +216,9 @@ pub fn trained_agent<T: Real>(
     model: &mut Model<T>,
     params: &[T],
 ) -> decohere_core::Result<(QTable<T>, Walk<T>, QTable<T>)> {
+    // The firmware has only the reference engines; a host build (where the workspace turns `fast` on) must use
+    // them too, or last-bit differences grow through training and the comparison with the target fails.
+    model.set_reference_engines(true);
     model.set_noise(NoiseModel::Noiseless)?;
     let table = q_table(model, params)?;
     let walk = greedy_walk(&table)?;
@@ -227,6 +230,7 @@ pub fn trained_agent<T: Real>(
 /// Part (b)'s agent, fresh from [`TRAIN_SEED`], on `model` under per-moment `depolarize(NOISE_P)`.
 #[inline(never)]
 pub fn agent<T: Real>(model: &mut Model<T>) -> decohere_core::Result<Agent<'_, T>> {
+    model.set_reference_engines(true);
     model.set_noise(NoiseModel::per_moment_depolarize(T::of(NOISE_P))?)?;
     Agent::new(Borrowed(model), dqn_config(), TRAIN_SEED)
 }

@@ -1,0 +1,192 @@
+//! The fast exact engines against the reference tapes on seed 003's circuit (4 qubits, 5 re-uploading layers,
+//! 43 moments, 112 gates; per-moment depolarize(0.003) when noisy), and a full DQN update of batch 16 with
+//! each, in f64 and f32. Small samples: the whole run takes about a minute.
+//!
+//! `cargo bench -p decohere-core --bench speed`; a filter narrows it, e.g. `-- dqn_update`. With
+//! `--no-default-features` (no `fast` feature) it times the reference engines alone: the DQN update then runs
+//! on the reference tapes, the "before" of this comparison.
+//!
+//! Names: `{pauli,statevector}/{forward,forward_gradient}_{fast,reference}_{f64,f32}` (one sample: the fast
+//! ones bind the sample to a program compiled once, as `Vqc`'s cache does), `compile/*` (what a new parameter
+//! vector costs), `dqn_update/{noisy,noiseless}_{fast,reference}_{f64,f32}` (the `Vqc` of the build).
+
+use std::hint::black_box;
+use std::time::Duration;
+
+use criterion::{criterion_group, criterion_main, Criterion};
+#[cfg(feature = "fast")]
+use decohere_core::fast::pauli::{PauliProgram, PauliTape};
+#[cfg(feature = "fast")]
+use decohere_core::fast::statevector::{FastStateTape, StateProgram};
+use decohere_core::gradient::{DensityTape, StateTape};
+use decohere_core::rng::{seeded, uniform};
+use decohere_core::{Circuit, Dqn, DqnConfig, Encoding, Estimator, NoiseModel, PauliString, Real, Reupload, Vqc};
+
+const SHAPE: Reupload = Reupload { qubits: 4, layers: 5, encoding: Encoding::Tanh };
+const CAP: usize = 128;
+const D: usize = 16;
+const K: usize = 48;
+const P: f64 = 0.003;
+
+struct Setup<T: Real> {
+    circuit: Circuit<T, CAP>,
+    params: Vec<T>,
+    inputs: [T; 4],
+    noise: NoiseModel<T>,
+    observables: [PauliString; 2],
+    weights: [T; 2],
+}
+
+fn setup<T: Real>() -> Setup<T> {
+    let mut rng = seeded(2024);
+    let circuit = SHAPE.build::<T, CAP>().expect("the seed-003 circuit fits 128 gates");
+    let params = (0..SHAPE.param_len()).map(|_| uniform(&mut rng, -3.0, 3.0)).collect();
+    let inputs = core::array::from_fn(|_| uniform(&mut rng, -2.0, 2.0));
+    let noise = NoiseModel::per_moment_depolarize(T::of(P)).unwrap();
+    let observables = [PauliString::parse("Z0Z1").unwrap(), PauliString::parse("Z2Z3").unwrap()];
+    Setup { circuit, params, inputs, noise, observables, weights: [T::one(), T::of(-0.5)] }
+}
+
+fn pauli<T: Real>(c: &mut Criterion, name: &str) {
+    let s = setup::<T>();
+    let mut g = c.benchmark_group("pauli");
+    let mut e = [T::zero(); 2];
+    let mut grad = vec![T::zero(); s.params.len()];
+    #[cfg(feature = "fast")]
+    {
+        let mut prog = Box::new(PauliProgram::<T, CAP>::compile(&s.circuit, &s.params, &s.noise).unwrap());
+        let mut tape = Box::new(PauliTape::<T, D, K>::new());
+        g.bench_function(format!("forward_fast_{name}"), |b| {
+            b.iter(|| {
+                prog.bind(&s.circuit, &s.params, &s.inputs).unwrap();
+                tape.forward(&prog, &s.observables, &mut e).unwrap();
+                black_box(e)
+            })
+        });
+        g.bench_function(format!("forward_gradient_fast_{name}"), |b| {
+            b.iter(|| {
+                prog.bind(&s.circuit, &s.params, &s.inputs).unwrap();
+                tape.forward(&prog, &s.observables, &mut e).unwrap();
+                tape.backward(&prog, &s.circuit, &s.params, &s.inputs, &s.observables, &s.weights, &mut grad).unwrap();
+                black_box(&grad);
+            })
+        });
+    }
+    let mut dm = Box::new(DensityTape::<T, D, K>::new());
+    g.bench_function(format!("forward_reference_{name}"), |b| {
+        b.iter(|| {
+            dm.forward(&s.circuit, &s.params, &s.inputs, &s.noise, &s.observables, &mut e).unwrap();
+            black_box(e)
+        })
+    });
+    g.bench_function(format!("forward_gradient_reference_{name}"), |b| {
+        b.iter(|| {
+            dm.forward(&s.circuit, &s.params, &s.inputs, &s.noise, &s.observables, &mut e).unwrap();
+            dm.backward(&s.circuit, &s.params, &s.inputs, &s.noise, &s.observables, &s.weights, &mut grad).unwrap();
+            black_box(&grad);
+        })
+    });
+    g.finish();
+}
+
+fn statevector<T: Real>(c: &mut Criterion, name: &str) {
+    let s = setup::<T>();
+    let mut g = c.benchmark_group("statevector");
+    let mut e = [T::zero(); 2];
+    let mut grad = vec![T::zero(); s.params.len()];
+    #[cfg(feature = "fast")]
+    {
+        let mut prog = Box::new(StateProgram::<T, CAP>::compile(&s.circuit, &s.params).unwrap());
+        let mut tape = Box::new(FastStateTape::<T, D, K>::new());
+        g.bench_function(format!("forward_fast_{name}"), |b| {
+            b.iter(|| {
+                prog.bind(&s.circuit, &s.params, &s.inputs).unwrap();
+                tape.forward(&prog, &s.observables, &mut e).unwrap();
+                black_box(e)
+            })
+        });
+        g.bench_function(format!("forward_gradient_fast_{name}"), |b| {
+            b.iter(|| {
+                prog.bind(&s.circuit, &s.params, &s.inputs).unwrap();
+                tape.forward(&prog, &s.observables, &mut e).unwrap();
+                tape.backward(&prog, &s.circuit, &s.params, &s.inputs, &s.observables, &s.weights, &mut grad).unwrap();
+                black_box(&grad);
+            })
+        });
+    }
+    let mut sv = StateTape::<T, D>::new();
+    g.bench_function(format!("forward_reference_{name}"), |b| {
+        b.iter(|| {
+            sv.forward(&s.circuit, &s.params, &s.inputs, &s.observables, &mut e).unwrap();
+            black_box(e)
+        })
+    });
+    g.bench_function(format!("forward_gradient_reference_{name}"), |b| {
+        b.iter(|| {
+            sv.forward(&s.circuit, &s.params, &s.inputs, &s.observables, &mut e).unwrap();
+            sv.backward(&s.circuit, &s.params, &s.inputs, &s.observables, &s.weights, &mut grad).unwrap();
+            black_box(&grad);
+        })
+    });
+    g.finish();
+}
+
+#[cfg(feature = "fast")]
+fn compile(c: &mut Criterion) {
+    let s = setup::<f64>();
+    let mut g = c.benchmark_group("compile");
+    let mut prog = Box::new(PauliProgram::<f64, CAP>::new());
+    g.bench_function("pauli_f64", |b| b.iter(|| prog.compile_into(&s.circuit, &s.params, &s.noise).unwrap()));
+    let mut sp = Box::new(StateProgram::<f64, CAP>::new());
+    g.bench_function("statevector_f64", |b| b.iter(|| sp.compile_into(&s.circuit, &s.params).unwrap()));
+    g.finish();
+}
+
+/// An agent with 200 transitions in its replay buffer (updates only when asked), as the runner's benchmark.
+fn agent<T: Real>(q: Vqc<T, D, K, CAP>) -> Box<Dqn<T, Vqc<T, D, K, CAP>, 128, 4, 1000>> {
+    let mut cfg = DqnConfig::TFQ;
+    cfg.memory = 1000;
+    cfg.train_every = u64::MAX;
+    let mut a = Box::new(Dqn::<T, _, 128, 4, 1000>::new(q, cfg, 3).unwrap());
+    let mut rng = seeded(2);
+    for i in 0..200 {
+        let s: [T; 4] = core::array::from_fn(|_| uniform(&mut rng, -1.0, 1.0));
+        let n: [T; 4] = core::array::from_fn(|_| uniform(&mut rng, -1.0, 1.0));
+        a.observe(&s, i % 2, T::one(), &n, i % 7 == 0).unwrap();
+    }
+    a
+}
+
+fn dqn_update<T: Real>(c: &mut Criterion, name: &str) {
+    let obs = [PauliString::parse("Z0Z1").unwrap(), PauliString::parse("Z2Z3").unwrap()];
+    let mut g = c.benchmark_group("dqn_update");
+    for (kind, noise) in
+        [("noisy", NoiseModel::per_moment_depolarize(T::of(P)).unwrap()), ("noiseless", NoiseModel::Noiseless)]
+    {
+        let engine = if cfg!(feature = "fast") { "fast" } else { "reference" };
+        let mut a = agent(Vqc::<T, D, K, CAP>::new(SHAPE, &obs, noise, Estimator::Exact).unwrap());
+        g.bench_function(format!("{kind}_{engine}_{name}"), |b| b.iter(|| black_box(a.update().unwrap())));
+    }
+    g.finish();
+}
+
+fn benches(c: &mut Criterion) {
+    pauli::<f64>(c, "f64");
+    pauli::<f32>(c, "f32");
+    statevector::<f64>(c, "f64");
+    statevector::<f32>(c, "f32");
+    #[cfg(feature = "fast")]
+    compile(c);
+    dqn_update::<f64>(c, "f64");
+    dqn_update::<f32>(c, "f32");
+}
+
+criterion_group! {
+    name = speed;
+    config = Criterion::default()
+        .sample_size(10)
+        .warm_up_time(Duration::from_millis(300))
+        .measurement_time(Duration::from_millis(1200));
+    targets = benches
+}
+criterion_main!(speed);
