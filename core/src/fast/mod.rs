@@ -10,6 +10,40 @@
 //! A program is compiled once per parameter vector (angles of trainable gates resolved, noise placed) and
 //! bound per sample (only encoded inputs change); every part is fixed-capacity and allocation-free.
 
+/// Runs `$body` with the const `$M` equal to the qubit bit `$m` when it is small (where loop overheads would
+/// dominate), 0 (meaning: use the runtime value) otherwise. Shared by both engines' block kernels; defined
+/// before the submodules so they see it.
+macro_rules! by_mask {
+    ($m:expr, $M:ident, $body:expr) => {
+        match $m {
+            1 => {
+                const $M: usize = 1;
+                $body
+            }
+            2 => {
+                const $M: usize = 2;
+                $body
+            }
+            4 => {
+                const $M: usize = 4;
+                $body
+            }
+            8 => {
+                const $M: usize = 8;
+                $body
+            }
+            16 => {
+                const $M: usize = 16;
+                $body
+            }
+            _ => {
+                const $M: usize = 0;
+                $body
+            }
+        }
+    };
+}
+
 pub mod exact;
 pub mod pauli;
 pub mod ptm;

@@ -764,39 +764,6 @@ fn rotate_affine<T: Real>(a: &mut Affine<T>, axis: usize, c: T, s: T) {
 // Kernels on `c[x][z]`. A qubit with basis bit `m` splits every row pair (x, x|m) and column pair (z, z|m)
 // into groups: I = c[x][z], Z = c[x][z|m], X = c[x|m][z], Y = c[x|m][z|m].
 
-/// Runs `$body` with the const `$M` equal to the qubit bit `$m` for the small bits (where loop overheads
-/// would dominate), 0 (meaning: use the runtime value) otherwise.
-macro_rules! by_mask {
-    ($m:expr, $M:ident, $body:expr) => {
-        match $m {
-            1 => {
-                const $M: usize = 1;
-                $body
-            }
-            2 => {
-                const $M: usize = 2;
-                $body
-            }
-            4 => {
-                const $M: usize = 4;
-                $body
-            }
-            8 => {
-                const $M: usize = 8;
-                $body
-            }
-            16 => {
-                const $M: usize = 16;
-                $body
-            }
-            _ => {
-                const $M: usize = 0;
-                $body
-            }
-        }
-    };
-}
-
 /// Calls `f(i, x, y, z)` on every group of qubit bit `m` (`M`: the same bit as a constant, or 0).
 #[inline(always)]
 fn groups<T, const D: usize, const M: usize>(

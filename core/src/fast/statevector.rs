@@ -705,38 +705,6 @@ fn cmul<T: Real>(u: C<T>, r: T, i: T) -> (T, T) {
     (u.re * r - u.im * i, u.re * i + u.im * r)
 }
 
-/// Runs `$body` with the const `$M` equal to the qubit bit `$m` when it is small, 0 otherwise.
-macro_rules! by_mask {
-    ($m:expr, $M:ident, $body:expr) => {
-        match $m {
-            1 => {
-                const $M: usize = 1;
-                $body
-            }
-            2 => {
-                const $M: usize = 2;
-                $body
-            }
-            4 => {
-                const $M: usize = 4;
-                $body
-            }
-            8 => {
-                const $M: usize = 8;
-                $body
-            }
-            16 => {
-                const $M: usize = 16;
-                $body
-            }
-            _ => {
-                const $M: usize = 0;
-                $body
-            }
-        }
-    };
-}
-
 /// `ω_j = Im Σ_pairs ⟨λ|σ_j|ψ⟩` at the block's output, then `λ ← U†λ` (`want`: whether ω is needed).
 fn block_backward<T: Real, const D: usize>(
     psi: &[[T; D]; 2],
