@@ -170,6 +170,22 @@ fn dqn_update<T: Real>(c: &mut Criterion, name: &str) {
     g.finish();
 }
 
+/// The sampled estimators of the bias-variance sweep: trajectories (as TensorFlow Quantum trains) and shots with
+/// parameter-shift gradients (as hardware does), under the same noise.
+fn dqn_update_sampled(c: &mut Criterion) {
+    let obs = [PauliString::parse("Z0Z1").unwrap(), PauliString::parse("Z2Z3").unwrap()];
+    let mut g = c.benchmark_group("dqn_update");
+    for (name, est) in [
+        ("trajectories100", Estimator::Trajectories { count: 100 }),
+        ("shots1000", Estimator::Shots { count: 1000, readout: 0.0 }),
+    ] {
+        let noise = NoiseModel::per_moment_depolarize(P).unwrap();
+        let mut a = agent(Vqc::<f64, D, K, CAP>::new(SHAPE, &obs, noise, est).unwrap());
+        g.bench_function(format!("noisy_{name}_f64"), |b| b.iter(|| black_box(a.update().unwrap())));
+    }
+    g.finish();
+}
+
 fn benches(c: &mut Criterion) {
     pauli::<f64>(c, "f64");
     pauli::<f32>(c, "f32");
@@ -179,6 +195,7 @@ fn benches(c: &mut Criterion) {
     compile(c);
     dqn_update::<f64>(c, "f64");
     dqn_update::<f32>(c, "f32");
+    dqn_update_sampled(c);
 }
 
 criterion_group! {

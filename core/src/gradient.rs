@@ -12,7 +12,7 @@ use crate::circuit::{Angle, Circuit, Op};
 use crate::complex::{zero, C};
 use crate::density_matrix::DensityMatrix;
 use crate::error::{Error, Result};
-use crate::gate::Generator;
+use crate::gate::{Gate, Generator};
 use crate::noise::NoiseModel;
 use crate::pauli::PauliString;
 use crate::state::{bit, QuantumState};
@@ -40,7 +40,7 @@ fn trainable<T>(op: &Op<T>) -> bool {
 }
 
 /// `Tr(Λ G ρ) = Σ_ij Λ_ij (Gρ)_ji` for a gate generator on `qubits` of an `n`-qubit register.
-fn generator_trace<T: Real, const D: usize>(
+pub(crate) fn generator_trace<T: Real, const D: usize>(
     lambda: &DensityMatrix<T, D>,
     rho: &DensityMatrix<T, D>,
     gen: Generator,
@@ -223,19 +223,32 @@ impl<T: Real, const D: usize, const K: usize> DensityTape<T, D, K> {
         weights: &[T],
         grad: &mut [T],
     ) -> Result<()> {
-        circuit.check_run(DensityMatrix::<T, D>::QUBITS, params, inputs)?;
-        check_observables(circuit.qubits(), observables, weights)?;
-        if grad.len() < circuit.param_len() {
-            return Err(Error::LengthMismatch { got: grad.len(), expected: circuit.param_len() });
-        }
-        if circuit.moments() != self.moments {
-            return Err(Error::LengthMismatch { got: circuit.moments(), expected: self.moments });
-        }
-        let noisy = !noise.is_noiseless();
+        self.check_reverse(circuit, params, inputs, observables, weights, grad)?;
+        self.sweep(circuit, params, inputs, noise, observables, weights, |op, gen, rho, lambda| {
+            let g = generator_trace(lambda, rho, gen, op.qubit_pair()).im;
+            accumulate(op, g, params, inputs, grad);
+        });
+        Ok(())
+    }
+
+    /// The reverse pass from the adjoint `Λ = Σ_k w_k O_k`: for each moment, last to first, rebuilds ρ right after
+    /// its gates, takes Λ back through its noise, calls `visit(op, generator, ρ, Λ)` for each trainable gate of
+    /// the moment, and takes Λ back through its gates. Checked by the callers: the circuit of the last forward.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn sweep<const CAP: usize>(
+        &mut self,
+        circuit: &Circuit<T, CAP>,
+        params: &[T],
+        inputs: &[T],
+        noise: &NoiseModel<T>,
+        observables: &[PauliString],
+        weights: &[T],
+        mut visit: impl FnMut(&Op<T>, Generator, &DensityMatrix<T, D>, &DensityMatrix<T, D>),
+    ) {
         self.lambda.set_weighted_paulis(observables, weights);
-        let ranges = circuit.moment_ranges();
+        let noisy = !noise.is_noiseless();
         let mut m = self.moments;
-        for range in ranges.rev() {
+        for range in circuit.moment_ranges().rev() {
             m -= 1;
             // Rebuild ρ right after this moment's gates from the nearest checkpoint at or before it.
             let seg = m / self.segment;
@@ -256,14 +269,33 @@ impl<T: Real, const D: usize, const K: usize> DensityTape<T, D, K> {
             }
             for op in &circuit.ops()[range.clone()] {
                 if let (true, Some(gen)) = (trainable(op), op.kind.generator()) {
-                    let g = generator_trace(&self.lambda, &self.rho, gen, op.qubit_pair()).im;
-                    accumulate(op, g, params, inputs, grad);
+                    visit(op, gen, &self.rho, &self.lambda);
                 }
             }
             for op in &circuit.ops()[range] {
                 let u = circuit.gate_of(op, params, inputs).dagger();
                 self.lambda.gate_raw(&u, op.qubit_pair());
             }
+        }
+    }
+
+    /// Checks a reverse pass's arguments against the last forward.
+    pub(crate) fn check_reverse<const CAP: usize>(
+        &self,
+        circuit: &Circuit<T, CAP>,
+        params: &[T],
+        inputs: &[T],
+        observables: &[PauliString],
+        weights: &[T],
+        grad: &[T],
+    ) -> Result<()> {
+        circuit.check_run(DensityMatrix::<T, D>::QUBITS, params, inputs)?;
+        check_observables(circuit.qubits(), observables, weights)?;
+        if grad.len() < circuit.param_len() {
+            return Err(Error::LengthMismatch { got: grad.len(), expected: circuit.param_len() });
+        }
+        if circuit.moments() != self.moments {
+            return Err(Error::LengthMismatch { got: circuit.moments(), expected: self.moments });
         }
         Ok(())
     }
@@ -373,27 +405,48 @@ impl<T: Real, const D: usize, const M: usize> StateTape<T, D, M> {
         let mut m = circuit.moments();
         for range in circuit.moment_ranges().rev() {
             m -= 1;
-            if self.recorded {
-                let word = self.record[m];
-                for q in 0..circuit.qubits() {
-                    let k = (word >> (2 * q)) & 3;
-                    crate::trajectory::apply_pauli(&mut self.psi, q, k);
-                    crate::trajectory::apply_pauli(&mut self.lambda, q, k);
-                }
-            }
-            for op in &circuit.ops()[range.clone()] {
-                if let (true, Some(gen)) = (trainable(op), op.kind.generator()) {
-                    let g = generator_overlap(&self.lambda, &self.psi, gen, op.qubit_pair()).im;
-                    accumulate(op, g, params, inputs, grad);
-                }
-            }
-            for op in &circuit.ops()[range] {
-                let u = circuit.gate_of(op, params, inputs).dagger();
-                self.psi.gate_raw(&u, op.qubit_pair());
-                self.lambda.gate_raw(&u, op.qubit_pair());
-            }
+            let word = if self.recorded { self.record[m] } else { 0 };
+            adjoint_moment(circuit, range, word, None, &mut self.psi, &mut self.lambda, params, inputs, grad);
         }
         Ok(())
+    }
+}
+
+/// One moment of the adjoint method, backwards: undoes the Paulis a trajectory drew after it (`word`, two bits
+/// per qubit), adds the gradients of its gates, and undoes them on `ψ` and `λ` — resolving each gate, or taking
+/// it from `gates` (indexed like the circuit's ops) when they were resolved before.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn adjoint_moment<T: Real, const D: usize, const CAP: usize>(
+    circuit: &Circuit<T, CAP>,
+    range: core::ops::Range<usize>,
+    word: u32,
+    gates: Option<&[Gate<T>]>,
+    psi: &mut StateVector<T, D>,
+    lambda: &mut StateVector<T, D>,
+    params: &[T],
+    inputs: &[T],
+    grad: &mut [T],
+) {
+    if word != 0 {
+        for q in 0..circuit.qubits() {
+            let k = (word >> (2 * q)) & 3;
+            crate::trajectory::apply_pauli(psi, q, k);
+            crate::trajectory::apply_pauli(lambda, q, k);
+        }
+    }
+    for op in &circuit.ops()[range.clone()] {
+        if let (true, Some(gen)) = (trainable(op), op.kind.generator()) {
+            let g = generator_overlap(lambda, psi, gen, op.qubit_pair()).im;
+            accumulate(op, g, params, inputs, grad);
+        }
+    }
+    for (i, op) in circuit.ops().iter().enumerate().take(range.end).skip(range.start) {
+        let u = match gates {
+            Some(g) => g[i].dagger(),
+            None => circuit.gate_of(op, params, inputs).dagger(),
+        };
+        psi.gate_raw(&u, op.qubit_pair());
+        lambda.gate_raw(&u, op.qubit_pair());
     }
 }
 

@@ -30,10 +30,12 @@ pub mod real;
 pub mod replay;
 pub mod reupload;
 pub mod rng;
+pub mod shift;
 pub mod simulate;
 pub mod state;
 pub mod statevector;
 pub mod trajectory;
+pub mod trajectory_tape;
 pub mod vqc;
 
 pub use adam::{Adam, AdamConfig};
@@ -55,4 +57,5 @@ pub use replay::{ReplayBuffer, Transition};
 pub use reupload::Reupload;
 pub use state::QuantumState;
 pub use statevector::StateVector;
+pub use trajectory_tape::TrajectoryTape;
 pub use vqc::Vqc;

@@ -81,6 +81,18 @@ impl<T: Real, const D: usize> StateVector<T, D> {
         acc
     }
 
+    /// Sets every amplitude to zero (an unnormalised vector: adjoint accumulators).
+    pub(crate) fn clear(&mut self) {
+        self.amps = [zero(); D];
+    }
+
+    /// `self ← self + other` (summing adjoints).
+    pub(crate) fn add(&mut self, other: &Self) {
+        for (a, b) in self.amps.iter_mut().zip(other.amps.iter()) {
+            *a = *a + *b;
+        }
+    }
+
     /// Replaces `self` by `Σ_k w_k P_k |src⟩`: the adjoint seed of a weighted sum of observables.
     pub fn set_weighted_paulis(&mut self, src: &Self, paulis: &[PauliString], weights: &[T]) {
         self.amps = [zero(); D];

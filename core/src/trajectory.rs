@@ -92,16 +92,6 @@ fn jump<T: Real, const D: usize, R: Rng + ?Sized>(
     word: &mut u32,
 ) {
     match *ch {
-        Channel::Depolarize2 { p } => {
-            // One of the 15 non-identity Pauli pairs, each with probability p/15.
-            if uniform01(rng) < p.as_f64() {
-                let k = below(rng, 15) as u32 + 1;
-                let (ka, kb) = (k / 4, k % 4);
-                apply_pauli(psi, q[0], ka);
-                apply_pauli(psi, q[1], kb);
-                *word |= (ka << (2 * q[0])) | (kb << (2 * q[1]));
-            }
-        }
         Channel::AmplitudeDamp { gamma } | Channel::PhaseDamp { gamma } => {
             let p1 = psi.probability_one_raw(q[0]);
             let p_jump = gamma * p1;
@@ -120,11 +110,48 @@ fn jump<T: Real, const D: usize, R: Rng + ?Sized>(
             psi.single_raw(q[0], &k);
         }
         _ => {
-            if let Some(probs) = ch.pauli_probabilities() {
-                let k = draw_pauli(&probs, rng);
-                apply_pauli(psi, q[0], k);
-                *word |= k << (2 * q[0]);
+            let mut drawn = 0u32;
+            if draw_paulis(ch, q, rng, &mut drawn) {
+                apply_word(psi, drawn, q);
+                *word |= drawn;
             }
         }
+    }
+}
+
+/// Draws one stochastic realisation of a Pauli channel `ch` on `q` into `word` (two bits per qubit) without
+/// touching a state: Pauli draws do not depend on it, so a trajectory's whole record can be drawn first.
+/// Returns `false` (drawing nothing) for channels that are not Pauli mixtures.
+pub(crate) fn draw_paulis<T: Real, R: Rng + ?Sized>(
+    ch: &Channel<T>,
+    q: [usize; 2],
+    rng: &mut R,
+    word: &mut u32,
+) -> bool {
+    match *ch {
+        Channel::Depolarize2 { p } => {
+            // One of the 15 non-identity Pauli pairs, each with probability p/15.
+            if uniform01(rng) < p.as_f64() {
+                let k = below(rng, 15) as u32 + 1;
+                *word |= ((k / 4) << (2 * q[0])) | ((k % 4) << (2 * q[1]));
+            }
+            true
+        }
+        _ => match ch.pauli_probabilities() {
+            Some(probs) => {
+                *word |= draw_pauli(&probs, rng) << (2 * q[0]);
+                true
+            }
+            None => false,
+        },
+    }
+}
+
+/// Applies the Paulis of `word` on the qubits `q` (one or two).
+#[inline]
+pub(crate) fn apply_word<T: Real, S: QuantumState<T>>(s: &mut S, word: u32, q: [usize; 2]) {
+    apply_pauli(s, q[0], (word >> (2 * q[0])) & 3);
+    if q[1] != q[0] {
+        apply_pauli(s, q[1], (word >> (2 * q[1])) & 3);
     }
 }

@@ -4,18 +4,19 @@
 use crate::circuit::Circuit;
 use crate::error::{Error, Result};
 use crate::estimator::Estimator;
-use crate::gradient::{parameter_shift_density, DensityTape, StateTape};
+use crate::gradient::{DensityTape, StateTape};
 use crate::measure::shot_estimate;
 use crate::noise::NoiseModel;
 use crate::pauli::PauliString;
 use crate::qfunction::{check_observation, ParamGroup, QFunction, MAX_OUTPUTS};
 use crate::reupload::Reupload;
 use crate::rng::{uniform, DefaultRng};
-use crate::state::QuantumState;
 use crate::Real;
 
 #[cfg(feature = "fast")]
 use crate::fast::exact::ExactEngine;
+#[cfg(feature = "fast")]
+use crate::trajectory_tape::TrajectoryTape;
 
 /// A VQC Q-function on `n = log2(D)` qubits with gate capacity `CAP` and `K` density-matrix checkpoints.
 ///
@@ -28,7 +29,11 @@ use crate::fast::exact::ExactEngine;
 /// with programs cached for the last two parameter vectors (a DQN update alternates the target and online
 /// networks). They give the reference tapes' results (within 1e-12 in f64, `core/tests/fast_equivalence.rs`)
 /// several times faster, for about `2·600·CAP` bytes of programs and `(K + 2)·D²` reals more; a circuit whose
-/// program does not fit them runs on the reference tapes.
+/// program does not fit them runs on the reference tapes. Trajectories under Pauli noise run on a
+/// [`TrajectoryTape`](crate::trajectory_tape::TrajectoryTape) (shared noiseless prefix and resolved gates; the
+/// same trajectories as one-by-one runs, summed in another order). Shot gradients are parameter shift with every
+/// shifted value estimated from shots; the exact values come from one reverse sweep per observable
+/// ([`DensityTape::shift_gradient`]).
 pub struct Vqc<T, const D: usize, const K: usize, const CAP: usize> {
     shape: Reupload,
     circuit: Circuit<T, CAP>,
@@ -39,6 +44,9 @@ pub struct Vqc<T, const D: usize, const K: usize, const CAP: usize> {
     groups: [ParamGroup; 3],
     dm: DensityTape<T, D, K>,
     sv: StateTape<T, D>,
+    /// Trajectories sharing their noiseless prefix and resolved gates.
+    #[cfg(feature = "fast")]
+    traj: TrajectoryTape<T, D, K, CAP>,
     #[cfg(feature = "fast")]
     fast: ExactEngine<T, D, K, CAP>,
     /// Exact expectations on the reference tapes even with the compiled engines built in.
@@ -89,6 +97,8 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> Vqc<T, D, K, CAP
             ],
             dm: DensityTape::new(),
             sv: StateTape::new(),
+            #[cfg(feature = "fast")]
+            traj: TrajectoryTape::new(),
             #[cfg(feature = "fast")]
             fast: ExactEngine::new(),
             reference: false,
@@ -150,7 +160,7 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> Vqc<T, D, K, CAP
         // The compiled engines give the exact expectations (which shots then sample) when they handle the circuit.
         #[cfg(feature = "fast")]
         let done = !self.reference
-            && matches!(self.estimator, Estimator::Exact | Estimator::Shots { .. })
+            && (noiseless || !matches!(self.estimator, Estimator::Trajectories { .. }))
             && self.fast.forward(&self.circuit, cp, obs, &self.noise, &self.observables[..k], &mut out[..k])?;
         #[cfg(not(feature = "fast"))]
         let done = false;
@@ -165,7 +175,19 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> Vqc<T, D, K, CAP
             Estimator::Trajectories { .. } if noiseless => {
                 self.sv.forward(&self.circuit, cp, obs, &self.observables[..k], &mut out[..k])?
             }
+            #[cfg(feature = "fast")]
+            Estimator::Trajectories { count } if !self.reference && self.noise.is_pauli() => self.traj.forward(
+                &self.circuit,
+                cp,
+                obs,
+                &self.noise,
+                &self.observables[..k],
+                count,
+                rng,
+                &mut out[..k],
+            )?,
             Estimator::Trajectories { count } => {
+                // Quantum jumps renormalise the state: trajectory by trajectory (forward only).
                 let mut sum = [T::zero(); MAX_OUTPUTS];
                 let mut one = [T::zero(); MAX_OUTPUTS];
                 for _ in 0..count {
@@ -280,7 +302,8 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> QFunction<T> for
         // The compiled engines differentiate the exact forward pass they ran.
         #[cfg(feature = "fast")]
         if !self.reference
-            && self.estimator == Estimator::Exact
+            && (self.estimator == Estimator::Exact
+                || (noiseless && matches!(self.estimator, Estimator::Trajectories { .. })))
             && self.fast.backward(&self.circuit, cp, obs, obs_k, &weights[..k], cg)?
         {
             return Ok(());
@@ -291,6 +314,11 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> QFunction<T> for
                 self.sv.backward(&self.circuit, cp, obs, obs_k, &weights[..k], cg)
             }
             Estimator::Exact => self.dm.backward(&self.circuit, cp, obs, &self.noise, obs_k, &weights[..k], cg),
+            #[cfg(feature = "fast")]
+            Estimator::Trajectories { count } if !self.reference && self.noise.is_pauli() => {
+                let mut replay = rng_start;
+                self.traj.backward(&self.circuit, cp, obs, &self.noise, obs_k, &weights[..k], count, &mut replay, cg)
+            }
             Estimator::Trajectories { count } => {
                 let mut replay = rng_start;
                 let scale = T::one() / T::of(count as f64);
@@ -313,17 +341,18 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> QFunction<T> for
                 Ok(())
             }
             Estimator::Shots { count, readout } => {
-                let rho = self.dm.scratch();
-                parameter_shift_density(&self.circuit, cp, obs, &self.noise, rho, cg, |r| {
-                    let mut total = T::zero();
-                    for (p, w) in obs_k.iter().zip(&weights[..k]) {
-                        let exact = r.expectation_raw(p);
-                        // A failed draw cannot happen here: count ≥ 1 and readout were validated at construction.
-                        let est = shot_estimate(exact, (p.x | p.z).count_ones(), count, readout, rng).unwrap_or(exact);
-                        total = total + *w * est;
-                    }
-                    total
-                })
+                // Parameter shift as hardware does it, each shifted expectation estimated from `count` shots; the
+                // exact shifted values come from one reverse sweep per observable.
+                let mut exact = [T::zero(); MAX_OUTPUTS];
+                self.dm.forward(&self.circuit, cp, obs, &self.noise, obs_k, &mut exact[..k])?;
+                for (p, &w) in obs_k.iter().zip(&weights[..k]) {
+                    let support = (p.x | p.z).count_ones();
+                    self.dm.shift_gradient(&self.circuit, cp, obs, &self.noise, p, w, cg, |x| {
+                        // A failed draw cannot happen: count ≥ 1 and readout were validated at construction.
+                        shot_estimate(x, support, count, readout, rng).unwrap_or(x)
+                    })?;
+                }
+                Ok(())
             }
         }
     }

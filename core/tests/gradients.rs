@@ -4,7 +4,7 @@
 use decohere_core::gradient::{parameter_shift_density, DensityTape, StateTape};
 use decohere_core::rng::{seeded, uniform};
 use decohere_core::{
-    Angle, Channel, Circuit, DensityMatrix, Encoding, GateKind, NoiseModel, PauliString, QuantumState,
+    Angle, Channel, Circuit, DensityMatrix, Encoding, GateKind, NoiseModel, PauliString, QuantumState, TrajectoryTape,
 };
 
 const CAP: usize = 128;
@@ -163,6 +163,78 @@ fn trajectory_gradient_is_exact_for_its_drawn_paulis() {
     assert_close("trajectory adjoint", &grad, &fd, 1e-7);
 }
 
+/// The shared-prefix tape gives what trajectory-by-trajectory runs give, for the same random stream: its mean
+/// to rounding and the gradient of that mean. Strong noise (many trajectories with Paulis, some without) and
+/// both one segment per moment (K = 64) and long segments (K = 3) are covered.
+#[test]
+fn trajectory_tape_matches_one_by_one_trajectories() {
+    let (c, params, inputs) = circuit();
+    const R: u32 = 40;
+    for noise in [
+        NoiseModel::PerMoment(Channel::depolarize(0.01).unwrap()),
+        NoiseModel::per_gate(Channel::bit_flip(0.02).unwrap(), Some(Channel::depolarize2(0.05).unwrap())).unwrap(),
+    ] {
+        // Trajectory by trajectory: the mean and the summed adjoints of each replayed trajectory.
+        let mut one = StateTape::<f64, D>::new();
+        let (mut mean, mut grad_ref) = ([0.0; 5], vec![0.0; params.len()]);
+        let mut rng = seeded(5);
+        for _ in 0..R {
+            let mut out = [0.0; 5];
+            one.forward_trajectory(&c, &params, &inputs, &noise, &observables(), &mut rng, &mut out).unwrap();
+            let w: Vec<f64> = WEIGHTS.iter().map(|w| w / R as f64).collect();
+            one.backward(&c, &params, &inputs, &observables(), &w, &mut grad_ref).unwrap();
+            mean.iter_mut().zip(out).for_each(|(m, o)| *m += o / R as f64);
+        }
+        fn check<const K: usize>(
+            c: &Circuit<f64, CAP>,
+            params: &[f64],
+            inputs: &[f64],
+            noise: &NoiseModel<f64>,
+            mean: &[f64],
+            grad_ref: &[f64],
+        ) {
+            let mut tape = TrajectoryTape::<f64, D, K, CAP>::new();
+            let mut out = [0.0; 5];
+            tape.forward(c, params, inputs, noise, &observables(), R, &mut seeded(5), &mut out).unwrap();
+            for (a, b) in out.iter().zip(mean) {
+                assert!((a - b).abs() < 1e-12, "K = {K}: mean {a} vs one by one {b}");
+            }
+            let mut grad = vec![0.0; params.len()];
+            tape.backward(c, params, inputs, noise, &observables(), &WEIGHTS, R, &mut seeded(5), &mut grad).unwrap();
+            assert_close("trajectory tape vs one by one", &grad, grad_ref, 1e-11);
+        }
+        check::<64>(&c, &params, &inputs, &noise, &mean, &grad_ref);
+        check::<3>(&c, &params, &inputs, &noise, &mean, &grad_ref);
+        check::<1>(&c, &params, &inputs, &noise, &mean, &grad_ref);
+    }
+}
+
+#[test]
+fn trajectory_tape_gradient_matches_finite_differences() {
+    let (c, params, inputs) = circuit();
+    let noise = NoiseModel::PerMoment(Channel::depolarize(0.02).unwrap());
+    let loss = |p: &[f64]| {
+        let mut tape = TrajectoryTape::<f64, D, 4, CAP>::new();
+        let mut out = [0.0; 5];
+        tape.forward(&c, p, &inputs, &noise, &observables(), 25, &mut seeded(3), &mut out).unwrap();
+        out.iter().zip(WEIGHTS).map(|(o, w)| o * w).sum::<f64>()
+    };
+    let fd = finite_difference(&params, loss);
+    let mut tape = TrajectoryTape::<f64, D, 4, CAP>::new();
+    let mut grad = vec![0.0; params.len()];
+    tape.backward(&c, &params, &inputs, &noise, &observables(), &WEIGHTS, 25, &mut seeded(3), &mut grad).unwrap();
+    assert_close("trajectory tape", &grad, &fd, 1e-7);
+    // Quantum jumps are not Pauli draws: refused, not approximated.
+    let damp = NoiseModel::PerMoment(Channel::amplitude_damp(0.1).unwrap());
+    let mut out = [0.0; 5];
+    let r = tape.forward(&c, &params, &inputs, &damp, &observables(), 4, &mut seeded(3), &mut out);
+    assert_eq!(r, Err(decohere_core::Error::UnsupportedChannel));
+    assert_eq!(
+        tape.forward(&c, &params, &inputs, &noise, &observables(), 0, &mut seeded(3), &mut out),
+        Err(decohere_core::Error::ZeroCount)
+    );
+}
+
 #[test]
 fn trajectory_gradient_refuses_non_pauli_noise() {
     let (c, params, inputs) = circuit();
@@ -188,5 +260,43 @@ fn parameter_shift_matches_exact_gradient() {
         })
         .unwrap();
         assert_close(name, &grad, &exact, 1e-10);
+    }
+}
+
+/// One reverse sweep gives each gate's shifted expectations: through the identity they sum to the exact gradient,
+/// and through a non-linear `estimate` (standing in for a shot draw, which only sees the value) they give what
+/// gate-by-gate parameter shift gives, so every shifted value itself is right. Checkpoints sparse and full.
+#[test]
+fn shift_sweep_matches_gate_by_gate_parameter_shift() {
+    let (c, params, inputs) = circuit();
+    let obs = observables();
+    let h = |x: f64| x * x * x + 0.3 * x;
+    fn sweep<const K: usize>(
+        c: &Circuit<f64, CAP>,
+        params: &[f64],
+        inputs: &[f64],
+        noise: &NoiseModel<f64>,
+        estimate: impl Fn(f64) -> f64,
+    ) -> Vec<f64> {
+        let mut tape = DensityTape::<f64, D, K>::new();
+        let mut out = [0.0; 5];
+        tape.forward(c, params, inputs, noise, &observables(), &mut out).unwrap();
+        let mut grad = vec![0.0; params.len()];
+        for (o, w) in observables().iter().zip(WEIGHTS) {
+            tape.shift_gradient(c, params, inputs, noise, o, w, &mut grad, &estimate).unwrap();
+        }
+        grad
+    }
+    for (name, noise) in noise_models() {
+        let exact = density_gradient::<64>(&c, &params, &inputs, &noise);
+        assert_close(name, &sweep::<64>(&c, &params, &inputs, &noise, |x| x), &exact, 1e-10);
+        let mut rho = DensityMatrix::<f64, D>::new();
+        let mut reference = vec![0.0; params.len()];
+        parameter_shift_density(&c, &params, &inputs, &noise, &mut rho, &mut reference, |r| {
+            obs.iter().zip(WEIGHTS).map(|(o, w)| w * h(r.expectation(o).unwrap())).sum()
+        })
+        .unwrap();
+        assert_close(name, &sweep::<64>(&c, &params, &inputs, &noise, h), &reference, 1e-10);
+        assert_close(name, &sweep::<3>(&c, &params, &inputs, &noise, h), &reference, 1e-10);
     }
 }
