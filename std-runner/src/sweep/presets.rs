@@ -9,7 +9,7 @@ use crate::spec::{ChannelKind, EstimatorSpec, Placement};
 pub const SWEEP_PRESETS: &[(&str, &str)] = &[
     ("default", "FrozenLake-v1, GridWorld-5x5, CartPole-v0; vqc and mlp; p = 0–1 %; 5 seeds (≈ 15 min on 2 cores)"),
     ("seed003", "seed 003's Table 1 and noise study: 4–8-qubit tasks, 20 seeds, v0 → v1 generalisation"),
-    ("bias-variance", "FrozenLake and CartPole-v0 at p = 0, 0.15, 0.3, 1 % with exact, trajectories:100, shots:1000"),
+    ("bias-variance", "FrozenLake and CartPole-v0 at p = 0, 0.15, 0.3, 1 % with exact, trajectories:100, shots:1000; 3 seeds"),
     ("tiny", "seconds-long sweep for tests"),
 ];
 
@@ -92,7 +92,9 @@ pub fn sweep_preset(name: &str) -> Result<SweepConfig> {
             channel: ChannelKind::Depolarize,
             placements: vec![Placement::PerMoment],
             estimators: ["exact", "trajectories:100", "shots:1000"].iter().filter_map(|s| s.parse().ok()).collect(),
-            seeds: (0..5).collect(),
+            // Three seeds: a sampled-estimator cell trains 3–6 min on one core (an update is 20–40 ms against
+            // 0.3 ms exact), so 5 seeds would be ≈ 5 core-hours.
+            seeds: (0..3).collect(),
             tasks: vec![task("seed003-frozenlake"), Task { eval_env: v0(), ..task("seed003-cartpole") }],
         },
         "tiny" => SweepConfig {
