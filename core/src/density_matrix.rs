@@ -103,12 +103,17 @@ impl<T: Real, const D: usize> DensityMatrix<T, D> {
         self.m.iter().flat_map(|r| r.iter()).fold(T::zero(), |acc, e| acc + e.norm_sqr())
     }
 
-    /// Largest |ρ_ij − conj(ρ_ji)|.
+    /// Largest |ρ_ij − conj(ρ_ji)| (NaN if an entry is NaN).
     pub fn hermiticity_defect(&self) -> T {
         let mut worst = T::zero();
         for i in 0..D {
             for j in 0..D {
-                worst = worst.max((self.m[i][j] - self.m[j][i].conj()).norm());
+                let d = (self.m[i][j] - self.m[j][i].conj()).norm();
+                // `max` would drop a NaN: a matrix with one is as far from Hermitian as it gets.
+                if d.is_nan() {
+                    return d;
+                }
+                worst = worst.max(d);
             }
         }
         worst
@@ -292,5 +297,20 @@ impl<T: Real, const D: usize> QuantumState<T> for DensityMatrix<T, D> {
     fn probability_one_raw(&self, q: usize) -> T {
         let mask = bit(Self::QUBITS, q);
         (0..D).filter(|j| j & mask != 0).fold(T::zero(), |acc, j| acc + self.m[j][j].re)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn hermiticity_defect_reports_nan() {
+        let mut rho = DensityMatrix::<f64, 4>::new();
+        assert_eq!(rho.hermiticity_defect(), 0.0);
+        rho.m[1][2] = C::new(0.25, 0.0);
+        assert_eq!(rho.hermiticity_defect(), 0.25);
+        rho.m[3][0] = C::new(f64::NAN, 0.0);
+        assert!(rho.hermiticity_defect().is_nan());
     }
 }

@@ -64,6 +64,8 @@ pub enum Error {
     ZeroCount,
     /// The environment refused a call.
     Env(crate::env::EnvError),
+    /// A backward pass with no forward pass to differentiate (none yet, or its state was consumed).
+    NoForwardPass,
     /// An operation needs more qubits than the state has (or a word of masks can hold).
     TooManyQubits {
         /// Qubits asked for.
@@ -104,6 +106,7 @@ impl core::fmt::Display for Error {
             Error::TooManyQubits { qubits, max } => {
                 write!(f, "{qubits} qubits requested, at most {max} allowed")
             }
+            Error::NoForwardPass => write!(f, "backward pass without a forward pass: run forward first"),
         }
     }
 }

@@ -316,6 +316,8 @@ pub struct StateTape<T, const D: usize, const M: usize = 256> {
     record: [u32; M],
     recorded: bool,
     replayable: bool,
+    /// A forward pass ran and its state has not been consumed by a backward pass.
+    ready: bool,
 }
 
 impl<T: Real, const D: usize, const M: usize> StateTape<T, D, M> {
@@ -328,6 +330,7 @@ impl<T: Real, const D: usize, const M: usize> StateTape<T, D, M> {
             record: [0; M],
             recorded: false,
             replayable: true,
+            ready: false,
         }
     }
 
@@ -347,8 +350,10 @@ impl<T: Real, const D: usize, const M: usize> StateTape<T, D, M> {
     ) -> Result<()> {
         check_observables(circuit.qubits(), observables, out)?;
         self.psi.reset();
+        self.ready = false;
         circuit.run(&mut self.psi, params, inputs)?;
         self.recorded = false;
+        self.ready = true;
         for (o, p) in out.iter_mut().zip(observables) {
             *o = self.psi.expectation_raw(p);
         }
@@ -373,8 +378,10 @@ impl<T: Real, const D: usize, const M: usize> StateTape<T, D, M> {
         // Quantum jumps (amplitude, phase damping) renormalise the state: not replayable, forward only.
         self.replayable = noise.is_pauli() && circuit.moments() <= M;
         let record = if self.replayable { Some(&mut self.record[..]) } else { None };
+        self.ready = false;
         circuit.run_trajectory(&mut self.psi, params, inputs, noise, rng, record)?;
         self.recorded = true;
+        self.ready = true;
         for (o, p) in out.iter_mut().zip(observables) {
             *o = self.psi.expectation_raw(p);
         }
@@ -397,9 +404,13 @@ impl<T: Real, const D: usize, const M: usize> StateTape<T, D, M> {
         if grad.len() < circuit.param_len() {
             return Err(Error::LengthMismatch { got: grad.len(), expected: circuit.param_len() });
         }
+        if !self.ready {
+            return Err(Error::NoForwardPass);
+        }
         if self.recorded && !self.replayable {
             return Err(Error::UnsupportedChannel);
         }
+        self.ready = false;
         self.scratch.clone_from(&self.psi);
         self.lambda.set_weighted_paulis(&self.scratch, observables, weights);
         let mut m = circuit.moments();

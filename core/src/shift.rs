@@ -47,7 +47,7 @@ impl<T: Real, const D: usize, const K: usize> DensityTape<T, D, K> {
         // ⟨O⟩ = Tr Λρ at every cut of the circuit: read it at the first gate visited.
         let mut value = None;
         self.sweep(circuit, params, inputs, noise, observables, &one, |op, gen, rho, lambda| {
-            let e = *value.get_or_insert_with(|| trace_product(lambda, rho));
+            let e = *value.get_or_insert_with(|| lambda.trace_product(rho).re);
             let q = op.qubit_pair();
             let (plus, minus) = match gen {
                 Generator::MinusTwoP11 => {
@@ -66,17 +66,6 @@ impl<T: Real, const D: usize, const K: usize> DensityTape<T, D, K> {
         });
         Ok(())
     }
-}
-
-/// `Tr Λρ = Σ_ij Λ_ij ρ_ji` (both Hermitian: real).
-fn trace_product<T: Real, const D: usize>(lambda: &DensityMatrix<T, D>, rho: &DensityMatrix<T, D>) -> T {
-    let mut acc = T::zero();
-    for (i, lrow) in lambda.m.iter().enumerate() {
-        for (j, l) in lrow.iter().enumerate() {
-            acc = acc + (*l * rho.m[j][i]).re;
-        }
-    }
-    acc
 }
 
 /// `Tr ΛGρG` for a single-qubit Pauli `G` on qubit `q`: `(XρX)_ji = ρ_{j⊕m, i⊕m}`, `(YρY)_ji = (−1)^{j_q + i_q}

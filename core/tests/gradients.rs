@@ -300,3 +300,17 @@ fn shift_sweep_matches_gate_by_gate_parameter_shift() {
         assert_close(name, &sweep::<3>(&c, &params, &inputs, &noise, h), &reference, 1e-10);
     }
 }
+
+/// A backward pass needs its forward pass: refused before any, and after the one it consumed.
+#[test]
+fn statevector_backward_needs_a_forward_pass() {
+    let (c, params, inputs) = circuit();
+    let mut tape = StateTape::<f64, D>::new();
+    let mut grad = vec![0.0; params.len()];
+    let no_forward = Err(decohere_core::Error::NoForwardPass);
+    assert_eq!(tape.backward(&c, &params, &inputs, &observables(), &WEIGHTS, &mut grad), no_forward);
+    let mut out = [0.0; 5];
+    tape.forward(&c, &params, &inputs, &observables(), &mut out).unwrap();
+    tape.backward(&c, &params, &inputs, &observables(), &WEIGHTS, &mut grad).unwrap();
+    assert_eq!(tape.backward(&c, &params, &inputs, &observables(), &WEIGHTS, &mut grad), no_forward);
+}

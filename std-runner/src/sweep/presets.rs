@@ -9,7 +9,10 @@ use crate::spec::{ChannelKind, EstimatorSpec, Placement};
 pub const SWEEP_PRESETS: &[(&str, &str)] = &[
     ("default", "FrozenLake-v1, GridWorld-5x5, CartPole-v0; vqc and mlp; p = 0–1 %; 5 seeds (≈ 15 min on 2 cores)"),
     ("seed003", "seed 003's Table 1 and noise study: 4–8-qubit tasks, 20 seeds, v0 → v1 generalisation"),
-    ("bias-variance", "FrozenLake and CartPole-v0 at p = 0, 0.15, 0.3, 1 % with exact, trajectories:100, shots:1000; 3 seeds"),
+    (
+        "bias-variance",
+        "FrozenLake and CartPole-v0 at p = 0, 0.15, 0.3, 1 % with exact, trajectories:100, shots:1000; 3 seeds",
+    ),
     ("tiny", "seconds-long sweep for tests"),
 ];
 
