@@ -57,3 +57,37 @@ pub(crate) fn check_observation<T: Real>(obs: &[T], expected: usize) -> Result<(
     }
     Ok(())
 }
+
+/// A borrowed model is a model: an agent can use one that lives elsewhere (a static on a microcontroller, a
+/// `Box` shared with evaluation code) instead of taking it by value and copying its workspace.
+impl<T: Real, Q: QFunction<T> + ?Sized> QFunction<T> for &mut Q {
+    fn input_len(&self) -> usize {
+        (**self).input_len()
+    }
+    fn output_len(&self) -> usize {
+        (**self).output_len()
+    }
+    fn param_len(&self) -> usize {
+        (**self).param_len()
+    }
+    fn groups(&self) -> &[ParamGroup] {
+        (**self).groups()
+    }
+    fn init(&self, params: &mut [T], rng: &mut DefaultRng) -> Result<()> {
+        (**self).init(params, rng)
+    }
+    fn forward(&mut self, params: &[T], obs: &[T], out: &mut [T], rng: &mut DefaultRng) -> Result<()> {
+        (**self).forward(params, obs, out, rng)
+    }
+    fn forward_vjp(
+        &mut self,
+        params: &[T],
+        obs: &[T],
+        out: &mut [T],
+        loss_grad: &mut dyn FnMut(&[T], &mut [T]),
+        grad: &mut [T],
+        rng: &mut DefaultRng,
+    ) -> Result<()> {
+        (**self).forward_vjp(params, obs, out, loss_grad, grad, rng)
+    }
+}

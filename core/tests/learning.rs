@@ -237,3 +237,19 @@ fn bad_inputs_are_errors() {
     let shape = MlpShape { inputs: 2, hidden: [4, 0], outputs: 2, activation: Activation::Tanh };
     assert!(Dqn::<f64, _, 64, 4, 8>::new(Mlp::<f64, 8>::new(shape).unwrap(), bad, 0).is_err());
 }
+
+/// An agent over a borrowed model (`&mut Vqc`) trains exactly as one that owns its model.
+#[test]
+fn borrowed_model_trains_like_an_owned_one() {
+    let noise = NoiseModel::PerMoment(Channel::depolarize(0.01).unwrap());
+    let mut owned = vqc_agent(4, noise);
+    train(&mut *owned, 10);
+    let shape = Reupload { qubits: 2, layers: 2, encoding: decohere_core::Encoding::Identity };
+    let mut model = Box::new(
+        Vqc::<f64, 4, 32, 64>::new(shape, &[PauliString::z(0), PauliString::z(1)], noise, Estimator::Exact).unwrap(),
+    );
+    let mut borrowed =
+        Box::new(Dqn::<f64, &mut Vqc<f64, 4, 32, 64>, 64, 4, 512>::new(&mut *model, config(), 4).unwrap());
+    train(&mut *borrowed, 10);
+    assert_eq!(owned.params(), borrowed.params());
+}
