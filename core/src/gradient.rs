@@ -194,11 +194,17 @@ impl<T: Real, const D: usize, const K: usize> DensityTape<T, D, K> {
         self.segment = self.moments.div_ceil(K).max(1);
         self.rho.reset();
         let noisy = !noise.is_noiseless();
+        // With a checkpoint per moment, keep ρ right after each moment's gates: what the reverse pass reads,
+        // so it rebuilds nothing. Fewer checkpoints keep ρ at segment starts.
+        let every = self.segment == 1;
         for (m, range) in circuit.moment_ranges().enumerate() {
-            if m % self.segment == 0 {
+            if !every && m % self.segment == 0 {
                 self.checkpoints[m / self.segment].clone_from(&self.rho);
             }
             circuit.gates_raw(&mut self.rho, range.clone(), params, inputs, None);
+            if every {
+                self.checkpoints[m].clone_from(&self.rho);
+            }
             if noisy {
                 let rho = &mut self.rho;
                 circuit.for_each_noise_site(range, noise, |ch, q| rho.channel_raw(ch, q));
@@ -250,26 +256,32 @@ impl<T: Real, const D: usize, const K: usize> DensityTape<T, D, K> {
         let mut m = self.moments;
         for range in circuit.moment_ranges().rev() {
             m -= 1;
-            // Rebuild ρ right after this moment's gates from the nearest checkpoint at or before it.
-            let seg = m / self.segment;
-            self.rho.clone_from(&self.checkpoints[seg]);
-            for (k, r) in circuit.moment_ranges().enumerate().skip(seg * self.segment) {
-                circuit.gates_raw(&mut self.rho, r.clone(), params, inputs, None);
-                if k == m {
-                    break;
+            // ρ right after this moment's gates: kept by the forward pass, or rebuilt from the nearest
+            // checkpoint at or before it.
+            let rho = if self.segment == 1 {
+                &self.checkpoints[m]
+            } else {
+                let seg = m / self.segment;
+                self.rho.clone_from(&self.checkpoints[seg]);
+                for (k, r) in circuit.moment_ranges().enumerate().skip(seg * self.segment) {
+                    circuit.gates_raw(&mut self.rho, r.clone(), params, inputs, None);
+                    if k == m {
+                        break;
+                    }
+                    if noisy {
+                        let rho = &mut self.rho;
+                        circuit.for_each_noise_site(r, noise, |ch, q| rho.channel_raw(ch, q));
+                    }
                 }
-                if noisy {
-                    let rho = &mut self.rho;
-                    circuit.for_each_noise_site(r, noise, |ch, q| rho.channel_raw(ch, q));
-                }
-            }
+                &self.rho
+            };
             if noisy {
                 let lambda = &mut self.lambda;
                 circuit.for_each_noise_site(range.clone(), noise, |ch, q| lambda.channel_adjoint_raw(ch, q));
             }
             for op in &circuit.ops()[range.clone()] {
                 if let (true, Some(gen)) = (trainable(op), op.kind.generator()) {
-                    visit(op, gen, &self.rho, &self.lambda);
+                    visit(op, gen, rho, &self.lambda);
                 }
             }
             for op in &circuit.ops()[range] {
