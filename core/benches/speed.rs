@@ -18,9 +18,11 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use decohere_core::fast::pauli::{PauliProgram, PauliTape};
 #[cfg(feature = "fast")]
 use decohere_core::fast::statevector::{FastStateTape, StateProgram};
-use decohere_core::gradient::{DensityTape, StateTape};
+use decohere_core::gradient::{parameter_shift_density, DensityTape, StateTape};
 use decohere_core::rng::{seeded, uniform};
-use decohere_core::{Circuit, Dqn, DqnConfig, Encoding, Estimator, NoiseModel, PauliString, Real, Reupload, Vqc};
+use decohere_core::{
+    Circuit, Dqn, DqnConfig, Encoding, Estimator, NoiseModel, PauliString, QuantumState, Real, Reupload, Vqc,
+};
 
 const SHAPE: Reupload = Reupload { qubits: 4, layers: 5, encoding: Encoding::Tanh };
 const CAP: usize = 128;
@@ -170,6 +172,41 @@ fn dqn_update<T: Real>(c: &mut Criterion, name: &str) {
     g.finish();
 }
 
+/// One sample's shot gradient (1000 shots per shifted expectation, 2 observables): parameter shift gate by
+/// gate (two noisy runs per gate) against the shifted values of one reverse sweep per observable.
+fn shot_gradient(c: &mut Criterion) {
+    let s = setup::<f64>();
+    let mut g = c.benchmark_group("shot_gradient");
+    let mut grad = vec![0.0; s.params.len()];
+    let mut rng = seeded(4);
+    let shots = |x: f64, rng: &mut decohere_core::rng::DefaultRng| {
+        decohere_core::measure::shot_estimate(x, 2, 1000, 0.0, rng).unwrap()
+    };
+    let mut rho = Box::new(decohere_core::DensityMatrix::<f64, D>::new());
+    g.bench_function("gate_by_gate_f64", |b| {
+        b.iter(|| {
+            parameter_shift_density(&s.circuit, &s.params, &s.inputs, &s.noise, &mut rho, &mut grad, |r| {
+                s.observables.iter().zip(s.weights).map(|(o, w)| w * shots(r.expectation(o).unwrap(), &mut rng)).sum()
+            })
+            .unwrap();
+            black_box(&grad);
+        })
+    });
+    let mut dm = Box::new(DensityTape::<f64, D, K>::new());
+    let mut e = [0.0; 2];
+    g.bench_function("one_sweep_f64", |b| {
+        b.iter(|| {
+            dm.forward(&s.circuit, &s.params, &s.inputs, &s.noise, &s.observables, &mut e).unwrap();
+            for (o, w) in s.observables.iter().zip(s.weights) {
+                dm.shift_gradient(&s.circuit, &s.params, &s.inputs, &s.noise, o, w, &mut grad, |x| shots(x, &mut rng))
+                    .unwrap();
+            }
+            black_box(&grad);
+        })
+    });
+    g.finish();
+}
+
 /// The sampled estimators of the bias-variance sweep: trajectories (as TensorFlow Quantum trains) and shots with
 /// parameter-shift gradients (as hardware does), under the same noise.
 fn dqn_update_sampled(c: &mut Criterion) {
@@ -196,6 +233,7 @@ fn benches(c: &mut Criterion) {
     dqn_update::<f64>(c, "f64");
     dqn_update::<f32>(c, "f32");
     dqn_update_sampled(c);
+    shot_gradient(c);
 }
 
 criterion_group! {
