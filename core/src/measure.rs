@@ -62,7 +62,7 @@ pub fn shot_estimate<T: Real, R: Rng + ?Sized>(
 /// a block of 64 trials needs about log₂64 + 2 random words instead of 64 (1000 shots: ≈ 130 words).
 pub fn binomial<R: Rng + ?Sized>(n: u32, p: f64, rng: &mut R) -> u32 {
     // NaN counts as 0 (never below it), like the comparison.
-    if !(p > 0.0) {
+    if p.is_nan() || p <= 0.0 {
         return 0;
     }
     if p >= 1.0 {
