@@ -220,6 +220,12 @@ fn dqn_update_sampled(c: &mut Criterion) {
         let mut a = agent(Vqc::<f64, D, K, CAP>::new(SHAPE, &obs, noise, est).unwrap());
         g.bench_function(format!("noisy_{name}_f64"), |b| b.iter(|| black_box(a.update().unwrap())));
     }
+    // Trajectory by trajectory, for the ratio (what the trajectory tape replaced).
+    let noise = NoiseModel::per_moment_depolarize(P).unwrap();
+    let mut q = Vqc::<f64, D, K, CAP>::new(SHAPE, &obs, noise, Estimator::Trajectories { count: 100 }).unwrap();
+    q.set_reference_engines(true);
+    let mut a = agent(q);
+    g.bench_function("noisy_trajectories100_one_by_one_f64", |b| b.iter(|| black_box(a.update().unwrap())));
     g.finish();
 }
 
