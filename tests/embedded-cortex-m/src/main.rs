@@ -23,7 +23,7 @@
 //! exact. The exit status is semihosting's: 0 when the greedy walk reached the goal and nothing failed.
 //!
 //! RAM: one model (the simulation workspace) is built in place and never moved; part (a) uses it directly
-//! and part (b)'s agent borrows it (see [`scenario::Borrowed`]), so the stack holds one workspace at a time.
+//! and part (b)'s agent borrows it (see [`scenario::Agent`]), so the stack holds one workspace at a time.
 
 #![no_std]
 #![no_main]

@@ -6,10 +6,9 @@
 //! firmware uses f32; the host test also runs it with an f32 whose maths is the libm crate's, as on the
 //! target, to reproduce the training run bit for bit).
 
-use decohere_core::rng::DefaultRng;
 use decohere_core::{
-    Dqn, DqnConfig, EnvError, Environment, EpisodeStats, Estimator, Exploration, NoiseModel, ParamGroup, PauliString,
-    QFunction, Real, Reupload, Step, TargetUpdate, Vqc,
+    Dqn, DqnConfig, EnvError, Environment, EpisodeStats, Estimator, Exploration, NoiseModel, PauliString, QFunction,
+    Real, Reupload, Step, TargetUpdate, Vqc,
 };
 
 /// Qubits = observation bits.
@@ -42,8 +41,9 @@ pub const MAX_EPISODE_STEPS: u8 = 100;
 
 /// The VQC of both parts: `Vqc<f32, 16, CHECKPOINTS, GATES>`.
 pub type Model<T = f32> = Vqc<T, DIM, CHECKPOINTS, GATES>;
-/// The DQN agent of part (b), on a borrowed [`Model`].
-pub type Agent<'a, T = f32> = Dqn<T, Borrowed<'a, T>, PARAMS, QUBITS, REPLAY>;
+/// The DQN agent of part (b), on a borrowed [`Model`]: the agent holds a pointer instead of the model's
+/// simulation workspace (10–17 KiB), so the model is built once, in place, and never copied into the agent.
+pub type Agent<'a, T = f32> = Dqn<T, &'a mut Model<T>, PARAMS, QUBITS, REPLAY>;
 /// A Q-table: a value per (position, action).
 pub type QTable<T = f32> = [[T; ACTIONS]; 16];
 
@@ -173,43 +173,6 @@ pub fn model<T: Real>(noise: NoiseModel<T>) -> decohere_core::Result<Model<T>> {
     Vqc::new(shape(), &observables(), noise, Estimator::Exact)
 }
 
-/// The model as the DQN agent's Q-function, by reference: the agent then holds a pointer instead of the
-/// model's simulation workspace (10–17 KiB), so the model is built once, in place, and never copied into
-/// the agent (`Dqn::new` takes its Q-function by value).
-pub struct Borrowed<'a, T: Real = f32>(pub &'a mut Model<T>);
-
-impl<T: Real> QFunction<T> for Borrowed<'_, T> {
-    fn input_len(&self) -> usize {
-        self.0.input_len()
-    }
-    fn output_len(&self) -> usize {
-        self.0.output_len()
-    }
-    fn param_len(&self) -> usize {
-        self.0.param_len()
-    }
-    fn groups(&self) -> &[ParamGroup] {
-        self.0.groups()
-    }
-    fn init(&self, params: &mut [T], rng: &mut DefaultRng) -> decohere_core::Result<()> {
-        self.0.init(params, rng)
-    }
-    fn forward(&mut self, params: &[T], obs: &[T], out: &mut [T], rng: &mut DefaultRng) -> decohere_core::Result<()> {
-        self.0.forward(params, obs, out, rng)
-    }
-    fn forward_vjp(
-        &mut self,
-        params: &[T],
-        obs: &[T],
-        out: &mut [T],
-        loss_grad: &mut dyn FnMut(&[T], &mut [T]),
-        grad: &mut [T],
-        rng: &mut DefaultRng,
-    ) -> decohere_core::Result<()> {
-        self.0.forward_vjp(params, obs, out, loss_grad, grad, rng)
-    }
-}
-
 /// Part (a) on `model`: the trained parameters' Q-table without noise, the greedy walk it gives, and the
 /// Q-table under [`NOISE_P`].
 pub fn trained_agent<T: Real>(
@@ -232,7 +195,7 @@ pub fn trained_agent<T: Real>(
 pub fn agent<T: Real>(model: &mut Model<T>) -> decohere_core::Result<Agent<'_, T>> {
     model.set_reference_engines(true);
     model.set_noise(NoiseModel::per_moment_depolarize(T::of(NOISE_P))?)?;
-    Agent::new(Borrowed(model), dqn_config(), TRAIN_SEED)
+    Agent::new(model, dqn_config(), TRAIN_SEED)
 }
 
 /// Seed 003's DQN settings for the discrete tasks (the runner's `presets::discrete_dqn`), with the replay
