@@ -246,11 +246,16 @@ pub fn write_summary(cfg: &SweepConfig, dir: &Path) -> Result<()> {
     for env in &envs {
         let er: Vec<&Row> = rows.iter().filter(|r| &r.env == env).collect();
         let f = file_safe(env);
+        // Say where the agents were evaluated when that is another environment (CartPole-v0 → v1).
+        let shown = match er.first().map(|r| &r.eval_env) {
+            Some(e) if e != env && er.iter().all(|r| &r.eval_env == e) => format!("{env} → {e}"),
+            _ => env.clone(),
+        };
         let solved = series_for(&er, &ps, |r| Some((r.solved_pct, Some(r.solved_ci))));
         crate::plot::line_chart(
             &plots.join(format!("solved-{f}")),
             &Chart {
-                title: &format!("{env}: seeds solved vs depolarizing noise"),
+                title: &format!("{shown}: seeds solved vs depolarizing noise"),
                 x_label: "p (%)",
                 y_label: "solved (% of seeds, 95 % CI)",
                 series: &solved,
@@ -264,7 +269,7 @@ pub fn write_summary(cfg: &SweepConfig, dir: &Path) -> Result<()> {
         crate::plot::line_chart(
             &plots.join(format!("return-{f}")),
             &Chart {
-                title: &format!("{env}: evaluation return vs noise"),
+                title: &format!("{shown}: evaluation return vs noise"),
                 x_label: "p (%)",
                 y_label: "mean return (± sd over seeds)",
                 series: &ret,
@@ -277,7 +282,7 @@ pub fn write_summary(cfg: &SweepConfig, dir: &Path) -> Result<()> {
             crate::plot::line_chart(
                 &plots.join(format!("path-{f}")),
                 &Chart {
-                    title: &format!("{env}: path length to the goal vs noise"),
+                    title: &format!("{shown}: path length to the goal vs noise"),
                     x_label: "p (%)",
                     y_label: "mean steps of successful episodes",
                     series: &path,
