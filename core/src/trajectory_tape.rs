@@ -183,8 +183,15 @@ impl<T: Real, const D: usize, const K: usize, const M: usize> TrajectoryTape<T, 
         if count == 0 {
             return Err(Error::ZeroCount);
         }
-        if circuit.ops().len() > M || observables.len() > MAX_OUTPUTS || StateVector::<T, D>::QUBITS > 16 {
-            return Err(Error::CapacityExceeded { capacity: M.min(MAX_OUTPUTS) });
+        if circuit.ops().len() > M {
+            return Err(Error::CapacityExceeded { capacity: M });
+        }
+        if observables.len() > MAX_OUTPUTS {
+            return Err(Error::CapacityExceeded { capacity: MAX_OUTPUTS });
+        }
+        // A record word holds two bits per qubit.
+        if StateVector::<T, D>::QUBITS > 16 {
+            return Err(Error::TooManyQubits { qubits: StateVector::<T, D>::QUBITS, max: 16 });
         }
         if outputs != observables.len() {
             return Err(Error::LengthMismatch { got: outputs, expected: observables.len() });

@@ -233,6 +233,12 @@ fn trajectory_tape_gradient_matches_finite_differences() {
         tape.forward(&c, &params, &inputs, &noise, &observables(), 0, &mut seeded(3), &mut out),
         Err(decohere_core::Error::ZeroCount)
     );
+    // A tape sized for fewer gates than the circuit has refuses it.
+    let mut small = TrajectoryTape::<f64, D, 4, 8>::new();
+    assert_eq!(
+        small.forward(&c, &params, &inputs, &noise, &observables(), 4, &mut seeded(3), &mut out),
+        Err(decohere_core::Error::CapacityExceeded { capacity: 8 })
+    );
 }
 
 #[test]
