@@ -187,7 +187,7 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> Vqc<T, D, K, CAP
                 &mut out[..k],
             )?,
             Estimator::Trajectories { count } => {
-                // Quantum jumps renormalise the state: trajectory by trajectory (forward only).
+                // Quantum jumps (renormalised, so forward only) and the reference engines: one trajectory at a time.
                 let mut sum = [T::zero(); MAX_OUTPUTS];
                 let mut one = [T::zero(); MAX_OUTPUTS];
                 for _ in 0..count {
