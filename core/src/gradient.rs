@@ -131,7 +131,7 @@ fn generator_overlap<T: Real, const D: usize>(
     acc
 }
 
-fn check_observables<T: Real>(n: usize, observables: &[PauliString], out: &[T]) -> Result<()> {
+pub(crate) fn check_observables<T: Real>(n: usize, observables: &[PauliString], out: &[T]) -> Result<()> {
     if out.len() != observables.len() {
         return Err(Error::LengthMismatch { got: out.len(), expected: observables.len() });
     }
@@ -451,11 +451,8 @@ pub(crate) fn adjoint_moment<T: Real, const D: usize, const CAP: usize>(
     grad: &mut [T],
 ) {
     if word != 0 {
-        for q in 0..circuit.qubits() {
-            let k = (word >> (2 * q)) & 3;
-            crate::trajectory::apply_pauli(psi, q, k);
-            crate::trajectory::apply_pauli(lambda, q, k);
-        }
+        crate::trajectory::apply_record_word(psi, circuit.qubits(), word);
+        crate::trajectory::apply_record_word(lambda, circuit.qubits(), word);
     }
     for op in &circuit.ops()[range.clone()] {
         if let (true, Some(gen)) = (trainable(op), op.kind.generator()) {

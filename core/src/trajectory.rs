@@ -147,6 +147,14 @@ pub(crate) fn draw_paulis<T: Real, R: Rng + ?Sized>(
     }
 }
 
+/// Applies a record word's Paulis (two bits per qubit) on all `n` qubits.
+#[inline]
+pub(crate) fn apply_record_word<T: Real, S: QuantumState<T>>(s: &mut S, n: usize, word: u32) {
+    for q in 0..n {
+        apply_pauli(s, q, (word >> (2 * q)) & 3);
+    }
+}
+
 /// Applies the Paulis of `word` on the qubits `q` (one or two).
 #[inline]
 pub(crate) fn apply_word<T: Real, S: QuantumState<T>>(s: &mut S, word: u32, q: [usize; 2]) {

@@ -15,14 +15,14 @@
 use crate::circuit::Circuit;
 use crate::error::{Error, Result};
 use crate::gate::Gate;
-use crate::gradient::adjoint_moment;
+use crate::gradient::{adjoint_moment, check_observables};
 use crate::noise::NoiseModel;
 use crate::pauli::PauliString;
 use crate::qfunction::MAX_OUTPUTS;
 use crate::rng::{uniform01, Rng};
 use crate::state::QuantumState;
 use crate::statevector::StateVector;
-use crate::trajectory::{apply_pauli, draw_paulis};
+use crate::trajectory::{apply_record_word, draw_paulis};
 use crate::Real;
 
 /// Mean and gradient of `count` Pauli-noise trajectories, with `K ≥ 1` noiseless checkpoints, for circuits of up to
@@ -75,7 +75,7 @@ impl<T: Real, const D: usize, const K: usize, const M: usize> TrajectoryTape<T, 
         rng: &mut R,
         out: &mut [T],
     ) -> Result<()> {
-        self.check(circuit, params, inputs, noise, observables, out.len(), count)?;
+        self.check(circuit, params, inputs, noise, observables, out, count)?;
         self.clean_pass(circuit, params, inputs);
         out.iter_mut().for_each(|o| *o = T::zero());
         let mut clean = 0u32;
@@ -112,7 +112,7 @@ impl<T: Real, const D: usize, const K: usize, const M: usize> TrajectoryTape<T, 
         rng: &mut R,
         grad: &mut [T],
     ) -> Result<()> {
-        self.check(circuit, params, inputs, noise, observables, weights.len(), count)?;
+        self.check(circuit, params, inputs, noise, observables, weights, count)?;
         if grad.len() < circuit.param_len() {
             return Err(Error::LengthMismatch { got: grad.len(), expected: circuit.param_len() });
         }
@@ -172,7 +172,7 @@ impl<T: Real, const D: usize, const K: usize, const M: usize> TrajectoryTape<T, 
         inputs: &[T],
         noise: &NoiseModel<T>,
         observables: &[PauliString],
-        outputs: usize,
+        outputs: &[T],
         count: u32,
     ) -> Result<()> {
         circuit.check_run(StateVector::<T, D>::QUBITS, params, inputs)?;
@@ -193,15 +193,7 @@ impl<T: Real, const D: usize, const K: usize, const M: usize> TrajectoryTape<T, 
         if StateVector::<T, D>::QUBITS > 16 {
             return Err(Error::TooManyQubits { qubits: StateVector::<T, D>::QUBITS, max: 16 });
         }
-        if outputs != observables.len() {
-            return Err(Error::LengthMismatch { got: outputs, expected: observables.len() });
-        }
-        for o in observables {
-            if o.min_qubits() > circuit.qubits() {
-                return Err(Error::QubitOutOfRange { qubit: o.min_qubits() - 1, qubits: circuit.qubits() });
-            }
-        }
-        Ok(())
+        check_observables(circuit.qubits(), observables, outputs)
     }
 
     /// Resolves the gates and runs the noiseless circuit, keeping the state at each segment start and at the end.
@@ -269,10 +261,7 @@ impl<T: Real, const D: usize, const K: usize, const M: usize> TrajectoryTape<T, 
         self.psi.clone_from(&self.clean[first / self.segment]);
         for (m, range) in circuit.moment_ranges().enumerate().skip(start) {
             apply_gates(&mut self.psi, circuit, &self.gates, range);
-            let word = self.record[m];
-            for q in 0..circuit.qubits() {
-                apply_pauli(&mut self.psi, q, (word >> (2 * q)) & 3);
-            }
+            apply_record_word(&mut self.psi, circuit.qubits(), self.record[m]);
         }
     }
 }
