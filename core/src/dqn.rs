@@ -7,7 +7,7 @@
 use crate::adam::{Adam, AdamConfig};
 use crate::env::Environment;
 use crate::error::{Error, Result};
-use crate::qfunction::{QFunction, MAX_OUTPUTS};
+use crate::qfunction::{QFunction, BATCH, MAX_OUTPUTS};
 use crate::replay::{ReplayBuffer, Transition};
 use crate::rng::{below, seeded, uniform01, DefaultRng};
 use crate::Real;
@@ -364,48 +364,70 @@ impl<T: Real, Q: QFunction<T>, const P: usize, const OBS: usize, const CAP: usiz
         let inv_b = T::one() / T::of(b as f64);
         self.grad[..n].iter_mut().for_each(|g| *g = T::zero());
         // All targets first, then all gradients: each phase evaluates one parameter vector, so a model that
-        // compiles a program per parameter vector compiles twice per update instead of twice per sample.
+        // compiles a program per parameter vector compiles twice per update instead of twice per sample. Samples
+        // go to the model `BATCH` at a time (packed, `d` values each), for models that evaluate them together.
         let mut targets = [T::zero(); MAX_BATCH];
-        for (slot, &i) in targets.iter_mut().zip(&idx[..b]) {
-            let t = self.replay.get(i).ok_or(Error::IndexOutOfRange { index: i, len: self.replay.len() })?;
-            let mut y = t.reward;
-            if !t.terminated {
-                let mut qt = [T::zero(); MAX_OUTPUTS];
-                self.q.forward(&self.target[..n], &t.next_obs[..d], &mut qt[..k], &mut self.rng)?;
-                let next = if self.config.double_dqn {
-                    let mut qo = [T::zero(); MAX_OUTPUTS];
-                    self.q.forward(&self.params[..n], &t.next_obs[..d], &mut qo[..k], &mut self.rng)?;
-                    qt[argmax(&qo[..k])]
-                } else {
-                    qt[argmax(&qt[..k])]
-                };
-                y = y + gamma * next;
+        for c0 in (0..b).step_by(BATCH) {
+            let chunk = &idx[c0..b.min(c0 + BATCH)];
+            let mut next_obs = [[T::zero(); OBS]; BATCH];
+            let next_obs = next_obs.as_flattened_mut();
+            // Rows of the chunk whose transition did not terminate: only those bootstrap.
+            let mut rows = [0usize; BATCH];
+            let mut m = 0;
+            for (r, &i) in chunk.iter().enumerate() {
+                let t = self.replay.get(i).ok_or(Error::IndexOutOfRange { index: i, len: self.replay.len() })?;
+                targets[c0 + r] = t.reward;
+                if !t.terminated {
+                    next_obs[m * d..(m + 1) * d].copy_from_slice(&t.next_obs[..d]);
+                    rows[m] = r;
+                    m += 1;
+                }
             }
-            *slot = y;
+            if m == 0 {
+                continue;
+            }
+            let mut qt = [T::zero(); BATCH * MAX_OUTPUTS];
+            let mut qo = [T::zero(); BATCH * MAX_OUTPUTS];
+            self.q.forward_batch(&self.target[..n], &next_obs[..m * d], m, &mut qt[..m * k], &mut self.rng)?;
+            if self.config.double_dqn {
+                self.q.forward_batch(&self.params[..n], &next_obs[..m * d], m, &mut qo[..m * k], &mut self.rng)?;
+            }
+            for (s, &r) in rows[..m].iter().enumerate() {
+                let qt = &qt[s * k..(s + 1) * k];
+                let next = if self.config.double_dqn { qt[argmax(&qo[s * k..(s + 1) * k])] } else { qt[argmax(qt)] };
+                targets[c0 + r] = targets[c0 + r] + gamma * next;
+            }
         }
         let mut total = T::zero();
-        for (&y, &i) in targets.iter().zip(&idx[..b]) {
-            let t = *self.replay.get(i).ok_or(Error::IndexOutOfRange { index: i, len: self.replay.len() })?;
-            let a = t.action as usize;
-            let loss_kind = self.config.loss;
-            let mut sample_loss = T::zero();
-            let mut out = [T::zero(); MAX_OUTPUTS];
-            let mut seed = |q: &[T], dq: &mut [T]| {
-                let diff = q[a] - y;
-                let (l, g) = loss_and_grad(loss_kind, diff);
-                sample_loss = l;
+        let loss_kind = self.config.loss;
+        for c0 in (0..b).step_by(BATCH) {
+            let chunk = &idx[c0..b.min(c0 + BATCH)];
+            let mut obs = [[T::zero(); OBS]; BATCH];
+            let obs = obs.as_flattened_mut();
+            let mut actions = [0usize; BATCH];
+            for (r, &i) in chunk.iter().enumerate() {
+                let t = self.replay.get(i).ok_or(Error::IndexOutOfRange { index: i, len: self.replay.len() })?;
+                obs[r * d..(r + 1) * d].copy_from_slice(&t.obs[..d]);
+                actions[r] = t.action as usize;
+            }
+            let m = chunk.len();
+            let mut out = [T::zero(); BATCH * MAX_OUTPUTS];
+            let mut seed = |s: usize, q: &[T], dq: &mut [T]| {
+                let (a, y) = (actions[s], targets[c0 + s]);
+                let (l, g) = loss_and_grad(loss_kind, q[a] - y);
+                total = total + l;
                 dq.iter_mut().for_each(|x| *x = T::zero());
                 dq[a] = g * inv_b;
             };
-            self.q.forward_vjp(
+            self.q.forward_vjp_batch(
                 &self.params[..n],
-                &t.obs[..d],
-                &mut out[..k],
+                &obs[..m * d],
+                m,
+                &mut out[..m * k],
                 &mut seed,
                 &mut self.grad[..n],
                 &mut self.rng,
             )?;
-            total = total + sample_loss;
         }
         self.adam.step(&mut self.params[..n], &mut self.grad[..n], self.q.groups(), &self.config.adam)?;
         if let TargetUpdate::Polyak { tau } = self.config.target {

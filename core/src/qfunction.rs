@@ -8,6 +8,13 @@ use crate::Real;
 /// The most outputs (actions) a model may have.
 pub const MAX_OUTPUTS: usize = 8;
 
+/// The loss's gradient for a batch: `loss_grad(i, out_i, dout_i)` writes `dout_i` for sample `i`'s outputs.
+pub type BatchLossGrad<'a, T> = dyn FnMut(usize, &[T], &mut [T]) + 'a;
+
+/// How many samples an agent hands a model at once ([`QFunction::forward_batch`]); the VQC's noiseless engine
+/// evaluates this many side by side.
+pub const BATCH: usize = 4;
+
 /// A parameter group: a contiguous range of the parameter vector that shares a learning rate.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct ParamGroup {
@@ -45,6 +52,85 @@ pub trait QFunction<T: Real> {
         grad: &mut [T],
         rng: &mut DefaultRng,
     ) -> Result<()>;
+
+    /// Outputs for `count` observations stored one after another in `obs` (`input_len()` values each): row
+    /// `i` of `out` (`output_len()` values) is what [`QFunction::forward`] gives for observation `i`, called
+    /// in turn. A model that evaluates samples together overrides it and must give exactly those values.
+    fn forward_batch(
+        &mut self,
+        params: &[T],
+        obs: &[T],
+        count: usize,
+        out: &mut [T],
+        rng: &mut DefaultRng,
+    ) -> Result<()> {
+        forward_each(self, params, obs, count, out, rng)
+    }
+
+    /// [`QFunction::forward_vjp`] for `count` observations as in [`QFunction::forward_batch`]:
+    /// `loss_grad(i, out_i, dout_i)` for each sample `i` in order, every gradient added to `grad`. Overrides
+    /// must give exactly the values (and the order of additions) of calling `forward_vjp` in turn.
+    #[allow(clippy::too_many_arguments)]
+    fn forward_vjp_batch(
+        &mut self,
+        params: &[T],
+        obs: &[T],
+        count: usize,
+        out: &mut [T],
+        loss_grad: &mut BatchLossGrad<'_, T>,
+        grad: &mut [T],
+        rng: &mut DefaultRng,
+    ) -> Result<()> {
+        forward_vjp_each(self, params, obs, count, out, loss_grad, grad, rng)
+    }
+}
+
+/// Checks that `obs` and `out` hold `count` rows for `q`.
+fn check_batch<T: Real, Q: QFunction<T> + ?Sized>(q: &Q, obs: &[T], count: usize, out: &[T]) -> Result<(usize, usize)> {
+    let (d, k) = (q.input_len(), q.output_len());
+    if obs.len() < count * d {
+        return Err(crate::Error::LengthMismatch { got: obs.len(), expected: count * d });
+    }
+    if out.len() < count * k {
+        return Err(crate::Error::LengthMismatch { got: out.len(), expected: count * k });
+    }
+    Ok((d, k))
+}
+
+/// [`QFunction::forward_batch`] one observation at a time.
+pub fn forward_each<T: Real, Q: QFunction<T> + ?Sized>(
+    q: &mut Q,
+    params: &[T],
+    obs: &[T],
+    count: usize,
+    out: &mut [T],
+    rng: &mut DefaultRng,
+) -> Result<()> {
+    let (d, k) = check_batch(q, obs, count, out)?;
+    for i in 0..count {
+        q.forward(params, &obs[i * d..(i + 1) * d], &mut out[i * k..(i + 1) * k], rng)?;
+    }
+    Ok(())
+}
+
+/// [`QFunction::forward_vjp_batch`] one observation at a time.
+#[allow(clippy::too_many_arguments)]
+pub fn forward_vjp_each<T: Real, Q: QFunction<T> + ?Sized>(
+    q: &mut Q,
+    params: &[T],
+    obs: &[T],
+    count: usize,
+    out: &mut [T],
+    loss_grad: &mut BatchLossGrad<'_, T>,
+    grad: &mut [T],
+    rng: &mut DefaultRng,
+) -> Result<()> {
+    let (d, k) = check_batch(q, obs, count, out)?;
+    for i in 0..count {
+        let mut seed = |o: &[T], g: &mut [T]| loss_grad(i, o, g);
+        q.forward_vjp(params, &obs[i * d..(i + 1) * d], &mut out[i * k..(i + 1) * k], &mut seed, grad, rng)?;
+    }
+    Ok(())
 }
 
 /// Checks an observation: its length and that every value is finite.
@@ -89,5 +175,28 @@ impl<T: Real, Q: QFunction<T> + ?Sized> QFunction<T> for &mut Q {
         rng: &mut DefaultRng,
     ) -> Result<()> {
         (**self).forward_vjp(params, obs, out, loss_grad, grad, rng)
+    }
+    fn forward_batch(
+        &mut self,
+        params: &[T],
+        obs: &[T],
+        count: usize,
+        out: &mut [T],
+        rng: &mut DefaultRng,
+    ) -> Result<()> {
+        (**self).forward_batch(params, obs, count, out, rng)
+    }
+    #[allow(clippy::too_many_arguments)]
+    fn forward_vjp_batch(
+        &mut self,
+        params: &[T],
+        obs: &[T],
+        count: usize,
+        out: &mut [T],
+        loss_grad: &mut BatchLossGrad<'_, T>,
+        grad: &mut [T],
+        rng: &mut DefaultRng,
+    ) -> Result<()> {
+        (**self).forward_vjp_batch(params, obs, count, out, loss_grad, grad, rng)
     }
 }

@@ -8,7 +8,11 @@ use crate::gradient::{DensityTape, StateTape};
 use crate::measure::shot_estimate;
 use crate::noise::NoiseModel;
 use crate::pauli::PauliString;
-use crate::qfunction::{check_observation, ParamGroup, QFunction, MAX_OUTPUTS};
+#[cfg(feature = "fast")]
+use crate::qfunction::BATCH;
+use crate::qfunction::{
+    check_observation, forward_each, forward_vjp_each, BatchLossGrad, ParamGroup, QFunction, MAX_OUTPUTS,
+};
 use crate::reupload::Reupload;
 use crate::rng::{uniform, DefaultRng};
 use crate::Real;
@@ -231,6 +235,40 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> Vqc<T, D, K, CAP
     fn w(&self, params: &[T], a: usize) -> T {
         params[self.groups[2].start + a]
     }
+
+    /// Whether batches run on the compiled noiseless engine, several samples at once: exactly when one sample
+    /// would take its compiled path both ways and use no random numbers.
+    #[cfg(feature = "fast")]
+    fn batches(&self) -> bool {
+        !self.reference
+            && self.noise.is_noiseless()
+            && matches!(self.estimator, Estimator::Exact | Estimator::Trajectories { .. })
+    }
+
+    /// Checks a batch's lengths and observations (as `forward` checks each) before anything is evaluated.
+    #[cfg(feature = "fast")]
+    fn check_batch(&self, params: &[T], obs: &[T], count: usize, out: &[T]) -> Result<()> {
+        let (d, k) = (self.shape.qubits, self.outputs);
+        if params.len() != self.param_len() {
+            return Err(Error::LengthMismatch { got: params.len(), expected: self.param_len() });
+        }
+        if obs.len() < count * d {
+            return Err(Error::LengthMismatch { got: obs.len(), expected: count * d });
+        }
+        if out.len() < count * k {
+            return Err(Error::LengthMismatch { got: out.len(), expected: count * k });
+        }
+        obs[..count * d].chunks_exact(d.max(1)).try_for_each(|o| check_observation(o, d))
+    }
+
+    /// The expectations of up to [`BATCH`] samples side by side (`obs` packed); `Ok(false)` when the compiled
+    /// engine does not take them (then nothing was written).
+    #[cfg(feature = "fast")]
+    fn expectations_batch(&mut self, params: &[T], obs: &[T], count: usize, e: &mut [T]) -> Result<bool> {
+        let (d, k) = (self.shape.qubits, self.outputs);
+        let cp = &params[..self.circuit.param_len()];
+        self.fast.forward_batch(&self.circuit, cp, obs, d, count, &self.noise, &self.observables[..k], e)
+    }
 }
 
 impl<T: Real, const D: usize, const K: usize, const CAP: usize> QFunction<T> for Vqc<T, D, K, CAP> {
@@ -355,5 +393,87 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> QFunction<T> for
                 Ok(())
             }
         }
+    }
+
+    fn forward_batch(
+        &mut self,
+        params: &[T],
+        obs: &[T],
+        count: usize,
+        out: &mut [T],
+        rng: &mut DefaultRng,
+    ) -> Result<()> {
+        #[cfg(feature = "fast")]
+        if self.batches() {
+            self.check_batch(params, obs, count, out)?;
+            let (d, k) = (self.shape.qubits, self.outputs);
+            for c0 in (0..count).step_by(BATCH) {
+                let m = BATCH.min(count - c0);
+                let (o, q) = (&obs[c0 * d..(c0 + m) * d], &mut out[c0 * k..(c0 + m) * k]);
+                let mut e = [T::zero(); BATCH * MAX_OUTPUTS];
+                if !self.expectations_batch(params, o, m, &mut e[..m * k])? {
+                    forward_each(self, params, o, m, q, rng)?;
+                    continue;
+                }
+                for (row, e) in q.chunks_exact_mut(k).zip(e.chunks_exact(k)) {
+                    for a in 0..k {
+                        row[a] = (e[a] + T::one()) * T::of(0.5) * self.w(params, a);
+                    }
+                }
+            }
+            return Ok(());
+        }
+        forward_each(self, params, obs, count, out, rng)
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn forward_vjp_batch(
+        &mut self,
+        params: &[T],
+        obs: &[T],
+        count: usize,
+        out: &mut [T],
+        loss_grad: &mut BatchLossGrad<'_, T>,
+        grad: &mut [T],
+        rng: &mut DefaultRng,
+    ) -> Result<()> {
+        #[cfg(feature = "fast")]
+        if self.batches() {
+            self.check_batch(params, obs, count, out)?;
+            if grad.len() != self.param_len() {
+                return Err(Error::LengthMismatch { got: grad.len(), expected: self.param_len() });
+            }
+            let (d, k) = (self.shape.qubits, self.outputs);
+            let (np, ws) = (self.circuit.param_len(), self.groups[2].start);
+            for c0 in (0..count).step_by(BATCH) {
+                let m = BATCH.min(count - c0);
+                let (o, q) = (&obs[c0 * d..(c0 + m) * d], &mut out[c0 * k..(c0 + m) * k]);
+                let mut e = [T::zero(); BATCH * MAX_OUTPUTS];
+                if !self.expectations_batch(params, o, m, &mut e[..m * k])? {
+                    let mut shifted = |i: usize, o: &[T], g: &mut [T]| loss_grad(c0 + i, o, g);
+                    forward_vjp_each(self, params, o, m, q, &mut shifted, grad, rng)?;
+                    continue;
+                }
+                // Per sample in order, as forward_vjp: outputs, the loss's gradient, the w group, the weights.
+                let mut weights = [T::zero(); BATCH * MAX_OUTPUTS];
+                for (s, (row, e)) in q.chunks_exact_mut(k).zip(e.chunks_exact(k)).enumerate() {
+                    for a in 0..k {
+                        row[a] = (e[a] + T::one()) * T::of(0.5) * self.w(params, a);
+                    }
+                    let mut dout = [T::zero(); MAX_OUTPUTS];
+                    loss_grad(c0 + s, row, &mut dout[..k]);
+                    for a in 0..k {
+                        grad[ws + a] = grad[ws + a] + dout[a] * (e[a] + T::one()) * T::of(0.5);
+                        weights[s * k + a] = dout[a] * self.w(params, a) * T::of(0.5);
+                    }
+                }
+                let obs_k = &self.observables[..k];
+                if !self.fast.backward_batch(&self.circuit, o, d, obs_k, &weights[..m * k], &mut grad[..np])? {
+                    return Err(Error::NoForwardPass);
+                }
+            }
+            return Ok(());
+        }
+        forward_vjp_each(self, params, obs, count, out, loss_grad, grad, rng)
     }
 }

@@ -5,7 +5,7 @@
 
 use decohere_core::complex::{c, Mat2};
 use decohere_core::fast::pauli::{PauliProgram, PauliTape};
-use decohere_core::fast::statevector::{FastStateTape, StateProgram};
+use decohere_core::fast::statevector::{BatchStateTape, FastStateTape, StateProgram};
 use decohere_core::gradient::{DensityTape, StateTape};
 use decohere_core::rng::{below, seeded, uniform, DefaultRng};
 use decohere_core::{
@@ -228,7 +228,49 @@ fn check_circuit<T: Real, const D: usize>(seed: u64, gates: usize, tol: f64) {
             undoing.backward(&sp, &c, &params, &inputs, &obs, &w, &mut g).unwrap();
             close(&format!("{what} statevector gradient, undoing"), &g, &g_sv, tol);
             assert!(sp.matches(&c, &params));
+            batch_is_one_at_a_time::<T, D, 256>(&what, &c, &params, &obs, &mut rng);
+            batch_is_one_at_a_time::<T, D, 1>(&what, &c, &params, &obs, &mut rng);
         }
+    }
+}
+
+/// The batch engine on 1, 3 and 8 samples (other inputs and weights each) against the single-sample engine
+/// run on them in turn: the same bits, expectations and the gradient summed sample by sample.
+fn batch_is_one_at_a_time<T: Real, const D: usize, const K: usize>(
+    what: &str,
+    c: &Circuit<T, CAP>,
+    params: &[T],
+    obs: &[PauliString],
+    rng: &mut DefaultRng,
+) {
+    const L: usize = 8;
+    let (ni, k) = (c.input_len(), obs.len());
+    let mut prog = Box::new(StateProgram::<T, CAP>::compile(c, params).unwrap());
+    let mut single = Box::new(FastStateTape::<T, D, K>::new());
+    let mut batch = Box::new(BatchStateTape::<T, D, K, CAP, L>::new());
+    for count in [1, 3, L] {
+        // Inputs of the lanes, padded to a stride of ni + 1 (the batch must honour the stride).
+        let stride = ni + 1;
+        let inputs: Vec<T> = (0..count * stride).map(|_| T::of(uniform(rng, -1.5, 1.5))).collect();
+        let mut weights: Vec<T> = (0..count * k).map(|_| T::of(uniform(rng, -1.5, 1.5))).collect();
+        weights[0] = T::zero();
+        let (mut e1, mut g1) = (vec![T::zero(); count * k], vec![T::one(); params.len()]);
+        for l in 0..count {
+            prog.bind(c, params, &inputs[l * stride..l * stride + ni]).unwrap();
+            single.forward(&prog, obs, &mut e1[l * k..(l + 1) * k]).unwrap();
+            single
+                .backward(&prog, c, params, &inputs[l * stride..], obs, &weights[l * k..(l + 1) * k], &mut g1)
+                .unwrap();
+        }
+        let (mut e2, mut g2) = (vec![T::zero(); count * k], vec![T::one(); params.len()]);
+        batch.bind(&mut prog, c, params, &inputs, stride, count).unwrap();
+        batch.forward(&prog, obs, &mut e2).unwrap();
+        batch.backward(&prog, c, &inputs, stride, obs, &weights, &mut g2).unwrap();
+        let bits = |v: &[T]| v.iter().map(|x| x.as_f64().to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&e2), bits(&e1), "{what}: batch of {count} expectations, {K} slots");
+        assert_eq!(bits(&g2), bits(&g1), "{what}: batch of {count} gradient, {K} slots");
+        // A second backward needs a second forward.
+        assert!(batch.backward(&prog, c, &inputs, stride, obs, &weights, &mut g2).is_err());
     }
 }
 
@@ -240,6 +282,18 @@ fn all_sizes<T: Real>(tol: f64, seeds: u64) {
         check_circuit::<T, 8>(200 + seed, gates, tol);
         check_circuit::<T, 16>(300 + seed, gates, tol);
         check_circuit::<T, 32>(400 + seed, gates, tol);
+    }
+}
+
+#[test]
+fn batches_beyond_64_amplitudes_are_one_at_a_time() {
+    // Seven qubits: diagonal passes without the CZ sign mask (the density tapes would be too big here).
+    for seed in 0..4 {
+        let mut rng = seeded(500 + seed);
+        let (c, params, _) = random_circuit::<f64>(7, 30 + 5 * seed as usize, &mut rng);
+        let (obs, _) = observables(7, &mut rng);
+        batch_is_one_at_a_time::<f64, 128, 16>(&format!("seed {seed} n 7"), &c, &params, &obs, &mut rng);
+        batch_is_one_at_a_time::<f64, 128, 1>(&format!("seed {seed} n 7"), &c, &params, &obs, &mut rng);
     }
 }
 

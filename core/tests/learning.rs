@@ -253,3 +253,66 @@ fn borrowed_model_trains_like_an_owned_one() {
     train(&mut *borrowed, 10);
     assert_eq!(owned.params(), borrowed.params());
 }
+
+/// A model seen only through the single-sample methods: the agent's batches go through the trait's default,
+/// one observation at a time.
+struct OneAtATime<Q>(Q);
+
+impl<Q: QFunction<f64>> QFunction<f64> for OneAtATime<Q> {
+    fn input_len(&self) -> usize {
+        self.0.input_len()
+    }
+    fn output_len(&self) -> usize {
+        self.0.output_len()
+    }
+    fn param_len(&self) -> usize {
+        self.0.param_len()
+    }
+    fn groups(&self) -> &[decohere_core::ParamGroup] {
+        self.0.groups()
+    }
+    fn init(&self, params: &mut [f64], rng: &mut decohere_core::rng::DefaultRng) -> decohere_core::Result<()> {
+        self.0.init(params, rng)
+    }
+    fn forward(
+        &mut self,
+        params: &[f64],
+        obs: &[f64],
+        out: &mut [f64],
+        rng: &mut decohere_core::rng::DefaultRng,
+    ) -> decohere_core::Result<()> {
+        self.0.forward(params, obs, out, rng)
+    }
+    fn forward_vjp(
+        &mut self,
+        params: &[f64],
+        obs: &[f64],
+        out: &mut [f64],
+        loss_grad: &mut dyn FnMut(&[f64], &mut [f64]),
+        grad: &mut [f64],
+        rng: &mut decohere_core::rng::DefaultRng,
+    ) -> decohere_core::Result<()> {
+        self.0.forward_vjp(params, obs, out, loss_grad, grad, rng)
+    }
+}
+
+/// The noiseless VQC evaluates an update's samples side by side; the agent's parameters after training are the
+/// same bits as with one sample at a time (batches of 16 and 7, plain and double DQN, tanh encoding).
+#[test]
+fn batched_updates_are_one_at_a_time_bit_for_bit() {
+    let shape = Reupload { qubits: 2, layers: 3, encoding: decohere_core::Encoding::Tanh };
+    let obs = [PauliString::z(0), PauliString::z(1)];
+    let model = || Vqc::<f64, 4, 32, 64>::new(shape, &obs, NoiseModel::Noiseless, Estimator::Exact).unwrap();
+    for (batch, double) in [(16, false), (7, true)] {
+        let mut c = config();
+        c.batch_size = batch;
+        c.double_dqn = double;
+        let mut batched = Box::new(Dqn::<f64, _, 64, 4, 512>::new(model(), c, 9).unwrap());
+        let mut single = Box::new(Dqn::<f64, _, 64, 4, 512>::new(OneAtATime(model()), c, 9).unwrap());
+        train(&mut *batched, 15);
+        train(&mut *single, 15);
+        assert!(batched.steps() > 100, "too short to test anything");
+        let bits = |p: &[f64]| p.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(batched.params()), bits(single.params()), "batch {batch}, double {double}");
+    }
+}

@@ -83,6 +83,18 @@ fn assert_no_alloc<R>(what: &str, f: impl FnOnce() -> R) -> R {
     r
 }
 
+/// Runs `f` on a thread with a 64 MiB stack: these tests build models on the stack on purpose (where a
+/// microcontroller would), and a debug build keeps several copies of a ~0.5 MiB model alive at once, more than
+/// the test harness's 2 MiB threads hold. Allocation counts are per thread, so `f` counts its own.
+fn on_big_stack(f: impl FnOnce() + Send + 'static) {
+    std::thread::Builder::new()
+        .stack_size(64 << 20)
+        .spawn(f)
+        .expect("spawning the test thread")
+        .join()
+        .unwrap_or_else(|p| std::panic::resume_unwind(p));
+}
+
 #[test]
 fn the_counter_sees_allocations() {
     let (v, n) = count_allocations(|| vec![1u8; 10]);
@@ -255,6 +267,10 @@ fn gradients_do_not_allocate() {
 
 #[test]
 fn vqc_forward_and_vjp_do_not_allocate_with_any_estimator() {
+    on_big_stack(vqc_forward_and_vjp);
+}
+
+fn vqc_forward_and_vjp() {
     let (_, inputs) = params_and_inputs();
     let noises = [
         NoiseModel::Noiseless,
@@ -341,13 +357,19 @@ fn dqn_config() -> DqnConfig {
 
 #[test]
 fn dqn_act_observe_and_update_do_not_allocate() {
+    on_big_stack(dqn_act_observe_and_update);
+}
+
+fn dqn_act_observe_and_update() {
     let noise = NoiseModel::per_moment_depolarize(0.003).unwrap();
     let estimators =
         [Estimator::Exact, Estimator::Trajectories { count: 4 }, Estimator::Shots { count: 32, readout: 0.01 }];
-    for estimator in estimators {
+    // Noiseless exact: the batched statevector engine.
+    let cases = estimators.map(|e| (noise, e)).into_iter().chain([(NoiseModel::Noiseless, Estimator::Exact)]);
+    for (noise, estimator) in cases {
         let q = Vqc4::new(SHAPE, &observables(), noise, estimator).unwrap();
         let mut agent = Box::new(Dqn::<f64, Vqc4, 128, 4, 256>::new(q, dqn_config(), 1).unwrap());
-        agent_hot_paths(&format!("VQC, {estimator:?}"), &mut *agent);
+        agent_hot_paths(&format!("VQC, {noise:?}, {estimator:?}"), &mut *agent);
     }
     let shape = MlpShape { inputs: 4, hidden: [16, 16], outputs: 2, activation: Activation::Tanh };
     let mut agent =

@@ -3,18 +3,27 @@
 //! DQN update alternates the target and online networks).
 
 use super::pauli::{PauliProgram, PauliTape};
-use super::statevector::{FastStateTape, StateProgram};
+use super::statevector::{BatchStateTape, FastStateTape, StateProgram};
 use crate::circuit::Circuit;
 use crate::error::{Error, Result};
 use crate::noise::NoiseModel;
 use crate::pauli::PauliString;
+use crate::qfunction::BATCH;
 use crate::Real;
 
 /// The engine a noise model needs, with its programs and workspace.
 enum Engine<T, const D: usize, const K: usize, const CAP: usize> {
     None,
-    State { progs: [StateProgram<T, CAP>; 2], tape: FastStateTape<T, D, K> },
-    Pauli { progs: [PauliProgram<T, CAP>; 2], tape: PauliTape<T, D, K> },
+    State {
+        progs: [StateProgram<T, CAP>; 2],
+        tape: FastStateTape<T, D, K>,
+        /// Up to [`BATCH`] samples at once (a DQN update's batch), bit-identical to `tape` on each.
+        batch: BatchStateTape<T, D, K, CAP, BATCH>,
+    },
+    Pauli {
+        progs: [PauliProgram<T, CAP>; 2],
+        tape: PauliTape<T, D, K>,
+    },
 }
 
 /// Exact expectations and gradients of one circuit by the fast engines. Results agree with the reference
@@ -25,8 +34,8 @@ pub struct ExactEngine<T, const D: usize, const K: usize, const CAP: usize> {
     engine: Engine<T, D, K, CAP>,
     /// The slot used last (the other is replaced first).
     recent: usize,
-    /// The slot of the last forward pass, for its backward pass.
-    last: Option<usize>,
+    /// The slot of the last forward pass, for its backward pass, and whether it was a batch.
+    last: Option<(usize, bool)>,
     /// A noise model whose program did not fit: the reference engine handles it.
     unsupported: Option<NoiseModel<T>>,
 }
@@ -35,6 +44,46 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> ExactEngine<T, D
     /// An engine without programs (they are built on first use).
     pub fn new() -> Self {
         ExactEngine { engine: Engine::None, recent: 0, last: None, unsupported: None }
+    }
+
+    /// The program slot for `params` under `noise`, switching engines and compiling as needed; `None` when the
+    /// fast engines do not handle it.
+    fn slot(&mut self, circuit: &Circuit<T, CAP>, params: &[T], noise: &NoiseModel<T>) -> Result<Option<usize>> {
+        self.last = None;
+        if self.unsupported.as_ref() == Some(noise) {
+            return Ok(None);
+        }
+        let noiseless = noise.is_noiseless();
+        match (&self.engine, noiseless) {
+            (Engine::State { .. }, true) | (Engine::Pauli { .. }, false) => {}
+            (_, true) => {
+                self.engine = Engine::State {
+                    progs: [StateProgram::new(), StateProgram::new()],
+                    tape: FastStateTape::new(),
+                    batch: BatchStateTape::new(),
+                }
+            }
+            (_, false) => {
+                self.engine =
+                    Engine::Pauli { progs: [PauliProgram::new(), PauliProgram::new()], tape: PauliTape::new() }
+            }
+        }
+        let fresh = 1 - self.recent;
+        let compiled = match &mut self.engine {
+            Engine::State { progs, .. } => match progs.iter().position(|p| p.matches(circuit, params)) {
+                Some(s) => return Ok(Some(s)),
+                None => progs[fresh].compile_into(circuit, params),
+            },
+            Engine::Pauli { progs, .. } => match progs.iter().position(|p| p.matches(circuit, params, noise)) {
+                Some(s) => return Ok(Some(s)),
+                None => progs[fresh].compile_into(circuit, params, noise),
+            },
+            Engine::None => return Ok(None),
+        };
+        match compiled {
+            Ok(()) => Ok(Some(fresh)),
+            Err(e) => self.refuse(e, noise).map(|_| None),
+        }
     }
 
     /// Writes `⟨O_k⟩` for one sample under `noise`; `Ok(false)` when the fast engines do not handle it (then
@@ -49,57 +98,48 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> ExactEngine<T, D
         observables: &[PauliString],
         out: &mut [T],
     ) -> Result<bool> {
-        self.last = None;
-        if self.unsupported.as_ref() == Some(noise) {
-            return Ok(false);
-        }
-        let noiseless = noise.is_noiseless();
-        match (&self.engine, noiseless) {
-            (Engine::State { .. }, true) | (Engine::Pauli { .. }, false) => {}
-            (_, true) => {
-                self.engine =
-                    Engine::State { progs: [StateProgram::new(), StateProgram::new()], tape: FastStateTape::new() }
-            }
-            (_, false) => {
-                self.engine =
-                    Engine::Pauli { progs: [PauliProgram::new(), PauliProgram::new()], tape: PauliTape::new() }
-            }
-        }
-        let slot = match &mut self.engine {
-            Engine::State { progs, tape } => {
-                let slot = match progs.iter().position(|p| p.matches(circuit, params)) {
-                    Some(s) => s,
-                    None => {
-                        let s = 1 - self.recent;
-                        if let Err(e) = progs[s].compile_into(circuit, params) {
-                            return self.refuse(e, noise);
-                        }
-                        s
-                    }
-                };
+        let Some(slot) = self.slot(circuit, params, noise)? else { return Ok(false) };
+        match &mut self.engine {
+            Engine::State { progs, tape, .. } => {
                 progs[slot].bind(circuit, params, inputs)?;
                 tape.forward(&progs[slot], observables, out)?;
-                slot
             }
             Engine::Pauli { progs, tape } => {
-                let slot = match progs.iter().position(|p| p.matches(circuit, params, noise)) {
-                    Some(s) => s,
-                    None => {
-                        let s = 1 - self.recent;
-                        if let Err(e) = progs[s].compile_into(circuit, params, noise) {
-                            return self.refuse(e, noise);
-                        }
-                        s
-                    }
-                };
                 progs[slot].bind(circuit, params, inputs)?;
                 tape.forward(&progs[slot], observables, out)?;
-                slot
             }
             Engine::None => return Ok(false),
-        };
+        }
         self.recent = slot;
-        self.last = Some(slot);
+        self.last = Some((slot, false));
+        Ok(true)
+    }
+
+    /// [`ExactEngine::forward`] for `count ≤ BATCH` noiseless samples at once (`inputs`: one after another,
+    /// `stride` values each; `out`: `observables.len()` values per sample), bit-identical to one at a time;
+    /// `Ok(false)` when not handled here (noisy circuits are evaluated one at a time).
+    #[allow(clippy::too_many_arguments)]
+    pub fn forward_batch(
+        &mut self,
+        circuit: &Circuit<T, CAP>,
+        params: &[T],
+        inputs: &[T],
+        stride: usize,
+        count: usize,
+        noise: &NoiseModel<T>,
+        observables: &[PauliString],
+        out: &mut [T],
+    ) -> Result<bool> {
+        if !noise.is_noiseless() {
+            self.last = None;
+            return Ok(false);
+        }
+        let Some(slot) = self.slot(circuit, params, noise)? else { return Ok(false) };
+        let Engine::State { progs, batch, .. } = &mut self.engine else { return Ok(false) };
+        batch.bind(&mut progs[slot], circuit, params, inputs, stride, count)?;
+        batch.forward(&progs[slot], observables, out)?;
+        self.recent = slot;
+        self.last = Some((slot, true));
         Ok(true)
     }
 
@@ -115,9 +155,9 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> ExactEngine<T, D
         weights: &[T],
         grad: &mut [T],
     ) -> Result<bool> {
-        let Some(slot) = self.last.take() else { return Ok(false) };
+        let Some((slot, false)) = self.last.take() else { return Ok(false) };
         match &mut self.engine {
-            Engine::State { progs, tape } => {
+            Engine::State { progs, tape, .. } => {
                 tape.backward(&progs[slot], circuit, params, inputs, observables, weights, grad)?
             }
             Engine::Pauli { progs, tape } => {
@@ -125,6 +165,23 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> ExactEngine<T, D
             }
             Engine::None => return Ok(false),
         }
+        Ok(true)
+    }
+
+    /// The gradient of the last [`ExactEngine::forward_batch`] (same inputs and observables; `weights` per
+    /// sample as its `out`), added sample by sample; `Ok(false)` when that batch was not handled.
+    pub fn backward_batch(
+        &mut self,
+        circuit: &Circuit<T, CAP>,
+        inputs: &[T],
+        stride: usize,
+        observables: &[PauliString],
+        weights: &[T],
+        grad: &mut [T],
+    ) -> Result<bool> {
+        let Some((slot, true)) = self.last.take() else { return Ok(false) };
+        let Engine::State { progs, batch, .. } = &mut self.engine else { return Ok(false) };
+        batch.backward(&progs[slot], circuit, inputs, stride, observables, weights, grad)?;
         Ok(true)
     }
 

@@ -188,7 +188,7 @@ pub(crate) fn sin_cos<T: Real>(x: T) -> (T, T) {
 /// fdlibm's `__sin(x, 0, 0)` and `__cos(x, 0)`, valid for |x| ≤ π/4.
 #[inline]
 #[allow(clippy::excessive_precision)] // fdlibm's coefficients, as published
-fn sin_cos_kernels<T: Real>(x: T) -> (T, T) {
+pub(crate) fn sin_cos_kernels<T: Real>(x: T) -> (T, T) {
     let z = x * x;
     let w = z * z;
     let r = T::of(8.33333333332248946124e-03)

@@ -21,6 +21,9 @@ use crate::pauli::{i_power, PauliString};
 use crate::state::{bit, qubits_of};
 use crate::Real;
 
+mod batch;
+pub use batch::BatchStateTape;
+
 const SCRATCH: usize = 16;
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -38,6 +41,9 @@ struct Block {
     last: bool,
     /// Index of its matrix (for the bound sample) in `mats`.
     map: u16,
+    /// Its index in `dynamic_blocks` when it has encoded rotations (its matrix differs per sample), else
+    /// `NO_SPLIT`.
+    dynamic: u16,
     atoms: (u16, u16),
     parts: (u16, u16),
     /// The gates with compiled gradient directions, the atom of the last encoded rotation (earlier gates
@@ -178,28 +184,19 @@ fn rotate<T: Real>(u: &Mat2<T>, axis: usize, c: T, s: T) -> Mat2<T> {
     r
 }
 
-/// `u · R_axis` without a full product.
+/// `u · R_axis` without a full product. Each row is computed whole, with one match on the axis outside the
+/// rows: built element by element, the result went through the stack in pieces and was read back whole,
+/// which stalls store forwarding (a fifth of `bind` in a profile).
 #[inline]
 fn rotate_right<T: Real>(u: &Mat2<T>, axis: usize, c: T, s: T) -> Mat2<T> {
-    let mut r = *u;
-    for (row, out) in u.iter().zip(r.iter_mut()) {
-        let (a, b) = (row[0], row[1]);
+    let row = |[a, b]: [C<T>; 2]| -> [C<T>; 2] {
         match axis {
-            0 => {
-                out[0] = C::new(c * a.re + s * b.im, c * a.im - s * b.re);
-                out[1] = C::new(c * b.re + s * a.im, c * b.im - s * a.re);
-            }
-            1 => {
-                out[0] = a * c + b * s;
-                out[1] = b * c - a * s;
-            }
-            _ => {
-                out[0] = a * C::new(c, -s);
-                out[1] = b * C::new(c, s);
-            }
+            0 => [C::new(c * a.re + s * b.im, c * a.im - s * b.re), C::new(c * b.re + s * a.im, c * b.im - s * a.re)],
+            1 => [a * c + b * s, b * c - a * s],
+            _ => [a * C::new(c, -s), b * C::new(c, s)],
         }
-    }
-    r
+    };
+    [row(u[0]), row(u[1])]
 }
 
 fn cap_err<const CAP: usize>(what: usize) -> Error {
@@ -215,6 +212,7 @@ impl<T: Real, const CAP: usize> StateProgram<T, CAP> {
             trainable: false,
             last: false,
             map: 0,
+            dynamic: NO_SPLIT,
             atoms: (0, 0),
             parts: (0, 0),
             grads: (0, 0),
@@ -559,6 +557,7 @@ impl<T: Real, const CAP: usize> StateProgram<T, CAP> {
         if self.n_blocks >= 2 * CAP || (dynamic && self.n_dynamic_blocks >= CAP) {
             return Err(cap_err::<CAP>(2));
         }
+        let dynamic_index = if dynamic { self.n_dynamic_blocks as u16 } else { NO_SPLIT };
         if dynamic {
             let p = &self.parts.as_flattened()[p0..self.n_parts];
             let simple = match *p {
@@ -600,6 +599,7 @@ impl<T: Real, const CAP: usize> StateProgram<T, CAP> {
             trainable: o.trainable,
             last: false,
             map,
+            dynamic: dynamic_index,
             grads: (g0 as u16, self.n_grads as u16),
             split,
             tail,
@@ -929,6 +929,15 @@ impl<T: Real, const D: usize, const K: usize> FastStateTape<T, D, K> {
         if !prog.bound {
             return Err(Error::LengthMismatch { got: 0, expected: prog.n_ops });
         }
+        Self::check_shape(prog, observables, out)
+    }
+
+    /// [`FastStateTape::check`] but for the binding (a batch binds its own copies).
+    fn check_shape<const CAP: usize>(
+        prog: &StateProgram<T, CAP>,
+        observables: &[PauliString],
+        out: &[T],
+    ) -> Result<u32> {
         if prog.n != Self::QUBITS {
             return Err(Error::LengthMismatch { got: Self::QUBITS, expected: prog.n });
         }
