@@ -184,9 +184,7 @@ fn rotate<T: Real>(u: &Mat2<T>, axis: usize, c: T, s: T) -> Mat2<T> {
     r
 }
 
-/// `u · R_axis` without a full product. Each row is computed whole, with one match on the axis outside the
-/// rows: built element by element, the result went through the stack in pieces and was read back whole,
-/// which stalls store forwarding (a fifth of `bind` in a profile).
+/// `u · R_axis` without a full product.
 #[inline]
 fn rotate_right<T: Real>(u: &Mat2<T>, axis: usize, c: T, s: T) -> Mat2<T> {
     let row = |[a, b]: [C<T>; 2]| -> [C<T>; 2] {
@@ -619,28 +617,41 @@ impl<T: Real, const CAP: usize> StateProgram<T, CAP> {
         if !self.valid || self.n_ops != circuit.ops().len() {
             return Err(Error::LengthMismatch { got: circuit.ops().len(), expected: self.n_ops });
         }
+        // All angles first (kept in `cs` for a moment), then all sines and cosines: independent ops overlap
+        // instead of each op's `tanh` → polynomial → matrix chain running to its end before the next starts.
         let mut finite = true;
-        for (&i, &(angle, cphase)) in self.dynamic[..self.n_dynamic].iter().zip(&self.dynamic_angle) {
+        for (&i, &(angle, _)) in self.dynamic[..self.n_dynamic].iter().zip(&self.dynamic_angle) {
             let (angle, d) = super::encoded_angle(&angle, params, inputs);
             finite &= angle.is_finite();
+            self.cs[i as usize].0 = angle;
+            self.dfac[i as usize] = d;
+        }
+        for (&i, &(_, cphase)) in self.dynamic[..self.n_dynamic].iter().zip(&self.dynamic_angle) {
+            let angle = self.cs[i as usize].0;
             let (s, c) = if cphase { angle.sin_cos() } else { super::sin_cos(angle * T::of(0.5)) };
             self.cs[i as usize] = (c, s);
-            self.dfac[i as usize] = d;
         }
         if !finite {
             return Err(Error::NonFinite);
         }
         for k in 0..self.n_dynamic_blocks {
             let (map, parts, simple) = self.dynamic_blocks[k];
-            let u = match simple {
-                // The common block: an encoded rotation, then static gates.
+            match simple {
+                // The common block: an encoded rotation, then static gates; written entry by entry into its slot
+                // (a whole matrix built on the stack and copied is stored in pieces and reloaded whole, which
+                // stalls store forwarding: a fifth of `bind` in a profile).
                 Some((op, axis, mi)) => {
                     let (c, s) = self.cs[op as usize];
-                    rotate_right(&self.mats.as_flattened()[mi as usize], axis as usize, c, s)
+                    let m = self.mats.as_flattened()[mi as usize];
+                    let u = rotate_right(&m, axis as usize, c, s);
+                    let dst = &mut self.mats.as_flattened_mut()[map as usize];
+                    for (d, x) in dst.as_flattened_mut().iter_mut().zip(u.as_flattened()) {
+                        d.re = x.re;
+                        d.im = x.im;
+                    }
                 }
-                None => self.parts_matrix(parts),
-            };
-            self.mats.as_flattened_mut()[map as usize] = u;
+                None => self.mats.as_flattened_mut()[map as usize] = self.parts_matrix(parts),
+            }
         }
         self.bound = true;
         Ok(())
