@@ -154,34 +154,19 @@ fn rotation<T: Real>(axis: usize, c: T, s: T) -> Mat2<T> {
     }
 }
 
-/// `R_axis · u` without a full product.
+/// `R_axis · u` without a full product (column by column, returned whole rather than patched into a copy of
+/// `u`, which the caller has often just stored).
 #[inline]
 fn rotate<T: Real>(u: &Mat2<T>, axis: usize, c: T, s: T) -> Mat2<T> {
-    let mut r = *u;
-    match axis {
-        0 => {
-            for j in 0..2 {
-                let (a, b) = (u[0][j], u[1][j]);
-                r[0][j] = C::new(c * a.re + s * b.im, c * a.im - s * b.re);
-                r[1][j] = C::new(c * b.re + s * a.im, c * b.im - s * a.re);
-            }
+    let col = |a: C<T>, b: C<T>| -> [C<T>; 2] {
+        match axis {
+            0 => [C::new(c * a.re + s * b.im, c * a.im - s * b.re), C::new(c * b.re + s * a.im, c * b.im - s * a.re)],
+            1 => [a * c - b * s, a * s + b * c],
+            _ => [a * C::new(c, -s), b * C::new(c, s)],
         }
-        1 => {
-            for j in 0..2 {
-                let (a, b) = (u[0][j], u[1][j]);
-                r[0][j] = a * c - b * s;
-                r[1][j] = a * s + b * c;
-            }
-        }
-        _ => {
-            for j in 0..2 {
-                let (a, b) = (u[0][j], u[1][j]);
-                r[0][j] = a * C::new(c, -s);
-                r[1][j] = b * C::new(c, s);
-            }
-        }
-    }
-    r
+    };
+    let ([r00, r10], [r01, r11]) = (col(u[0][0], u[1][0]), col(u[0][1], u[1][1]));
+    [[r00, r01], [r10, r11]]
 }
 
 /// `u · R_axis` without a full product.
@@ -488,6 +473,8 @@ impl<T: Real, const CAP: usize> StateProgram<T, CAP> {
         Ok(())
     }
 
+    // Inlined: passed by reference, an atom its caller just built was reloaded whole from pieces.
+    #[inline(always)]
     fn gate(&mut self, o: &mut Open<T>, q: usize, run: &mut Option<(usize, u32)>, atom: Atom<T>) -> Result<()> {
         if o.len + 3 > SCRATCH {
             self.flush(o, q, run)?;
