@@ -261,13 +261,13 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> Vqc<T, D, K, CAP
         obs[..count * d].chunks_exact(d.max(1)).try_for_each(|o| check_observation(o, d))
     }
 
-    /// The expectations of up to [`BATCH`] samples side by side (`obs` packed); `Ok(false)` when the compiled
-    /// engine does not take them (then nothing was written).
+    /// The expectations of up to [`BATCH`] samples side by side (`obs` packed; `keep`: for a gradient);
+    /// `Ok(false)` when the compiled engine does not take them (then nothing was written).
     #[cfg(feature = "fast")]
-    fn expectations_batch(&mut self, params: &[T], obs: &[T], count: usize, e: &mut [T]) -> Result<bool> {
+    fn expectations_batch(&mut self, params: &[T], obs: &[T], count: usize, e: &mut [T], keep: bool) -> Result<bool> {
         let (d, k) = (self.shape.qubits, self.outputs);
         let cp = &params[..self.circuit.param_len()];
-        self.fast.forward_batch(&self.circuit, cp, obs, d, count, &self.noise, &self.observables[..k], e)
+        self.fast.forward_batch(&self.circuit, cp, obs, d, count, &self.noise, &self.observables[..k], e, keep)
     }
 }
 
@@ -411,7 +411,7 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> QFunction<T> for
                 let m = BATCH.min(count - c0);
                 let (o, q) = (&obs[c0 * d..(c0 + m) * d], &mut out[c0 * k..(c0 + m) * k]);
                 let mut e = [T::zero(); BATCH * MAX_OUTPUTS];
-                if !self.expectations_batch(params, o, m, &mut e[..m * k])? {
+                if !self.expectations_batch(params, o, m, &mut e[..m * k], false)? {
                     forward_each(self, params, o, m, q, rng)?;
                     continue;
                 }
@@ -449,7 +449,7 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> QFunction<T> for
                 let m = BATCH.min(count - c0);
                 let (o, q) = (&obs[c0 * d..(c0 + m) * d], &mut out[c0 * k..(c0 + m) * k]);
                 let mut e = [T::zero(); BATCH * MAX_OUTPUTS];
-                if !self.expectations_batch(params, o, m, &mut e[..m * k])? {
+                if !self.expectations_batch(params, o, m, &mut e[..m * k], true)? {
                     let mut shifted = |i: usize, o: &[T], g: &mut [T]| loss_grad(c0 + i, o, g);
                     forward_vjp_each(self, params, o, m, q, &mut shifted, grad, rng)?;
                     continue;

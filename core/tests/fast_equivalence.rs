@@ -228,7 +228,7 @@ fn check_circuit<T: Real, const D: usize>(seed: u64, gates: usize, tol: f64) {
             undoing.backward(&sp, &c, &params, &inputs, &obs, &w, &mut g).unwrap();
             close(&format!("{what} statevector gradient, undoing"), &g, &g_sv, tol);
             assert!(sp.matches(&c, &params));
-            batch_is_one_at_a_time::<T, D, 256>(&what, &c, &params, &obs, &mut rng);
+            batch_is_one_at_a_time::<T, D, 64>(&what, &c, &params, &obs, &mut rng);
             batch_is_one_at_a_time::<T, D, 1>(&what, &c, &params, &obs, &mut rng);
         }
     }
@@ -264,12 +264,17 @@ fn batch_is_one_at_a_time<T: Real, const D: usize, const K: usize>(
         }
         let (mut e2, mut g2) = (vec![T::zero(); count * k], vec![T::one(); params.len()]);
         batch.bind(&mut prog, c, params, &inputs, stride, count).unwrap();
-        batch.forward(&prog, obs, &mut e2).unwrap();
+        batch.forward(&prog, obs, &mut e2, true).unwrap();
         batch.backward(&prog, c, &inputs, stride, obs, &weights, &mut g2).unwrap();
         let bits = |v: &[T]| v.iter().map(|x| x.as_f64().to_bits()).collect::<Vec<_>>();
         assert_eq!(bits(&e2), bits(&e1), "{what}: batch of {count} expectations, {K} slots");
         assert_eq!(bits(&g2), bits(&g1), "{what}: batch of {count} gradient, {K} slots");
         // A second backward needs a second forward.
+        assert!(batch.backward(&prog, c, &inputs, stride, obs, &weights, &mut g2).is_err());
+        // Forward only (two buffers instead of one state per step): the same expectations, and no gradient.
+        let mut e3 = vec![T::zero(); count * k];
+        batch.forward(&prog, obs, &mut e3, false).unwrap();
+        assert_eq!(bits(&e3), bits(&e1), "{what}: batch of {count} expectations, forward only");
         assert!(batch.backward(&prog, c, &inputs, stride, obs, &weights, &mut g2).is_err());
     }
 }

@@ -56,17 +56,7 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> ExactEngine<T, D
         let noiseless = noise.is_noiseless();
         match (&self.engine, noiseless) {
             (Engine::State { .. }, true) | (Engine::Pauli { .. }, false) => {}
-            (_, true) => {
-                self.engine = Engine::State {
-                    progs: [StateProgram::new(), StateProgram::new()],
-                    tape: FastStateTape::new(),
-                    batch: BatchStateTape::new(),
-                }
-            }
-            (_, false) => {
-                self.engine =
-                    Engine::Pauli { progs: [PauliProgram::new(), PauliProgram::new()], tape: PauliTape::new() }
-            }
+            _ => self.switch(noiseless),
         }
         let fresh = 1 - self.recent;
         let compiled = match &mut self.engine {
@@ -117,7 +107,8 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> ExactEngine<T, D
 
     /// [`ExactEngine::forward`] for `count ≤ BATCH` noiseless samples at once (`inputs`: one after another,
     /// `stride` values each; `out`: `observables.len()` values per sample), bit-identical to one at a time;
-    /// `Ok(false)` when not handled here (noisy circuits are evaluated one at a time).
+    /// `Ok(false)` when not handled here (noisy circuits are evaluated one at a time). `keep`: keep the states
+    /// for [`ExactEngine::backward_batch`].
     #[allow(clippy::too_many_arguments)]
     pub fn forward_batch(
         &mut self,
@@ -129,6 +120,7 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> ExactEngine<T, D
         noise: &NoiseModel<T>,
         observables: &[PauliString],
         out: &mut [T],
+        keep: bool,
     ) -> Result<bool> {
         if !noise.is_noiseless() {
             self.last = None;
@@ -137,9 +129,9 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> ExactEngine<T, D
         let Some(slot) = self.slot(circuit, params, noise)? else { return Ok(false) };
         let Engine::State { progs, batch, .. } = &mut self.engine else { return Ok(false) };
         batch.bind(&mut progs[slot], circuit, params, inputs, stride, count)?;
-        batch.forward(&progs[slot], observables, out)?;
+        batch.forward(&progs[slot], observables, out, keep)?;
         self.recent = slot;
-        self.last = Some((slot, true));
+        self.last = if keep { Some((slot, true)) } else { None };
         Ok(true)
     }
 
@@ -183,6 +175,23 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> ExactEngine<T, D
         let Engine::State { progs, batch, .. } = &mut self.engine else { return Ok(false) };
         batch.backward(&progs[slot], circuit, inputs, stride, observables, weights, grad)?;
         Ok(true)
+    }
+
+    /// Builds the engine a noise model needs. Out of line: a new engine is built on the stack (about
+    /// `2·600·CAP` bytes plus its tape), and inlined into `slot` that frame was probed page by page on every
+    /// call, a few percent of a DQN update.
+    #[cold]
+    #[inline(never)]
+    fn switch(&mut self, noiseless: bool) {
+        self.engine = if noiseless {
+            Engine::State {
+                progs: [StateProgram::new(), StateProgram::new()],
+                tape: FastStateTape::new(),
+                batch: BatchStateTape::new(),
+            }
+        } else {
+            Engine::Pauli { progs: [PauliProgram::new(), PauliProgram::new()], tape: PauliTape::new() }
+        };
     }
 
     /// A compile failure: too big for the capacities means "use the reference"; bad values are errors.

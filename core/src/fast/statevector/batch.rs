@@ -223,7 +223,16 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize, const L: usize> 
     }
 
     /// Runs the bound samples from |0…0⟩ and writes `⟨O_k⟩` of sample `l` to `out[l·k + k']`.
-    pub fn forward(&mut self, prog: &StateProgram<T, CAP>, observables: &[PauliString], out: &mut [T]) -> Result<()> {
+    ///
+    /// `keep`: keep the states for [`BatchStateTape::backward`]. Without, the pass works in two buffers
+    /// (same values), so a forward-only batch touches 2 states instead of one per step.
+    pub fn forward(
+        &mut self,
+        prog: &StateProgram<T, CAP>,
+        observables: &[PauliString],
+        out: &mut [T],
+        keep: bool,
+    ) -> Result<()> {
         let k = observables.len();
         if !self.is_bound {
             return Err(Error::LengthMismatch { got: 0, expected: prog.n_ops });
@@ -237,7 +246,7 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize, const L: usize> 
         let steps = &prog.steps.as_flattened()[..prog.n_steps];
         let rest = &steps[prog.initial..];
         self.executed = rest.iter().filter(|s| FastStateTape::<T, D, K>::runs(prog, **s, observed)).count();
-        self.stored = self.executed < K;
+        self.stored = keep && self.executed < K;
         // The product state of the leading blocks, lane by lane as FastStateTape::forward builds it.
         let one = C::new(T::one(), T::zero());
         let zero = C::new(T::zero(), T::zero());
@@ -270,6 +279,8 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize, const L: usize> 
             len *= 2;
         }
         let mut j = 0;
+        // Without `keep`, the state moves between `psi` and `lambda` (free until a backward pass).
+        let mut in_psi = true;
         for &s in rest {
             if !FastStateTape::<T, D, K>::runs(prog, s, observed) {
                 continue;
@@ -277,14 +288,25 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize, const L: usize> 
             if self.stored {
                 let (done, next) = self.slots.split_at_mut(j + 1);
                 apply_step(&self.bound, prog, s, &done[j], &mut next[0]);
+            } else if !keep {
+                if in_psi {
+                    apply_step(&self.bound, prog, s, &self.psi, &mut self.lambda);
+                } else {
+                    apply_step(&self.bound, prog, s, &self.lambda, &mut self.psi);
+                }
+                in_psi = !in_psi;
             } else {
                 let src = self.psi;
                 apply_step(&self.bound, prog, s, &src, &mut self.psi);
             }
             j += 1;
         }
-        self.ready = true;
-        let state = if self.stored { &self.slots[self.executed] } else { &self.psi };
+        self.ready = keep;
+        let state = match (self.stored, in_psi) {
+            (true, _) => &self.slots[self.executed],
+            (false, true) => &self.psi,
+            (false, false) => &self.lambda,
+        };
         for (a, p) in observables.iter().enumerate() {
             let e = expectation(state, p);
             for l in 0..self.count {
@@ -326,10 +348,10 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize, const L: usize> 
         self.ready = false;
         let n = Self::QUBITS;
         // λ = Σ_k w_k P_k ψ per lane, skipping zero weights as the single-sample pass does.
-        let mut lambda = [[[T::zero(); L]; D]; 2];
+        self.lambda = [[[T::zero(); L]; D]; 2];
         {
             let [pr, pi] = if self.stored { &self.slots[self.executed] } else { &self.psi };
-            let [lr, li] = &mut lambda;
+            let [lr, li] = &mut self.lambda;
             for (a, p) in observables.iter().enumerate() {
                 let (xm, zm) = p.basis_masks(n);
                 let (br, bi) = i_power(p.y_count());
@@ -349,7 +371,6 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize, const L: usize> 
                 }
             }
         }
-        self.lambda = lambda;
         self.contrib.len = 0;
         let ops = circuit.ops();
         let steps = &prog.steps.as_flattened()[..prog.n_steps];
@@ -410,9 +431,22 @@ fn apply_step<T: Real, const D: usize, const CAP: usize, const L: usize>(
             block_apply(src, dst, bit(n, prog.block(bi).q as usize), u);
         }
         Step::Diagonal(r) => {
-            *dst = *src;
+            let run = prog.runs[r as usize];
+            if D <= 64 {
+                // The CZ signs while copying, as FastStateTape::apply_step.
+                for k in 0..2 {
+                    for (j, (d, s)) in dst[k].iter_mut().zip(src[k].iter()).enumerate() {
+                        let f = if run.2 >> j & 1 == 1 { -T::one() } else { T::one() };
+                        for l in 0..L {
+                            d[l] = s[l] * f;
+                        }
+                    }
+                }
+            } else {
+                *dst = *src;
+            }
             let [re, im] = dst;
-            diagonal(prog, &bound.cs, re, im, prog.runs[r as usize], false);
+            diagonal(prog, &bound.cs, re, im, run, false, D <= 64);
         }
         Step::Cnot(a, b) => {
             *dst = *src;
@@ -438,7 +472,7 @@ fn undo<T: Real, const D: usize, const CAP: usize, const L: usize>(
         }
         Step::Diagonal(r) => {
             let [re, im] = psi;
-            diagonal(prog, &bound.cs, re, im, prog.runs[r as usize], true);
+            diagonal(prog, &bound.cs, re, im, prog.runs[r as usize], true, false);
         }
         Step::Cnot(a, b) => cnot(psi, bit(n, a as usize), bit(n, b as usize)),
     }
@@ -515,7 +549,7 @@ fn back_step<T: Real, const D: usize, const CAP: usize, const L: usize>(
                 contrib.push(op, acc.map(|a| T::of(-2.0) * a))?;
             }
             let [lr, li] = lambda;
-            diagonal(prog, &bound.cs, lr, li, run, true);
+            diagonal(prog, &bound.cs, lr, li, run, true, false);
         }
         Step::Cnot(a, b) => cnot(lambda, bit(n, a as usize), bit(n, b as usize)),
     }
@@ -598,7 +632,8 @@ fn block_backward<T: Real, const D: usize, const L: usize>(
     [sum(wx), sum(wy), sum(wz)]
 }
 
-/// A run of diagonal gates per lane (`inverse`: their inverse), as the single-sample `diagonal`.
+/// A run of diagonal gates per lane (`inverse`: their inverse), as the single-sample `diagonal`; `signed`:
+/// the CZ signs are already applied (FastStateTape's `diagonal_phases`).
 fn diagonal<T: Real, const D: usize, const CAP: usize, const L: usize>(
     prog: &StateProgram<T, CAP>,
     cs: &[[(T, T); L]; CAP],
@@ -606,10 +641,11 @@ fn diagonal<T: Real, const D: usize, const CAP: usize, const L: usize>(
     im: &mut [[T; L]; D],
     run: (u16, u16, u64),
     inverse: bool,
+    signed: bool,
 ) {
     let n = D.trailing_zeros() as usize;
     let masked = D <= 64;
-    if masked {
+    if masked && !signed {
         let mask = run.2;
         for (j, (r, i)) in re.iter_mut().zip(im.iter_mut()).enumerate() {
             let f = if mask >> j & 1 == 1 { -T::one() } else { T::one() };
