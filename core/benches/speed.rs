@@ -8,7 +8,9 @@
 //!
 //! Names: `{pauli,statevector}/{forward,forward_gradient}_{fast,reference}_{f64,f32}` (one sample: the fast
 //! ones bind the sample to a program compiled once, as `Vqc`'s cache does), `compile/*` (what a new parameter
-//! vector costs), `dqn_update/{noisy,noiseless}_{fast,reference}_{f64,f32}` (the `Vqc` of the build).
+//! vector costs), `dqn_update/{noisy,noiseless}_{fast,reference}_{f64,f32}` (the `Vqc` of the build; noiseless
+//! batches run four samples side by side), `dqn_update/noiseless_one_at_a_time_{f64,f32}` (the same update
+//! through `OneAtATime`: what batching buys).
 
 use std::hint::black_box;
 use std::time::Duration;
@@ -19,9 +21,10 @@ use decohere_core::fast::pauli::{PauliProgram, PauliTape};
 #[cfg(feature = "fast")]
 use decohere_core::fast::statevector::{FastStateTape, StateProgram};
 use decohere_core::gradient::{parameter_shift_density, DensityTape, StateTape};
+use decohere_core::qfunction::OneAtATime;
 use decohere_core::rng::{seeded, uniform};
 use decohere_core::{
-    Circuit, Dqn, DqnConfig, Encoding, Estimator, NoiseModel, PauliString, QuantumState, Real, Reupload, Vqc,
+    Circuit, Dqn, DqnConfig, Encoding, Estimator, NoiseModel, PauliString, QFunction, QuantumState, Real, Reupload, Vqc,
 };
 
 const SHAPE: Reupload = Reupload { qubits: 4, layers: 5, encoding: Encoding::Tanh };
@@ -145,7 +148,7 @@ fn compile(c: &mut Criterion) {
 }
 
 /// An agent with 200 transitions in its replay buffer (updates only when asked), as the runner's benchmark.
-fn agent<T: Real>(q: Vqc<T, D, K, CAP>) -> Box<Dqn<T, Vqc<T, D, K, CAP>, 128, 4, 1000>> {
+fn agent<T: Real, Q: QFunction<T>>(q: Q) -> Box<Dqn<T, Q, 128, 4, 1000>> {
     let mut cfg = DqnConfig::TFQ;
     cfg.memory = 1000;
     cfg.train_every = u64::MAX;
@@ -169,6 +172,10 @@ fn dqn_update<T: Real>(c: &mut Criterion, name: &str) {
         let mut a = agent(Vqc::<T, D, K, CAP>::new(SHAPE, &obs, noise, Estimator::Exact).unwrap());
         g.bench_function(format!("{kind}_{engine}_{name}"), |b| b.iter(|| black_box(a.update().unwrap())));
     }
+    // The same noiseless update with the samples evaluated one at a time (what batching buys; same bits).
+    let q = Vqc::<T, D, K, CAP>::new(SHAPE, &obs, NoiseModel::Noiseless, Estimator::Exact).unwrap();
+    let mut a = agent(OneAtATime(q));
+    g.bench_function(format!("noiseless_one_at_a_time_{name}"), |b| b.iter(|| black_box(a.update().unwrap())));
     g.finish();
 }
 

@@ -1,6 +1,7 @@
 //! The learning stack end to end on a small deterministic chain: both Q-functions learn the optimal policy,
 //! the same seed gives bit-identical parameters, and every model gradient equals finite differences.
 
+use decohere_core::qfunction::OneAtATime;
 use decohere_core::rng::seeded;
 use decohere_core::{
     Activation, Channel, Dqn, DqnConfig, EnvError, Environment, Error, Estimator, Exploration, Mlp, MlpShape,
@@ -252,48 +253,6 @@ fn borrowed_model_trains_like_an_owned_one() {
         Box::new(Dqn::<f64, &mut Vqc<f64, 4, 32, 64>, 64, 4, 512>::new(&mut *model, config(), 4).unwrap());
     train(&mut *borrowed, 10);
     assert_eq!(owned.params(), borrowed.params());
-}
-
-/// A model seen only through the single-sample methods: the agent's batches go through the trait's default,
-/// one observation at a time.
-struct OneAtATime<Q>(Q);
-
-impl<Q: QFunction<f64>> QFunction<f64> for OneAtATime<Q> {
-    fn input_len(&self) -> usize {
-        self.0.input_len()
-    }
-    fn output_len(&self) -> usize {
-        self.0.output_len()
-    }
-    fn param_len(&self) -> usize {
-        self.0.param_len()
-    }
-    fn groups(&self) -> &[decohere_core::ParamGroup] {
-        self.0.groups()
-    }
-    fn init(&self, params: &mut [f64], rng: &mut decohere_core::rng::DefaultRng) -> decohere_core::Result<()> {
-        self.0.init(params, rng)
-    }
-    fn forward(
-        &mut self,
-        params: &[f64],
-        obs: &[f64],
-        out: &mut [f64],
-        rng: &mut decohere_core::rng::DefaultRng,
-    ) -> decohere_core::Result<()> {
-        self.0.forward(params, obs, out, rng)
-    }
-    fn forward_vjp(
-        &mut self,
-        params: &[f64],
-        obs: &[f64],
-        out: &mut [f64],
-        loss_grad: &mut dyn FnMut(&[f64], &mut [f64]),
-        grad: &mut [f64],
-        rng: &mut decohere_core::rng::DefaultRng,
-    ) -> decohere_core::Result<()> {
-        self.0.forward_vjp(params, obs, out, loss_grad, grad, rng)
-    }
 }
 
 /// The noiseless VQC evaluates an update's samples side by side; the agent's parameters after training are the
