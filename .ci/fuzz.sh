@@ -1,5 +1,8 @@
 #!/usr/bin/env bash
-# Fuzzes decohere-core with cargo-fuzz (fuzz/, its own workspace) on the stable toolchain.
+# Fuzzes decohere-core, and the runner's parsers, with cargo-fuzz (fuzz/, its own workspace) on the stable
+# toolchain. runner_parsers builds in cargo-fuzz's dev mode (unoptimised, still instrumented and sanitized): an
+# optimised instrumented build of the whole runner (20 monomorphised VQC sizes) takes over 20 minutes here, a
+# dev build one, and parsing is fast either way.
 #
 # cargo-fuzz passes nightly-only flags (-Zsanitizer=address, -Cpasses=sancov-module, …); RUSTC_BOOTSTRAP=1 lets
 # the stable compiler accept them. Each target first replays its saved reproducers (fuzz/regressions/<target>/),
@@ -7,14 +10,14 @@
 #
 # Environment:
 #   FUZZ_SECONDS  seconds of fuzzing per target (default 30)
-#   FUZZ_TARGETS  space-separated targets (default: all three)
+#   FUZZ_TARGETS  space-separated targets (default: all four)
 #   FUZZ_ARGS     extra flags for `cargo fuzz build/run`, e.g. "--sanitizer none" or "--features finite-params"
 set -euo pipefail
 
 root=$(cd "$(dirname "$0")/.." && pwd)
 fuzz="$root/fuzz"
 seconds=${FUZZ_SECONDS:-30}
-targets=${FUZZ_TARGETS:-"gate_kernels channels pauli_parse"}
+targets=${FUZZ_TARGETS:-"gate_kernels channels pauli_parse runner_parsers"}
 read -r -a extra <<<"${FUZZ_ARGS:-}"
 
 export RUSTC_BOOTSTRAP=1
@@ -29,14 +32,25 @@ if ! cargo fuzz --version >/dev/null 2>&1; then
 fi
 echo "fuzz: $(cargo fuzz --version) ready after $(($(date +%s) - start)) s"
 
+# Per-target build flags (the same must reach `build`, `run` and `fmt`, or cargo-fuzz rebuilds): the runner's
+# target needs the `runner` feature (the core targets do not build the runner).
+mode() {
+    case "$1" in
+        runner_parsers) echo "--dev --features runner" ;;
+        *) echo --release ;;
+    esac
+}
+
 cd "$fuzz"
 t0=$(date +%s)
-cargo fuzz build "${extra[@]}"
-echo "fuzz: built all targets in $(($(date +%s) - t0)) s"
+for t in $targets; do
+    cargo fuzz build $(mode "$t") "${extra[@]}" "$t"
+done
+echo "fuzz: built $targets in $(($(date +%s) - t0)) s"
 
 decode() {
     echo "fuzz: $1 failed on $fuzz/$2 ($(wc -c <"$2") bytes); decoded:"
-    cargo fuzz fmt "${extra[@]}" "$1" "$2" 2>&1 | sed -n '/Output of/,$p' || true
+    cargo fuzz fmt $(mode "$1") "${extra[@]}" "$1" "$2" 2>&1 | sed -n '/Output of/,$p' || true
 }
 
 show_crashes() {
@@ -58,7 +72,7 @@ for t in $targets; do
     shopt -u nullglob
     for f in "${saved[@]}"; do
         echo "fuzz: $t: replaying saved input $f"
-        if ! cargo fuzz run "${extra[@]}" "$t" "$f" -- -timeout=30; then
+        if ! cargo fuzz run $(mode "$t") "${extra[@]}" "$t" "$f" -- -timeout=30; then
             ok=0
             decode "$t" "$f"
         fi
@@ -66,7 +80,7 @@ for t in $targets; do
     if [ $ok = 1 ]; then
         echo "fuzz: $t: fuzzing for $seconds s"
         mkdir -p "corpus/$t"
-        if ! cargo fuzz run "${extra[@]}" "$t" -- -max_total_time="$seconds" -timeout=30 -print_final_stats=1; then
+        if ! cargo fuzz run $(mode "$t") "${extra[@]}" "$t" -- -max_total_time="$seconds" -timeout=30 -print_final_stats=1; then
             ok=0
         fi
     fi

@@ -94,8 +94,8 @@ fn circuit_workloads<T: Real>(name: &str, reps: usize, out: &mut Vec<Metric>) ->
     Ok(())
 }
 
-/// The model-level figures: `Vqc` forward and forward + gradient of one sample, on the engines training uses
-/// (compiled Pauli-basis and statevector programs).
+/// The model-level figures: `Vqc` forward and forward + gradient of one sample, and a forward batch of 16, on
+/// the engines training uses (compiled Pauli-basis and statevector programs).
 fn model_workloads<T: Real>(name: &str, reps: usize, out: &mut Vec<Metric>) -> Result<()> {
     let shape = Reupload { qubits: 4, layers: 5, encoding: Encoding::Tanh };
     let obs = [PauliString::parse("Z0Z1")?, PauliString::parse("Z2Z3")?];
@@ -118,6 +118,14 @@ fn model_workloads<T: Real>(name: &str, reps: usize, out: &mut Vec<Metric>) -> R
                 .unwrap_or(());
         });
         out.push(Metric { metric: format!("forward_gradient_{kind}_{name}"), unit: "us", value: v, reps });
+        // A batch of 16 through `forward_batch`, as a DQN update's targets go (the noiseless engine runs
+        // samples side by side; the noisy one takes them in turn).
+        let xs: Vec<T> = (0..16 * 4).map(|_| uniform(&mut rng, -1.0, 1.0)).collect();
+        let mut qs = [T::zero(); 32];
+        let v = time_us(reps, if noisy { 20 } else { 200 }, || {
+            q.forward_batch(&params, &xs, 16, &mut qs, &mut rng).unwrap_or(());
+        });
+        out.push(Metric { metric: format!("forward_batch16_{kind}_{name}"), unit: "us", value: v, reps });
     }
     Ok(())
 }

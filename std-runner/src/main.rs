@@ -8,9 +8,12 @@ fn main() {
         Ok(c) => c,
         Err(e) if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion) => e.exit(),
         Err(e) => {
-            // clap's first line names the bad value and what is allowed; the rest is usage boilerplate.
+            // clap's first paragraph names the bad value and what is allowed; the rest (after a blank line) is
+            // usage boilerplate. The value is quoted raw, so its own line breaks are escaped.
             let text = e.to_string();
-            eprintln!("{}", text.lines().next().unwrap_or("error: invalid arguments"));
+            let head = text.split("\n\n").next().unwrap_or("").trim_end();
+            let head = if head.is_empty() { "error: invalid arguments" } else { head };
+            eprintln!("{}", decohere::error::single_line(head));
             std::process::exit(2);
         }
     };

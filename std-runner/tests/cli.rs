@@ -146,6 +146,11 @@ fn bad_input_is_one_line_and_exit_2() {
     fails(&["eval", "--checkpoint", json.to_str().unwrap()], "params.w");
     fails(&["sweep", "--preset", "nope", "--out", o], "unknown sweep preset 'nope'");
     fails(&["sweep", "--preset", "tiny", "--shard", "3/2", "--out", o], "--shard '3/2'");
+    // Refused values are quoted with their line breaks escaped: still one line (ours and clap's messages).
+    fails(&["train", "--preset", "smoke", "--estimator", "shots:\n1", "--out", o], "shots:\\n1");
+    fails(&["train", "--env", "CartPole\r\n-v1", "--out", o], "CartPole\\r\\n-v1");
+    fails(&["train", "--preset", "sm\noke", "--out", o], "sm\\noke");
+    fails(&["train", "--preset", "smoke", "--episodes", "1\n2", "--out", o], "1\\n2");
 }
 
 fn sweep(dir: &Path, extra: &[&str]) -> Output {

@@ -10,11 +10,11 @@ Lines that are not JSON objects are ignored, so captured logs can be fed as they
 Workloads map to decohere's metrics as follows (suffix _f64 / _f32 for the precision):
 
     forward_p0.003               forward_density_p0.003
-    forward_batch16_p0.003       16 x forward_density_p0.003      (decohere has no batched forward figure)
+    forward_batch16_p0.003       forward_batch16_density_p0.003    (QFunction::forward_batch; noisy: in turn)
     forward_gradient_p0.003      forward_gradient_density_p0.003
     dqn_update_batch16_p0.003    dqn_update_batch16_density_p0.003
     forward_noiseless            forward_statevector_noiseless
-    forward_batch16_noiseless    16 x forward_statevector_noiseless
+    forward_batch16_noiseless    forward_batch16_statevector_noiseless (four samples side by side)
     forward_gradient_noiseless   forward_gradient_statevector_noiseless
     dqn_update_batch16_noiseless dqn_update_batch16_statevector_noiseless
 
@@ -29,11 +29,11 @@ import sys
 # workload -> (decohere metric without precision suffix, multiplier)
 MAP = {
     "forward_p0.003": ("forward_density_p0.003", 1),
-    "forward_batch16_p0.003": ("forward_density_p0.003", 16),
+    "forward_batch16_p0.003": ("forward_batch16_density_p0.003", 1),
     "forward_gradient_p0.003": ("forward_gradient_density_p0.003", 1),
     "dqn_update_batch16_p0.003": ("dqn_update_batch16_density_p0.003", 1),
     "forward_noiseless": ("forward_statevector_noiseless", 1),
-    "forward_batch16_noiseless": ("forward_statevector_noiseless", 16),
+    "forward_batch16_noiseless": ("forward_batch16_statevector_noiseless", 1),
     "forward_gradient_noiseless": ("forward_gradient_statevector_noiseless", 1),
     "dqn_update_batch16_noiseless": ("dqn_update_batch16_statevector_noiseless", 1),
 }
