@@ -1,11 +1,14 @@
 //! `decohere bench`: the project's own speed figures for the workloads peers are timed on — the 4-qubit,
 //! 5-layer re-uploading circuit with per-moment depolarize(0.003): forward, forward + gradient, a full DQN
 //! update of batch 16, exact density matrix and noiseless statevector, f64 and f32 — as the median of many
-//! repetitions, plus the cost curve over 2–10 qubits. `forward_*` and `dqn_update_*` are what training runs
+//! repetitions, plus the cost curve over 2–10 qubits (reference density matrix, compiled Pauli-basis and
+//! statevector engines). `forward_*` and `dqn_update_*` are what training runs
 //! (the `Vqc` on its compiled engines); `reference_*` time the reference tapes on the same circuit.
 
 use crate::error::Result;
 use clap::Args;
+use decohere_core::fast::pauli::{PauliProgram, PauliTape};
+use decohere_core::fast::statevector::{FastStateTape, StateProgram};
 use decohere_core::gradient::{DensityTape, StateTape};
 use decohere_core::rng::{seeded, uniform};
 use decohere_core::{
@@ -176,6 +179,21 @@ fn cost_curve<const D: usize>(reps: usize, out: &mut Vec<Metric>) -> Result<()> 
         c.run_density(&mut rho, &params, &x, &noise).unwrap_or(());
     });
     out.push(Metric { metric: format!("cost_curve_forward_density_{n}q_f64"), unit: "us", value: v, reps });
+    // The compiled engines training runs on: the Pauli basis under the same noise, the statevector without.
+    let obs = [PauliString::z(0), PauliString::z(n - 1)];
+    let mut e = [0.0; 2];
+    let mut prog = Box::new(PauliProgram::<f64, 512>::compile(&c, &params, &noise)?);
+    let mut tape = Box::new(PauliTape::<f64, D, 1>::new());
+    let v = time_us(reps.min(if n >= 9 { 3 } else { reps }), inner, || {
+        prog.bind(&c, &params, &x).and_then(|()| tape.forward(&prog, &obs, &mut e)).unwrap_or(());
+    });
+    out.push(Metric { metric: format!("cost_curve_forward_pauli_{n}q_f64"), unit: "us", value: v, reps });
+    let mut sp = Box::new(StateProgram::<f64, 512>::compile(&c, &params)?);
+    let mut sv = Box::new(FastStateTape::<f64, D, 1>::new());
+    let v = time_us(reps, (1usize << 14 >> n).max(1), || {
+        sp.bind(&c, &params, &x).and_then(|()| sv.forward(&sp, &obs, &mut e)).unwrap_or(());
+    });
+    out.push(Metric { metric: format!("cost_curve_forward_statevector_{n}q_f64"), unit: "us", value: v, reps });
     Ok(())
 }
 

@@ -18,7 +18,8 @@ Workloads map to decohere's metrics as follows (suffix _f64 / _f32 for the preci
     forward_gradient_noiseless   forward_gradient_statevector_noiseless
     dqn_update_batch16_noiseless dqn_update_batch16_statevector_noiseless
 
-The ratio is peer time / decohere time (how many times faster decohere is).
+The ratio is peer time / decohere time (how many times faster decohere is). After the table, decohere's cost
+curve (one forward pass against qubit count, on each engine) when its figures include it.
 Noisy TFQ is a 100-trajectory estimate; decohere's noisy figures are the exact density matrix.
 """
 
@@ -126,9 +127,36 @@ def main():
         print(line(["-" * w for w in widths]))
         for c in table:
             print(line(c))
+    print_curve(dec, args.markdown)
     if not dec:
         print("(no decohere figures: ratios left empty)", file=sys.stderr)
     return 0
+
+
+CURVE = [
+    ("density", "reference density matrix"),
+    ("pauli", "compiled, Pauli basis (trains noisy)"),
+    ("statevector", "compiled statevector (trains noiseless)"),
+]
+
+
+def print_curve(dec, markdown):
+    """decohere's cost curve (one forward pass, 5 layers, f64, against qubit count), when its figures have it."""
+    qubits = [q for q in range(1, 11) if f"cost_curve_forward_density_{q}q_f64" in dec]
+    if not qubits:
+        return
+    head = ["one forward, f64"] + [f"{q} q" for q in qubits]
+    table = [[label] + [fmt_time(dec.get(f"cost_curve_forward_{eng}_{q}q_f64")) for q in qubits] for eng, label in CURVE]
+    print()
+    if markdown:
+        print("| " + " | ".join(head) + " |")
+        print("|---|" + "---:|" * len(qubits))
+        for c in table:
+            print("| " + " | ".join(c) + " |")
+    else:
+        widths = [max(len(h), *(len(c[i]) for c in table)) for i, h in enumerate(head)]
+        for c in [head] + table:
+            print("  ".join(x.ljust(w) if i == 0 else x.rjust(w) for i, (x, w) in enumerate(zip(c, widths))))
 
 
 if __name__ == "__main__":
