@@ -35,7 +35,9 @@ use crate::trajectory_tape::TrajectoryTape;
 /// several times faster, for about `2·600·CAP` bytes of programs and `(K + 2)·D²` reals more; a circuit whose
 /// program does not fit them runs on the reference tapes. Trajectories under Pauli noise run on a
 /// [`TrajectoryTape`](crate::trajectory_tape::TrajectoryTape) (shared noiseless prefix and resolved gates; the
-/// same trajectories as one-by-one runs, summed in another order). Shot gradients are parameter shift with every
+/// same trajectories as one-by-one runs, summed in another order). Noiselessly, [`QFunction::forward_batch`] and
+/// [`QFunction::forward_vjp_batch`] evaluate [`crate::qfunction::BATCH`] samples side by side, with the same bits as
+/// one at a time. Shot gradients are parameter shift with every
 /// shifted value estimated from shots; the exact values come from one reverse sweep per observable
 /// ([`DensityTape::shift_gradient`]).
 pub struct Vqc<T, const D: usize, const K: usize, const CAP: usize> {

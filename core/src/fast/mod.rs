@@ -5,7 +5,9 @@
 //!   rotations of three coefficients at a time, Cliffords signed permutations, every channel a real affine
 //!   map. Consecutive single-qubit operations on a qubit fuse into one map, and depolarizing noise — which
 //!   commutes with every single-qubit unitary — waits until a two-qubit gate or the observables need it.
-//! - [`statevector`]: noiseless circuits with the same fusion, diagonal gates as sign flips and phases.
+//! - [`statevector`]: noiseless circuits with the same fusion, diagonal gates as sign flips and phases; its
+//!   [`statevector::BatchStateTape`] runs several samples of one program side by side (a DQN update's batch),
+//!   bit-identical to running them one at a time.
 //!
 //! A program is compiled once per parameter vector (angles of trainable gates resolved, noise placed) and
 //! bound per sample (only encoded inputs change); every part is fixed-capacity and allocation-free.
