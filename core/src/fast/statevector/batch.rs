@@ -2,9 +2,11 @@
 //! samples, the state stored with the sample as the innermost index (`[re/im][amplitude][lane]`).
 //!
 //! Why: a DQN update evaluates one parameter vector on a batch of observations. One sample at a time, a
-//! block pass over 16 amplitudes is too short to amortise its dispatch and its loop does not vectorise
-//! across pairs; across lanes every line of a kernel is the same operation on `L` independent values, which
-//! LLVM turns into packed arithmetic, and steps, masks and static matrices are looked up once per batch.
+//! block pass over 16 amplitudes is short, so its dispatch and set-up weigh, and binding a sample is one
+//! dependent chain (`tanh`, polynomial, matrix) per encoded gate; across lanes every kernel line is the same
+//! operation on `L` independent values (packed arithmetic, including the qubit whose pairs are adjacent),
+//! steps, masks and static matrices are looked up once per batch, and the lanes' chains overlap. A DQN update
+//! gets 1.2–1.3× faster with 4 lanes (criterion `dqn_update/noiseless_*`).
 //!
 //! Each lane runs exactly the arithmetic of [`FastStateTape`] (same expressions, same order, same
 //! checkpoint-or-undo choice), and gradient contributions are recorded per lane and added to `grad` sample
