@@ -389,6 +389,8 @@ impl<T: Real, Q: QFunction<T>, const P: usize, const OBS: usize, const CAP: usiz
             let mut qt = [T::zero(); BATCH * MAX_OUTPUTS];
             let mut qo = [T::zero(); BATCH * MAX_OUTPUTS];
             self.q.forward_batch(&self.target[..n], &next_obs[..m * d], m, &mut qt[..m * k], &mut self.rng)?;
+            // Double DQN: the chunk's online forwards after its target forwards (a stochastic estimator draws
+            // them in this order; before batching they alternated sample by sample).
             if self.config.double_dqn {
                 self.q.forward_batch(&self.params[..n], &next_obs[..m * d], m, &mut qo[..m * k], &mut self.rng)?;
             }
