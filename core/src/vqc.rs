@@ -238,6 +238,23 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> Vqc<T, D, K, CAP
         params[self.groups[2].start + a]
     }
 
+    /// `Q_a = (⟨O_a⟩ + 1)/2 · w_a`.
+    #[inline]
+    fn q_value(&self, params: &[T], a: usize, e: T) -> T {
+        (e + T::one()) * T::of(0.5) * self.w(params, a)
+    }
+
+    /// The chain rule through `Q` for one sample with expectations `e` and output gradient `dout`: adds
+    /// `dQ_a/dw_a = (⟨O_a⟩+1)/2` to the w group and writes the observables' weights `dQ_a/d⟨O_a⟩ = w_a/2`.
+    #[inline]
+    fn chain(&self, params: &[T], e: &[T], dout: &[T], grad: &mut [T], weights: &mut [T]) {
+        let ws = self.groups[2].start;
+        for a in 0..self.outputs {
+            grad[ws + a] = grad[ws + a] + dout[a] * (e[a] + T::one()) * T::of(0.5);
+            weights[a] = dout[a] * self.w(params, a) * T::of(0.5);
+        }
+    }
+
     /// Whether batches run on the compiled noiseless engine, several samples at once: exactly when one sample
     /// would take its compiled path both ways and use no random numbers.
     #[cfg(feature = "fast")]
@@ -302,7 +319,7 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> QFunction<T> for
     fn forward(&mut self, params: &[T], obs: &[T], out: &mut [T], rng: &mut DefaultRng) -> Result<()> {
         self.expectations(params, obs, out, rng)?;
         for a in 0..self.outputs {
-            out[a] = (out[a] + T::one()) * T::of(0.5) * self.w(params, a);
+            out[a] = self.q_value(params, a, out[a]);
         }
         Ok(())
     }
@@ -325,16 +342,12 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> QFunction<T> for
         let rng_start = rng.clone();
         self.expectations(params, obs, &mut e[..k], rng)?;
         for a in 0..k {
-            out[a] = (e[a] + T::one()) * T::of(0.5) * self.w(params, a);
+            out[a] = self.q_value(params, a, e[a]);
         }
         let mut dout = [T::zero(); MAX_OUTPUTS];
         loss_grad(&out[..k], &mut dout[..k]);
-        // dQ_a/dw_a = (⟨O_a⟩+1)/2 and dQ_a/d⟨O_a⟩ = w_a/2.
         let mut weights = [T::zero(); MAX_OUTPUTS];
-        for a in 0..k {
-            grad[self.groups[2].start + a] = grad[self.groups[2].start + a] + dout[a] * (e[a] + T::one()) * T::of(0.5);
-            weights[a] = dout[a] * self.w(params, a) * T::of(0.5);
-        }
+        self.chain(params, &e[..k], &dout[..k], grad, &mut weights[..k]);
         let np = self.circuit.param_len();
         let (cp, cg) = (&params[..np], &mut grad[..np]);
         let obs_k = &self.observables[..k];
@@ -419,7 +432,7 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> QFunction<T> for
                 }
                 for (row, e) in q.chunks_exact_mut(k).zip(e.chunks_exact(k)) {
                     for a in 0..k {
-                        row[a] = (e[a] + T::one()) * T::of(0.5) * self.w(params, a);
+                        row[a] = self.q_value(params, a, e[a]);
                     }
                 }
             }
@@ -446,7 +459,7 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> QFunction<T> for
                 return Err(Error::LengthMismatch { got: grad.len(), expected: self.param_len() });
             }
             let (d, k) = (self.shape.qubits, self.outputs);
-            let (np, ws) = (self.circuit.param_len(), self.groups[2].start);
+            let np = self.circuit.param_len();
             for c0 in (0..count).step_by(BATCH) {
                 let m = BATCH.min(count - c0);
                 let (o, q) = (&obs[c0 * d..(c0 + m) * d], &mut out[c0 * k..(c0 + m) * k]);
@@ -460,14 +473,11 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> QFunction<T> for
                 let mut weights = [T::zero(); BATCH * MAX_OUTPUTS];
                 for (s, (row, e)) in q.chunks_exact_mut(k).zip(e.chunks_exact(k)).enumerate() {
                     for a in 0..k {
-                        row[a] = (e[a] + T::one()) * T::of(0.5) * self.w(params, a);
+                        row[a] = self.q_value(params, a, e[a]);
                     }
                     let mut dout = [T::zero(); MAX_OUTPUTS];
                     loss_grad(c0 + s, row, &mut dout[..k]);
-                    for a in 0..k {
-                        grad[ws + a] = grad[ws + a] + dout[a] * (e[a] + T::one()) * T::of(0.5);
-                        weights[s * k + a] = dout[a] * self.w(params, a) * T::of(0.5);
-                    }
+                    self.chain(params, e, &dout[..k], grad, &mut weights[s * k..(s + 1) * k]);
                 }
                 let obs_k = &self.observables[..k];
                 if !self.fast.backward_batch(&self.circuit, o, d, obs_k, &weights[..m * k], &mut grad[..np])? {

@@ -112,11 +112,6 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize, const L: usize> 
         }
     }
 
-    /// Number of samples bound.
-    pub fn count(&self) -> usize {
-        self.count
-    }
-
     /// Binds `count ≤ L` samples (`inputs` holds them one after another, `stride` values each) to `prog`, with
     /// exactly the values [`StateProgram::bind`] computes for each, lane by lane: each step over all lanes at
     /// once (the encodings, then the half-angle polynomials, then the block matrices), so independent lanes
