@@ -8,10 +8,10 @@ use std::hint::black_box;
 use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
-use decohere_core::complex::{one, zero, Mat2};
-use decohere_core::gradient::{DensityTape, StateTape};
-use decohere_core::reupload::Reupload;
-use decohere_core::rng::{seeded, uniform};
+use decohere_core::grad::{DensityTape, StateTape};
+use decohere_core::sim::complex::{one, zero, Mat2};
+use decohere_core::sim::reupload::Reupload;
+use decohere_core::sim::rng::{seeded, uniform};
 use decohere_core::{
     Channel, Circuit, DensityMatrix, Encoding, GateKind, NoiseModel, PauliString, QuantumState, Real, StateVector,
 };

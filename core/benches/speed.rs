@@ -20,11 +20,11 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use decohere_core::fast::pauli::{PauliProgram, PauliTape};
 #[cfg(feature = "fast")]
 use decohere_core::fast::statevector::{FastStateTape, StateProgram};
-use decohere_core::gradient::{parameter_shift_density, DensityTape, StateTape};
-use decohere_core::qfunction::OneAtATime;
-use decohere_core::rng::{seeded, uniform};
+use decohere_core::grad::{parameter_shift_density, DensityTape, StateTape};
+use decohere_core::model::OneAtATime;
+use decohere_core::sim::rng::{seeded, uniform};
 use decohere_core::{
-    Circuit, Dqn, DqnConfig, Encoding, Estimator, NoiseModel, PauliString, QFunction, QuantumState, Real, Reupload, Vqc,
+    Circuit, Dqn, DqnConfig, Encoding, Estimator, Model, NoiseModel, PauliString, QuantumState, Real, Reupload, Vqc,
 };
 
 const SHAPE: Reupload = Reupload { qubits: 4, layers: 5, encoding: Encoding::Tanh };
@@ -148,7 +148,7 @@ fn compile(c: &mut Criterion) {
 }
 
 /// An agent with 200 transitions in its replay buffer (updates only when asked), as the runner's benchmark.
-fn agent<T: Real, Q: QFunction<T>>(q: Q) -> Box<Dqn<T, Q, 128, 4, 1000>> {
+fn agent<T: Real, Q: Model<T>>(q: Q) -> Box<Dqn<T, Q, 128, 4, 1000>> {
     let mut cfg = DqnConfig::TFQ;
     cfg.memory = 1000;
     cfg.train_every = u64::MAX;
@@ -186,8 +186,8 @@ fn shot_gradient(c: &mut Criterion) {
     let mut g = c.benchmark_group("shot_gradient");
     let mut grad = vec![0.0; s.params.len()];
     let mut rng = seeded(4);
-    let shots = |x: f64, rng: &mut decohere_core::rng::DefaultRng| {
-        decohere_core::measure::shot_estimate(x, 2, 1000, 0.0, rng).unwrap()
+    let shots = |x: f64, rng: &mut decohere_core::sim::rng::DefaultRng| {
+        decohere_core::sim::measure::shot_estimate(x, 2, 1000, 0.0, rng).unwrap()
     };
     let mut rho = Box::new(decohere_core::DensityMatrix::<f64, D>::new());
     g.bench_function("gate_by_gate_f64", |b| {

@@ -4,14 +4,14 @@
 //! depolarize(0.003), and noiseless on the statevector; f64 and f32.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use decohere_core::rng::{seeded, uniform};
-use decohere_core::{Dqn, DqnConfig, Encoding, Estimator, NoiseModel, PauliString, QFunction, Real, Reupload, Vqc};
+use decohere_core::sim::rng::{seeded, uniform};
+use decohere_core::{Dqn, DqnConfig, Encoding, Estimator, Model, NoiseModel, PauliString, Real, Reupload, Vqc};
 use std::hint::black_box;
 use std::time::Duration;
 
-type Model<T> = Vqc<T, 16, 48, 128>;
+type Vqc4<T> = Vqc<T, 16, 48, 128>;
 
-fn model<T: Real>(noisy: bool) -> Box<Model<T>> {
+fn model<T: Real>(noisy: bool) -> Box<Vqc4<T>> {
     let shape = Reupload { qubits: 4, layers: 5, encoding: Encoding::Tanh };
     let obs = [PauliString::parse("Z0Z1").unwrap(), PauliString::parse("Z2Z3").unwrap()];
     let noise = if noisy { NoiseModel::per_moment_depolarize(T::of(0.003)).unwrap() } else { NoiseModel::Noiseless };

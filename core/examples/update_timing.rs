@@ -5,8 +5,8 @@
 //! `cargo run --release -p decohere-core --example update_timing`
 
 use decohere_core::fast::statevector::{FastStateTape, StateProgram};
-use decohere_core::rng::{seeded, uniform};
-use decohere_core::{Dqn, DqnConfig, Encoding, Estimator, NoiseModel, PauliString, QFunction, Real, Reupload, Vqc};
+use decohere_core::sim::rng::{seeded, uniform};
+use decohere_core::{Dqn, DqnConfig, Encoding, Estimator, Model, NoiseModel, PauliString, Real, Reupload, Vqc};
 use std::hint::black_box;
 use std::time::Instant;
 

@@ -3,6 +3,7 @@
 //! `reset(seed) -> obs` and `step(a) -> (obs, reward, terminated, truncated)`, with the observation written
 //! into a caller-owned slice so nothing allocates and any observation length fits one trait.
 
+pub use crate::error::EnvError;
 use crate::Real;
 
 /// The outcome of one [`Environment::step`], as Gymnasium's tuple minus the observation and `info`.
@@ -15,28 +16,6 @@ pub struct Step<T> {
     pub terminated: bool,
     /// The episode was cut short by a time limit; the state is not terminal (bootstrapping continues).
     pub truncated: bool,
-}
-
-/// Why an environment refused a call.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-#[cfg_attr(feature = "defmt", derive(defmt::Format))]
-pub enum EnvError {
-    /// The action index is not below [`Environment::action_count`].
-    InvalidAction {
-        /// The action that was passed.
-        action: usize,
-        /// The number of actions the environment has.
-        count: usize,
-    },
-    /// The observation buffer's length is not [`Environment::observation_len`].
-    ObservationLength {
-        /// The buffer length passed.
-        got: usize,
-        /// The length the environment writes.
-        expected: usize,
-    },
-    /// `step` was called after the episode ended, before `reset`.
-    EpisodeOver,
 }
 
 /// A discrete-action environment with Gymnasium's semantics.

@@ -1,4 +1,5 @@
-//! The one error type of the core: every way a caller's input can be wrong, and nothing else.
+//! The core's error types: [`Error`] for every way a caller's input can be wrong, and [`EnvError`] for an
+//! environment refusing a call (which [`Error`] can carry).
 
 /// What was wrong with a call into the core. Small and `Copy`, so it costs nothing on the happy path.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -63,7 +64,7 @@ pub enum Error {
     /// A count that must be positive (shots, trajectories, batch size) was zero.
     ZeroCount,
     /// The environment refused a call.
-    Env(crate::env::EnvError),
+    Env(EnvError),
     /// A backward pass with no forward pass to differentiate (none yet, or its state was consumed).
     NoForwardPass,
     /// An operation needs more qubits than the state has (or a word of masks can hold).
@@ -111,6 +112,28 @@ impl core::fmt::Display for Error {
     }
 }
 
+/// Why an environment refused a call.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum EnvError {
+    /// The action index is not below [`Environment::action_count`](crate::env::Environment::action_count).
+    InvalidAction {
+        /// The action that was passed.
+        action: usize,
+        /// The number of actions the environment has.
+        count: usize,
+    },
+    /// The observation buffer's length is not [`Environment::observation_len`](crate::env::Environment::observation_len).
+    ObservationLength {
+        /// The buffer length passed.
+        got: usize,
+        /// The length the environment writes.
+        expected: usize,
+    },
+    /// `step` was called after the episode ended, before `reset`.
+    EpisodeOver,
+}
+
 /// Results of the core.
 pub type Result<T> = core::result::Result<T, Error>;
 
@@ -123,8 +146,8 @@ pub(crate) fn check_probability(name: &'static str, value: f64, max: f64) -> Res
     }
 }
 
-impl From<crate::env::EnvError> for Error {
-    fn from(e: crate::env::EnvError) -> Self {
+impl From<EnvError> for Error {
+    fn from(e: EnvError) -> Self {
         Error::Env(e)
     }
 }

@@ -3,13 +3,13 @@
 //! f64, 1e-5 in f32), with any number of checkpoints; and `Vqc` gives the reference results.
 #![cfg(feature = "fast")]
 
-use decohere_core::complex::{c, Mat2};
 use decohere_core::fast::pauli::{PauliProgram, PauliTape};
 use decohere_core::fast::statevector::{BatchStateTape, FastStateTape, StateProgram};
-use decohere_core::gradient::{DensityTape, StateTape};
-use decohere_core::rng::{below, seeded, uniform, DefaultRng};
+use decohere_core::grad::{DensityTape, StateTape};
+use decohere_core::sim::complex::{c, Mat2};
+use decohere_core::sim::rng::{below, seeded, uniform, DefaultRng};
 use decohere_core::{
-    Angle, Channel, Circuit, Encoding, Estimator, GateKind, NoiseModel, PauliString, QFunction, Real, Reupload, Vqc,
+    Angle, Channel, Circuit, Encoding, Estimator, GateKind, Model, NoiseModel, PauliString, Real, Reupload, Vqc,
 };
 
 const CAP: usize = 128;

@@ -1,8 +1,8 @@
 //! Every gradient against central finite differences (f64, 1e-7 relative), and parameter shift against the
 //! exact reverse mode (1e-10).
 
-use decohere_core::gradient::{parameter_shift_density, DensityTape, StateTape};
-use decohere_core::rng::{seeded, uniform};
+use decohere_core::grad::{parameter_shift_density, DensityTape, StateTape};
+use decohere_core::sim::rng::{seeded, uniform};
 use decohere_core::{
     Angle, Channel, Circuit, DensityMatrix, Encoding, GateKind, NoiseModel, PauliString, QuantumState, TrajectoryTape,
 };

@@ -1,11 +1,11 @@
 //! The learning stack end to end on a small deterministic chain: both Q-functions learn the optimal policy,
 //! the same seed gives bit-identical parameters, and every model gradient equals finite differences.
 
-use decohere_core::qfunction::OneAtATime;
-use decohere_core::rng::seeded;
+use decohere_core::model::OneAtATime;
+use decohere_core::sim::rng::seeded;
 use decohere_core::{
-    Activation, Channel, Dqn, DqnConfig, EnvError, Environment, Error, Estimator, Exploration, Mlp, MlpShape,
-    NoiseModel, PauliString, QFunction, Reupload, Step, TargetUpdate, Vqc,
+    Activation, Channel, Dqn, DqnConfig, EnvError, Environment, Error, Estimator, Exploration, Mlp, MlpShape, Model,
+    NoiseModel, PauliString, Reupload, Step, TargetUpdate, Vqc,
 };
 
 /// A chain of 4 cells; start at 0, action 1 moves right, 0 left; reward 1 on reaching cell 3 (terminal).
@@ -85,16 +85,14 @@ fn mlp_agent(seed: u64) -> Box<MlpAgent> {
     Box::new(Dqn::new(Mlp::new(shape).unwrap(), c, seed).unwrap())
 }
 
-fn optimal<Q: QFunction<f64>, const P: usize, const O: usize, const C: usize>(
-    agent: &mut Dqn<f64, Q, P, O, C>,
-) -> bool {
+fn optimal<Q: Model<f64>, const P: usize, const O: usize, const C: usize>(agent: &mut Dqn<f64, Q, P, O, C>) -> bool {
     (0..3).all(|pos| {
         let obs = [(pos >> 1) as f64, (pos & 1) as f64];
         agent.greedy(&obs).unwrap() == 1
     })
 }
 
-fn train<Q: QFunction<f64>, const P: usize, const O: usize, const C: usize>(
+fn train<Q: Model<f64>, const P: usize, const O: usize, const C: usize>(
     agent: &mut Dqn<f64, Q, P, O, C>,
     episodes: usize,
 ) {
@@ -172,7 +170,7 @@ fn parameter_counts_match_seed_003_table_1() {
     assert_eq!(shape.param_len() + 4, 326);
 }
 
-fn fd_check<Q: QFunction<f64>>(q: &mut Q, params: &[f64], obs: &[f64]) {
+fn fd_check<Q: Model<f64>>(q: &mut Q, params: &[f64], obs: &[f64]) {
     let k = q.output_len();
     let weights: Vec<f64> = (0..k).map(|a| 0.3 + 0.7 * a as f64 - 0.4 * (a % 2) as f64).collect();
     let mut rng = seeded(0);

@@ -7,12 +7,12 @@
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
-use decohere_core::gradient::{parameter_shift_density, DensityTape, StateTape};
-use decohere_core::measure::{apply_readout_error, sample_index, shot_estimate};
-use decohere_core::qfunction::QFunction;
-use decohere_core::reupload::Reupload;
-use decohere_core::rng::{seeded, uniform};
-use decohere_core::vqc::Vqc;
+use decohere_core::grad::{parameter_shift_density, DensityTape, StateTape};
+use decohere_core::model::vqc::Vqc;
+use decohere_core::model::Model;
+use decohere_core::sim::measure::{apply_readout_error, sample_index, shot_estimate};
+use decohere_core::sim::reupload::Reupload;
+use decohere_core::sim::rng::{seeded, uniform};
 use decohere_core::{
     Activation, Angle, Channel, Circuit, DensityMatrix, Dqn, DqnConfig, Encoding, Estimator, GateKind, Mlp, MlpShape,
     NoiseModel, PauliString, QuantumState, StateVector,
@@ -138,8 +138,8 @@ fn building_circuits_does_not_allocate() {
         c.new_moment();
         c.append(GateKind::CPhase, &[1, 2], Angle::Param(0)).unwrap();
         c.append(GateKind::Rx, &[1], Angle::Encoded { input: 0, scale: 1, encoding: Encoding::Arctan }).unwrap();
-        let z = decohere_core::complex::zero::<f64>();
-        let one = decohere_core::complex::one::<f64>();
+        let z = decohere_core::sim::complex::zero::<f64>();
+        let one = decohere_core::sim::complex::one::<f64>();
         c.append_unitary(2, [[z, one], [one, z]]).unwrap();
         // Errors are values too: building one must not allocate either.
         assert!(c.append(GateKind::Rx, &[7], Angle::Fixed(0.0)).is_err());
@@ -319,7 +319,7 @@ fn vqc_forward_and_vjp() {
 
 /// Fills an agent's replay buffer (outside any measured region), then checks every per-step call.
 /// New agent hot paths go here too.
-fn agent_hot_paths<Q: QFunction<f64>, const P: usize, const O: usize, const C: usize>(
+fn agent_hot_paths<Q: Model<f64>, const P: usize, const O: usize, const C: usize>(
     what: &str,
     agent: &mut Dqn<f64, Q, P, O, C>,
 ) {

@@ -7,12 +7,12 @@
 //!   trajectory and shot estimators approach its exact one, gradients included.
 //! - Bad input is an `Err`, never a panic.
 
-use decohere_core::circuit::MAX_UNITARIES;
-use decohere_core::complex::{c, Mat2, C};
-use decohere_core::qfunction::QFunction;
-use decohere_core::reupload::Reupload;
-use decohere_core::rng::{seeded, uniform, DefaultRng, Rng};
-use decohere_core::vqc::Vqc;
+use decohere_core::model::vqc::Vqc;
+use decohere_core::model::Model;
+use decohere_core::sim::circuit::MAX_UNITARIES;
+use decohere_core::sim::complex::{c, Mat2, C};
+use decohere_core::sim::reupload::Reupload;
+use decohere_core::sim::rng::{seeded, uniform, DefaultRng, Rng};
 use decohere_core::{
     Angle, Channel, Circuit, DensityMatrix, Encoding, Error, Estimator, Gate, GateKind, NoiseModel, PauliString,
     QuantumState, Real, StateVector,

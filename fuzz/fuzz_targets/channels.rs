@@ -256,7 +256,7 @@ fn run<const D: usize>(prog: &Program) {
                     assert_eq!(r.is_ok(), q_ok, "apply(U) returned {r:?} at {ctx:?}");
                     let held = circ.ops().iter().filter(|o| o.kind == GateKind::U).count();
                     let r = circ.append_unitary(*qubit, u);
-                    let expect = q_ok && ops_in_circuit < CAP && held < decohere_core::circuit::MAX_UNITARIES;
+                    let expect = q_ok && ops_in_circuit < CAP && held < decohere_core::sim::circuit::MAX_UNITARIES;
                     assert_eq!(
                         r.is_ok(),
                         expect,

@@ -7,7 +7,7 @@
 #![no_main]
 
 use arbitrary::{Arbitrary, Result, Unstructured};
-use decohere_core::complex::Mat2;
+use decohere_core::sim::complex::Mat2;
 use decohere_core::{Angle, Circuit, DensityMatrix, Gate, GateKind, PauliString, QuantumState, StateVector};
 use decohere_fuzz::*;
 use libfuzzer_sys::fuzz_target;
@@ -227,7 +227,7 @@ fn run<const D: usize>(prog: &Program) {
                 if qubits.len() == 1 {
                     let r = circ.append_unitary(qubits[0], u);
                     circuit_complete &= r.is_ok() || !applied;
-                    let room = unitaries_in_circuit < decohere_core::circuit::MAX_UNITARIES && ops_in_circuit < CAP;
+                    let room = unitaries_in_circuit < decohere_core::sim::circuit::MAX_UNITARIES && ops_in_circuit < CAP;
                     let expect = finite && q_ok && room;
                     assert_eq!(r.is_ok(), expect, "append_unitary returned {r:?} at {ctx:?}");
                     if r.is_ok() {
@@ -237,7 +237,7 @@ fn run<const D: usize>(prog: &Program) {
                 }
             }
             Op::RawMatrix { qubit, m } => {
-                let mat: Mat2<f64> = m.map(|row| row.map(|(re, im)| decohere_core::complex::c(re, im)));
+                let mat: Mat2<f64> = m.map(|row| row.map(|(re, im)| decohere_core::sim::complex::c(re, im)));
                 let mut scratch = Circuit::<f64, 2>::new(n).expect("1–4 qubits");
                 let r = scratch.append_unitary(*qubit, mat);
                 let defect = unitarity_defect(&mat);
@@ -289,7 +289,7 @@ fn run<const D: usize>(prog: &Program) {
     if r1.is_ok() && circuit_complete {
         let overlap = sv.inner(&sv2);
         assert!(
-            !bad(cdist(overlap, decohere_core::complex::c(1.0, 0.0)), TOL),
+            !bad(cdist(overlap, decohere_core::sim::complex::c(1.0, 0.0)), TOL),
             "circuit run differs from direct application: ⟨ψ_direct|ψ_circuit⟩ = {overlap}"
         );
         let d = density_distance(&dm, &dm2);

@@ -2,7 +2,7 @@
 //! that parses back to the same value and prints the same again. Raw masks print and re-parse too.
 #![no_main]
 
-use decohere_core::pauli::MAX_PAULI_QUBITS;
+use decohere_core::sim::pauli::MAX_PAULI_QUBITS;
 use decohere_core::PauliString;
 use libfuzzer_sys::fuzz_target;
 

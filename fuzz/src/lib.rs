@@ -8,7 +8,7 @@
 //! `Float::max`, which skips NaN), and treat NaN as a failure.
 
 use arbitrary::{Result, Unstructured};
-use decohere_core::complex::{Mat2, C};
+use decohere_core::sim::complex::{Mat2, C};
 use decohere_core::{DensityMatrix, Encoding, GateKind, PauliString, StateVector};
 
 /// Tolerance of every invariant the targets assert.

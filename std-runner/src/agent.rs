@@ -7,10 +7,8 @@ use crate::envs::AnyEnv;
 use crate::error::{CliError, Result};
 use crate::model::{ModelSpec, MAX_LAYERS};
 use crate::spec::{NoiseSpec, Precision};
-use decohere_core::rng::{seeded, DefaultRng};
-use decohere_core::{
-    Dqn, DqnConfig, EpisodeStats, Estimator, Mlp, MlpShape, NoiseModel, QFunction, Real, Reupload, Vqc,
-};
+use decohere_core::sim::rng::{seeded, DefaultRng};
+use decohere_core::{Dqn, DqnConfig, EpisodeStats, Estimator, Mlp, MlpShape, Model, NoiseModel, Real, Reupload, Vqc};
 
 /// The most qubits a VQC agent may have: density matrices beyond 10 qubits (16 MiB each) are not compiled in.
 pub const MAX_VQC_QUBITS: usize = 10;
@@ -71,7 +69,7 @@ pub trait Agent: Send {
 }
 
 /// What a Q-function must also do for the runner: change its noise and estimator, report expectations.
-trait ModelOps<T: Real>: QFunction<T> + Send {
+trait ModelOps<T: Real>: Model<T> + Send {
     fn set_noise(&mut self, noise: NoiseModel<T>) -> Result<()>;
     fn set_estimator(&mut self, estimator: Estimator) -> Result<()>;
     fn expectations(&mut self, params: &[T], obs: &[T], rng: &mut DefaultRng) -> Result<Option<Vec<T>>>;

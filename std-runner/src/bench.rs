@@ -9,10 +9,10 @@ use crate::error::Result;
 use clap::Args;
 use decohere_core::fast::pauli::{PauliProgram, PauliTape};
 use decohere_core::fast::statevector::{FastStateTape, StateProgram};
-use decohere_core::gradient::{DensityTape, StateTape};
-use decohere_core::rng::{seeded, uniform};
+use decohere_core::grad::{DensityTape, StateTape};
+use decohere_core::sim::rng::{seeded, uniform};
 use decohere_core::{
-    Dqn, DqnConfig, Encoding, Estimator, NoiseModel, PauliString, QFunction, Real, Reupload, Transition, Vqc,
+    Dqn, DqnConfig, Encoding, Estimator, Model, NoiseModel, PauliString, Real, Reupload, Transition, Vqc,
 };
 use serde::Serialize;
 use std::hint::black_box;

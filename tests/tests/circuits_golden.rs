@@ -2,7 +2,7 @@
 //! reproduced by the core's density matrix in f64 (1e-10) and f32 (1e-5), and by statevector and trajectory
 //! means where they apply.
 
-use decohere_core::complex::{c, Mat2};
+use decohere_core::sim::complex::{c, Mat2};
 use decohere_core::{Angle, Channel, Circuit, DensityMatrix, GateKind, NoiseModel, PauliString, QuantumState, Real};
 use serde_json::Value;
 

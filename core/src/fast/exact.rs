@@ -4,12 +4,14 @@
 
 use super::pauli::{PauliProgram, PauliTape};
 use super::statevector::{BatchStateTape, FastStateTape, StateProgram};
-use crate::circuit::Circuit;
 use crate::error::{Error, Result};
-use crate::noise::NoiseModel;
-use crate::pauli::PauliString;
-use crate::qfunction::BATCH;
+use crate::sim::circuit::Circuit;
+use crate::sim::noise::NoiseModel;
+use crate::sim::pauli::PauliString;
 use crate::Real;
+
+/// How many noiseless samples the batch engine evaluates side by side.
+pub const LANES: usize = 4;
 
 /// The engine a noise model needs, with its programs and workspace.
 enum Engine<T, const D: usize, const K: usize, const CAP: usize> {
@@ -17,8 +19,8 @@ enum Engine<T, const D: usize, const K: usize, const CAP: usize> {
     State {
         progs: [StateProgram<T, CAP>; 2],
         tape: FastStateTape<T, D, K>,
-        /// Up to [`BATCH`] samples at once (a DQN update's batch), bit-identical to `tape` on each.
-        batch: BatchStateTape<T, D, K, CAP, BATCH>,
+        /// Up to [`LANES`] samples at once (a DQN update's batch), bit-identical to `tape` on each.
+        batch: BatchStateTape<T, D, K, CAP, LANES>,
     },
     Pauli {
         progs: [PauliProgram<T, CAP>; 2],
@@ -105,7 +107,7 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> ExactEngine<T, D
         Ok(true)
     }
 
-    /// [`ExactEngine::forward`] for `count ≤ BATCH` noiseless samples at once (`inputs`: one after another,
+    /// [`ExactEngine::forward`] for `count ≤ LANES` noiseless samples at once (`inputs`: one after another,
     /// `stride` values each; `out`: `observables.len()` values per sample), bit-identical to one at a time;
     /// `Ok(false)` when not handled here (noisy circuits are evaluated one at a time). `keep`: keep the states
     /// for [`ExactEngine::backward_batch`].

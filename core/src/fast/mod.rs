@@ -1,5 +1,5 @@
-//! Fast exact engines: the same expectations and gradients as [`crate::gradient::DensityTape`] and
-//! [`crate::gradient::StateTape`] (which stay the reference), from compiled programs.
+//! Fast exact engines: the same expectations and gradients as [`crate::grad::DensityTape`] and
+//! [`crate::grad::StateTape`] (which stay the reference), from compiled programs.
 //!
 //! - [`pauli`]: noisy circuits in the Pauli basis. `ρ = 2⁻ⁿ Σ_P c_P P` with real `c_P = ⟨P⟩`: gates are
 //!   rotations of three coefficients at a time, Cliffords signed permutations, every channel a real affine
@@ -51,7 +51,7 @@ pub mod pauli;
 pub mod ptm;
 pub mod statevector;
 
-use crate::circuit::{Angle, Op};
+use crate::sim::circuit::{Angle, Op};
 use crate::Real;
 
 /// Bit-exact equality (so that `-0.0` and `0.0` keys differ: a cached program reproduces a fresh one exactly).
@@ -102,7 +102,7 @@ pub(crate) fn encoded_angle<T: Real>(angle: &Angle<T>, params: &[T], inputs: &[T
             let a = encoding.apply(u);
             let d = match encoding {
                 // Encoding::derivative recomputes the same tanh: 1 − t², bit for bit.
-                crate::encoding::Encoding::Tanh => T::one() - a * a,
+                crate::sim::encoding::Encoding::Tanh => T::one() - a * a,
                 e => e.derivative(u),
             };
             (a, d)
@@ -112,7 +112,7 @@ pub(crate) fn encoded_angle<T: Real>(angle: &Angle<T>, params: &[T], inputs: &[T
     }
 }
 
-/// [`crate::gradient::accumulate`] with the encoding's derivative `d` already known.
+/// [`crate::grad::accumulate`] with the encoding's derivative `d` already known.
 #[inline]
 pub(crate) fn accumulate<T: Real>(op: &Op<T>, g: T, d: T, inputs: &[T], grad: &mut [T]) {
     match op.angle {
@@ -136,11 +136,11 @@ pub(crate) struct Grad<T> {
 /// Marks a block without a dynamic suffix walk.
 pub(crate) const NO_SPLIT: u16 = u16::MAX;
 
-/// The checks of [`crate::circuit::Circuit::check_lengths`] that a bound sample needs: lengths, and every
+/// The checks of [`crate::sim::circuit::Circuit::check_lengths`] that a bound sample needs: lengths, and every
 /// parameter and input finite (one pass without early exit, so it vectorizes). Encoded angles that overflow
 /// are caught where `bind` computes them.
 pub(crate) fn check_sample<T: Real, const CAP: usize>(
-    circuit: &crate::circuit::Circuit<T, CAP>,
+    circuit: &crate::sim::circuit::Circuit<T, CAP>,
     params: &[T],
     inputs: &[T],
 ) -> crate::error::Result<()> {
@@ -218,11 +218,11 @@ pub(crate) fn sin_cos_doubled<T: Real>(x: T) -> (T, T) {
 
 /// The Bloch axis of RX/RY/RZ (0/1/2).
 #[inline]
-pub(crate) fn axis_of(kind: crate::gate::GateKind) -> Option<u8> {
+pub(crate) fn axis_of(kind: crate::sim::gate::GateKind) -> Option<u8> {
     match kind {
-        crate::gate::GateKind::Rx => Some(0),
-        crate::gate::GateKind::Ry => Some(1),
-        crate::gate::GateKind::Rz => Some(2),
+        crate::sim::gate::GateKind::Rx => Some(0),
+        crate::sim::gate::GateKind::Ry => Some(1),
+        crate::sim::gate::GateKind::Rz => Some(2),
         _ => None,
     }
 }

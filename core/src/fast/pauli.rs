@@ -17,17 +17,17 @@
 //! from one correlation pass: for a block of rotations, `∂L/∂θ_k = (P_{k−1}ᵀ e_k) · Σ_g c_g × λ_g`, with `c`
 //! and `λ` taken before the block and `P_{k−1}` the block's rotations before gate `k`. States before each
 //! step come from `K` checkpoints (recomputed between them when the program has more steps), as in
-//! [`crate::gradient::DensityTape`].
+//! [`crate::grad::DensityTape`].
 
 use super::ptm::{self, Affine, Clifford2, Mat3};
 use super::{axis_of, same, source, Grad, Source, NO_SPLIT};
-use crate::channel::Channel;
-use crate::circuit::{Angle, Circuit, MAX_QUBITS};
 use crate::error::{Error, Result};
-use crate::gate::GateKind;
-use crate::noise::NoiseModel;
-use crate::pauli::PauliString;
-use crate::state::{bit, qubits_of};
+use crate::sim::channel::Channel;
+use crate::sim::circuit::{Angle, Circuit, MAX_QUBITS};
+use crate::sim::gate::GateKind;
+use crate::sim::noise::NoiseModel;
+use crate::sim::pauli::PauliString;
+use crate::sim::state::{bit, qubits_of};
 use crate::Real;
 
 /// Atoms one block may collect while open; a longer run of single-qubit operations is split in two passes.

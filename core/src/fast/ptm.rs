@@ -6,8 +6,8 @@
 //!
 //! Components are indexed `I = 0, X = 1, Y = 2, Z = 3` in four-vectors and `X = 0, Y = 1, Z = 2` in three-vectors.
 
-use crate::channel::Channel;
-use crate::complex::{Mat2, C};
+use crate::sim::channel::Channel;
+use crate::sim::complex::{Mat2, C};
 use crate::Real;
 
 /// A real 3×3 matrix, row major.
@@ -94,14 +94,14 @@ pub fn axis_rotation<T: Real>(axis: usize, c: T, s: T) -> Mat3<T> {
 
 /// `R_ij = ½ Tr(σ_i U σ_j U†)`: the rotation a single-qubit unitary applies to the Bloch vector.
 pub fn unitary_ptm<T: Real>(u: &Mat2<T>) -> Mat3<T> {
-    let z = crate::complex::zero::<T>();
-    let o = crate::complex::one::<T>();
+    let z = crate::sim::complex::zero::<T>();
+    let o = crate::sim::complex::one::<T>();
     let i = C::new(T::zero(), T::one());
     let paulis: [Mat2<T>; 3] = [[[z, o], [o, z]], [[z, -i], [i, z]], [[o, z], [z, -o]]];
-    let ud = crate::complex::mat2_dagger(u);
+    let ud = crate::sim::complex::mat2_dagger(u);
     let mut r = [[T::zero(); 3]; 3];
     for (j, p) in paulis.iter().enumerate() {
-        let m = crate::complex::mat2_mul(&crate::complex::mat2_mul(u, p), &ud);
+        let m = crate::sim::complex::mat2_mul(&crate::sim::complex::mat2_mul(u, p), &ud);
         // m = aI + xX + yY + zZ: x = (m01 + m10)/2, y = i(m01 − m10)/2, z = (m00 − m11)/2 (all real).
         r[0][j] = (m[0][1].re + m[1][0].re) * T::of(0.5);
         r[1][j] = (m[1][0].im - m[0][1].im) * T::of(0.5);
@@ -210,8 +210,8 @@ pub const IDENTITY2: Clifford2 =
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::complex::{c, mat2_mul};
-    use crate::gate::GateKind;
+    use crate::sim::complex::{c, mat2_mul};
+    use crate::sim::gate::GateKind;
 
     type M4 = [[C<f64>; 4]; 4];
 

@@ -12,13 +12,13 @@
 
 use super::ptm::{self, Mat3};
 use super::{axis_of, same, source, Grad, Source, NO_SPLIT};
-use crate::circuit::{Angle, Circuit, MAX_QUBITS};
-use crate::complex::{mat2_mul, Mat2, C};
 use crate::error::{Error, Result};
-use crate::gate::GateKind;
-use crate::noise::NoiseModel;
-use crate::pauli::{i_power, PauliString};
-use crate::state::{bit, qubits_of};
+use crate::sim::circuit::{Angle, Circuit, MAX_QUBITS};
+use crate::sim::complex::{mat2_mul, Mat2, C};
+use crate::sim::gate::GateKind;
+use crate::sim::noise::NoiseModel;
+use crate::sim::pauli::{i_power, PauliString};
+use crate::sim::state::{bit, qubits_of};
 use crate::Real;
 
 mod batch;
@@ -139,7 +139,7 @@ impl<T: Real> Open<T> {
 }
 
 fn id2<T: Real>() -> Mat2<T> {
-    let (o, z) = (crate::complex::one(), crate::complex::zero());
+    let (o, z) = (crate::sim::complex::one(), crate::sim::complex::zero());
     [[o, z], [z, o]]
 }
 
@@ -189,7 +189,7 @@ fn cap_err<const CAP: usize>(what: usize) -> Error {
 impl<T: Real, const CAP: usize> StateProgram<T, CAP> {
     /// An empty (invalid) program, to compile into.
     pub fn new() -> Self {
-        let z = crate::complex::zero();
+        let z = crate::sim::complex::zero();
         let block = Block {
             q: 0,
             trainable: false,
@@ -1140,7 +1140,7 @@ impl<T: Real, const D: usize, const K: usize> FastStateTape<T, D, K> {
         match step {
             Step::Block(bi) => {
                 let b = prog.block(bi);
-                let u = crate::complex::mat2_dagger(prog.block_matrix(b));
+                let u = crate::sim::complex::mat2_dagger(prog.block_matrix(b));
                 let src = *psi;
                 block_apply(&src, psi, bit(n, b.q as usize), &u);
             }
@@ -1162,7 +1162,7 @@ impl<T: Real, const D: usize, const K: usize> FastStateTape<T, D, K> {
         step: Step,
         psi: &[[T; D]; 2],
         lambda: &mut [[T; D]; 2],
-        ops: &[crate::circuit::Op<T>],
+        ops: &[crate::sim::circuit::Op<T>],
         inputs: &[T],
         grad: &mut [T],
     ) {

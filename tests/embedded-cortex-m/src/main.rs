@@ -41,7 +41,8 @@ use core::sync::atomic::{AtomicUsize, Ordering};
 
 use cortex_m_rt::entry;
 use cortex_m_semihosting::{debug, hprintln};
-use decohere_core::{NoiseModel, PauliString, QFunction};
+use decohere_core::Model as _;
+use decohere_core::{NoiseModel, PauliString};
 use panic_semihosting as _;
 
 use scenario::{Agent, Model, ACTIONS};

@@ -7,9 +7,11 @@
 //! target, to reproduce the training run bit for bit).
 
 use decohere_core::{
-    Dqn, DqnConfig, EnvError, Environment, EpisodeStats, Estimator, Exploration, NoiseModel, PauliString, QFunction,
-    Real, Reupload, Step, TargetUpdate, Vqc,
+    Dqn, DqnConfig, EnvError, Environment, EpisodeStats, Estimator, Exploration, NoiseModel, PauliString, Real,
+    Reupload, Step, TargetUpdate, Vqc,
 };
+// The trait's methods (the name `Model` is this demo's model type).
+use decohere_core::Model as _;
 
 /// Qubits = observation bits.
 pub const QUBITS: usize = 4;
@@ -215,7 +217,7 @@ pub fn dqn_config() -> DqnConfig {
 
 /// The Q-value of every (position, action) under `params`.
 pub fn q_table<T: Real>(model: &mut Model<T>, params: &[T]) -> decohere_core::Result<QTable<T>> {
-    let mut rng = decohere_core::rng::seeded(0);
+    let mut rng = decohere_core::sim::rng::seeded(0);
     let mut table = [[T::zero(); ACTIONS]; 16];
     let mut obs = [T::zero(); QUBITS];
     for (s, row) in table.iter_mut().enumerate() {
@@ -253,7 +255,7 @@ pub fn greedy_walk<T: Real>(table: &QTable<T>) -> Result<Walk<T>, EnvError> {
         reached_goal: false,
     };
     loop {
-        let a = decohere_core::dqn::argmax(&table[env.position()]);
+        let a = decohere_core::learn::dqn::argmax(&table[env.position()]);
         let step = env.step(a, &mut obs)?;
         walk.actions[walk.steps] = a as u8;
         walk.steps += 1;

@@ -14,11 +14,11 @@
 //! (`core/tests/fast_equivalence.rs`), so batching changes no training run.
 
 use super::{bit, cmul, i_power, Atom, FastStateTape, StateProgram, Step, NO_SPLIT};
-use crate::circuit::{Angle, Circuit, Op, MAX_QUBITS};
-use crate::complex::C;
 use crate::error::{Error, Result};
 use crate::fast::ptm;
-use crate::pauli::PauliString;
+use crate::sim::circuit::{Angle, Circuit, Op, MAX_QUBITS};
+use crate::sim::complex::C;
+use crate::sim::pauli::PauliString;
 use crate::Real;
 
 /// A 2×2 complex matrix per lane, entries `u00, u01, u10, u11` as (re, im).
@@ -553,7 +553,7 @@ fn back_step<T: Real, const D: usize, const CAP: usize, const L: usize>(
     Ok(())
 }
 
-/// `U†` per lane: `[[conj u00, conj u10], [conj u01, conj u11]]` (crate::complex::mat2_dagger's values).
+/// `U†` per lane: `[[conj u00, conj u10], [conj u01, conj u11]]` (crate::sim::complex::mat2_dagger's values).
 fn dagger<T: Real, const L: usize>(u: &LaneMat<T, L>) -> LaneMat<T, L> {
     let conj = |e: [[T; L]; 2]| [e[0], e[1].map(|x| -x)];
     [conj(u[0]), conj(u[2]), conj(u[1]), conj(u[3])]

@@ -1,10 +1,10 @@
 //! The data re-uploading circuit of seed 003 and the TensorFlow Quantum RL tutorial, with Cirq's moment
 //! structure so that a noise level `p` means what it meant there.
 
-use crate::circuit::{Angle, Circuit};
-use crate::encoding::Encoding;
 use crate::error::{Error, Result};
-use crate::gate::GateKind;
+use crate::sim::circuit::{Angle, Circuit};
+use crate::sim::encoding::Encoding;
+use crate::sim::gate::GateKind;
 use crate::Real;
 
 /// Shape of a re-uploading circuit: `layers` blocks of `[RX][RY][RZ]`, a CZ ring, `[RX(enc(λ·s))]`; then a

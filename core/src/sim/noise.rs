@@ -1,8 +1,8 @@
 //! Where noise goes: noise models are applied while a circuit runs, never stored in it, so one circuit
 //! serves every noise level of a sweep.
 
-use crate::channel::{require_single, Channel};
 use crate::error::{Error, Result};
+use crate::sim::channel::{require_single, Channel};
 use crate::Real;
 
 /// How channels are placed on a circuit as it runs.
@@ -78,18 +78,6 @@ impl<T: Real> NoiseModel<T> {
             NoiseModel::PerGate { single, pair } => {
                 single.is_pauli_mixture() && pair.is_none_or(|p| p.is_pauli_mixture())
             }
-        }
-    }
-}
-
-impl<T: Real> Channel<T> {
-    /// Whether the channel does nothing (all its probabilities are zero).
-    pub fn is_identity(&self) -> bool {
-        let z = T::zero();
-        match *self {
-            Channel::Depolarize { p } | Channel::BitFlip { p } | Channel::Depolarize2 { p } => p == z,
-            Channel::AmplitudeDamp { gamma } | Channel::PhaseDamp { gamma } => gamma == z,
-            Channel::Pauli { px, py, pz } => px == z && py == z && pz == z,
         }
     }
 }

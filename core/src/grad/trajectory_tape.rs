@@ -9,20 +9,20 @@
 //! the gradient is linear in the adjoint and the states before the segment are shared.
 //!
 //! The random stream is consumed exactly as trajectory-by-trajectory runs consume it
-//! ([`crate::gradient::StateTape::forward_trajectory`]), so the same generator gives the same trajectories;
+//! ([`crate::grad::StateTape::forward_trajectory`]), so the same generator gives the same trajectories;
 //! only the order of the sums differs.
 
-use crate::circuit::Circuit;
 use crate::error::{Error, Result};
-use crate::gate::Gate;
-use crate::gradient::{adjoint_moment, check_observables};
-use crate::noise::NoiseModel;
-use crate::pauli::PauliString;
-use crate::qfunction::MAX_OUTPUTS;
-use crate::rng::{uniform01, Rng};
-use crate::state::QuantumState;
-use crate::statevector::StateVector;
-use crate::trajectory::{apply_record_word, draw_paulis};
+use crate::grad::{adjoint_moment, check_observables};
+use crate::sim::circuit::Circuit;
+use crate::sim::gate::Gate;
+use crate::sim::noise::NoiseModel;
+use crate::sim::pauli::PauliString;
+use crate::sim::pauli::MAX_OBSERVABLES;
+use crate::sim::rng::{uniform01, Rng};
+use crate::sim::state::QuantumState;
+use crate::sim::statevector::StateVector;
+use crate::sim::trajectory::{apply_record_word, draw_paulis};
 use crate::Real;
 
 /// Mean and gradient of `count` Pauli-noise trajectories, with `K ≥ 1` noiseless checkpoints, for circuits of up to
@@ -117,7 +117,7 @@ impl<T: Real, const D: usize, const K: usize, const M: usize> TrajectoryTape<T, 
             return Err(Error::LengthMismatch { got: grad.len(), expected: circuit.param_len() });
         }
         // Each trajectory carries weight / count.
-        let mut w = [T::zero(); MAX_OUTPUTS];
+        let mut w = [T::zero(); MAX_OBSERVABLES];
         for (w, &x) in w.iter_mut().zip(weights) {
             *w = x / T::of(count as f64);
         }
@@ -146,7 +146,7 @@ impl<T: Real, const D: usize, const K: usize, const M: usize> TrajectoryTape<T, 
             self.bucket[first / self.segment].add(&self.lambda);
         }
         // The trajectories with no Pauli, then every segment's adjoints, through the noiseless circuit.
-        let mut wc = [T::zero(); MAX_OUTPUTS];
+        let mut wc = [T::zero(); MAX_OBSERVABLES];
         for (wc, &x) in wc.iter_mut().zip(w) {
             *wc = x * T::of(clean as f64);
         }
@@ -186,8 +186,8 @@ impl<T: Real, const D: usize, const K: usize, const M: usize> TrajectoryTape<T, 
         if circuit.ops().len() > M {
             return Err(Error::CapacityExceeded { capacity: M });
         }
-        if observables.len() > MAX_OUTPUTS {
-            return Err(Error::CapacityExceeded { capacity: MAX_OUTPUTS });
+        if observables.len() > MAX_OBSERVABLES {
+            return Err(Error::CapacityExceeded { capacity: MAX_OBSERVABLES });
         }
         // A record word holds two bits per qubit.
         if StateVector::<T, D>::QUBITS > 16 {

@@ -1,10 +1,10 @@
 //! Noise channels in Cirq's conventions, with their adjoints (for gradients) and their Pauli or Kraus
 //! decompositions (for trajectories).
 
-use crate::complex::C;
-use crate::density_matrix::DensityMatrix;
 use crate::error::{check_probability, Error, Result};
-use crate::state::bit;
+use crate::sim::complex::C;
+use crate::sim::density_matrix::DensityMatrix;
+use crate::sim::state::bit;
 use crate::Real;
 
 /// A noise channel. Build it with the validating constructors ([`Channel::depolarize`], …) so its
@@ -149,6 +149,16 @@ impl<T: Real> Channel<T> {
             Channel::Depolarize2 { .. } => return None,
         })
     }
+
+    /// Whether the channel does nothing (all its probabilities are zero).
+    pub fn is_identity(&self) -> bool {
+        let z = T::zero();
+        match *self {
+            Channel::Depolarize { p } | Channel::BitFlip { p } | Channel::Depolarize2 { p } => p == z,
+            Channel::AmplitudeDamp { gamma } | Channel::PhaseDamp { gamma } => gamma == z,
+            Channel::Pauli { px, py, pz } => px == z && py == z && pz == z,
+        }
+    }
 }
 
 /// A single-qubit channel's action on each 2×2 block `[[a, b], [c, d]]` of a density matrix (rows and columns
@@ -242,7 +252,7 @@ pub(crate) fn depolarize2_raw<T: Real, const D: usize>(rho: &mut DensityMatrix<T
                 continue;
             }
             // The 4×4 block of rows r|o and columns c|o': its diagonal (o = o') mixes through the partial trace.
-            let mut tr: C<T> = crate::complex::zero();
+            let mut tr: C<T> = crate::sim::complex::zero();
             for &o in &offs {
                 tr = tr + rho.m[r | o][c | o];
             }
@@ -253,42 +263,6 @@ pub(crate) fn depolarize2_raw<T: Real, const D: usize>(rho: &mut DensityMatrix<T
                     if o == o2 {
                         *e = *e + tr * mix;
                     }
-                }
-            }
-        }
-    }
-}
-
-impl<T: Real, const D: usize> DensityMatrix<T, D> {
-    /// Applies a channel on `qubits` (one or two, matching its arity), after checking them.
-    pub fn apply_channel(&mut self, channel: &Channel<T>, qubits: &[usize]) -> Result<()> {
-        channel.validate()?;
-        let q = crate::state::check_qubits(qubits, channel.arity(), Self::QUBITS)?;
-        self.channel_raw(channel, q);
-        Ok(())
-    }
-
-    /// Applies a validated channel; unchecked qubits.
-    #[inline]
-    pub(crate) fn channel_raw(&mut self, channel: &Channel<T>, q: [usize; 2]) {
-        match channel.block_map() {
-            Some(map) => map.apply_raw(self, q[0]),
-            None => {
-                if let Channel::Depolarize2 { p } = *channel {
-                    depolarize2_raw(self, q[0], q[1], p)
-                }
-            }
-        }
-    }
-
-    /// Applies the adjoint channel `E†` (for carrying a gradient's Λ backwards).
-    #[inline]
-    pub(crate) fn channel_adjoint_raw(&mut self, channel: &Channel<T>, q: [usize; 2]) {
-        match channel.block_map() {
-            Some(map) => map.adjoint().apply_raw(self, q[0]),
-            None => {
-                if let Channel::Depolarize2 { p } = *channel {
-                    depolarize2_raw(self, q[0], q[1], p)
                 }
             }
         }

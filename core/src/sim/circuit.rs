@@ -2,10 +2,17 @@
 //! inputs. Built like Cirq's `append` with `InsertStrategy.EARLIEST`, with an explicit new-moment barrier
 //! (Cirq's `circuit += cirq.Circuit(…)`).
 
-use crate::complex::{mat2_unitarity_defect, Mat2};
-use crate::encoding::Encoding;
 use crate::error::{Error, Result};
-use crate::gate::{Gate, GateKind};
+use crate::sim::channel::Channel;
+use crate::sim::complex::{mat2_unitarity_defect, Mat2};
+use crate::sim::density_matrix::DensityMatrix;
+use crate::sim::encoding::Encoding;
+use crate::sim::gate::{Gate, GateKind};
+use crate::sim::noise::NoiseModel;
+use crate::sim::rng::Rng;
+use crate::sim::state::QuantumState;
+use crate::sim::statevector::StateVector;
+use crate::sim::trajectory::{jump, PauliRecord};
 use crate::Real;
 
 /// The most qubits a circuit can have (masks and per-qubit bookkeeping are sized for it).
@@ -91,7 +98,7 @@ impl<T: Real, const CAP: usize> Circuit<T, CAP> {
         if qubits == 0 || qubits > MAX_QUBITS {
             return Err(Error::TooManyQubits { qubits, max: MAX_QUBITS });
         }
-        let z = crate::complex::zero();
+        let z = crate::sim::complex::zero();
         Ok(Circuit {
             n: qubits,
             ops: [Op::default(); CAP],
@@ -170,7 +177,7 @@ impl<T: Real, const CAP: usize> Circuit<T, CAP> {
     }
 
     fn push(&mut self, kind: GateKind, qubits: &[usize], angle: Angle<T>, unitary: u8) -> Result<()> {
-        let q = crate::state::check_qubits(qubits, kind.arity(), self.n)?;
+        let q = crate::sim::state::check_qubits(qubits, kind.arity(), self.n)?;
         if self.len >= CAP {
             return Err(Error::CapacityExceeded { capacity: CAP });
         }
@@ -290,5 +297,163 @@ impl<T> DoubleEndedIterator for MomentRanges<'_, T> {
             self.end -= 1;
         }
         Some(self.end..e)
+    }
+}
+
+// Running circuits: noiselessly on either representation, and exactly under a noise model on a density
+// matrix. Noise is applied moment by moment as the circuit runs.
+
+/// An override of one op's angle by `+delta`: the parameter-shift rule's shifted circuits.
+pub(crate) type Shift<T> = Option<(usize, T)>;
+
+impl<T: Real, const CAP: usize> Circuit<T, CAP> {
+    /// Applies the circuit (noiselessly) to `state` as it is; call `state.reset()` first for |0…0⟩.
+    pub fn run<S: QuantumState<T>>(&self, state: &mut S, params: &[T], inputs: &[T]) -> Result<()> {
+        self.check_run(state.qubits(), params, inputs)?;
+        for range in self.moment_ranges() {
+            self.gates_raw(state, range, params, inputs, None);
+        }
+        Ok(())
+    }
+
+    /// Applies the circuit to `rho` with `noise` placed as it runs (exact: the density-matrix estimator).
+    pub fn run_density<const D: usize>(
+        &self,
+        rho: &mut DensityMatrix<T, D>,
+        params: &[T],
+        inputs: &[T],
+        noise: &NoiseModel<T>,
+    ) -> Result<()> {
+        self.check_run(DensityMatrix::<T, D>::QUBITS, params, inputs)?;
+        noise.validate()?;
+        self.run_density_raw(rho, params, inputs, noise, None);
+        Ok(())
+    }
+
+    pub(crate) fn run_density_raw<const D: usize>(
+        &self,
+        rho: &mut DensityMatrix<T, D>,
+        params: &[T],
+        inputs: &[T],
+        noise: &NoiseModel<T>,
+        shift: Shift<T>,
+    ) {
+        let noisy = !noise.is_noiseless();
+        for range in self.moment_ranges() {
+            self.gates_raw(rho, range.clone(), params, inputs, shift);
+            if noisy {
+                self.for_each_noise_site(range, noise, |ch, q| rho.channel_raw(ch, q));
+            }
+        }
+    }
+
+    /// Checks the register size and vector lengths before a run.
+    pub(crate) fn check_run(&self, state_qubits: usize, params: &[T], inputs: &[T]) -> Result<()> {
+        if state_qubits != self.qubits() {
+            return Err(Error::LengthMismatch { got: state_qubits, expected: self.qubits() });
+        }
+        self.check_lengths(params, inputs)
+    }
+
+    /// The gates of one moment.
+    #[inline]
+    pub(crate) fn gates_raw<S: QuantumState<T>>(
+        &self,
+        state: &mut S,
+        range: core::ops::Range<usize>,
+        params: &[T],
+        inputs: &[T],
+        shift: Shift<T>,
+    ) {
+        for (i, op) in self.ops()[range.clone()].iter().enumerate() {
+            let g = self.shifted_gate(range.start + i, op, params, inputs, shift);
+            state.gate_raw(&g, op.qubit_pair());
+        }
+    }
+
+    #[inline]
+    pub(crate) fn shifted_gate(
+        &self,
+        index: usize,
+        op: &Op<T>,
+        params: &[T],
+        inputs: &[T],
+        shift: Shift<T>,
+    ) -> crate::sim::gate::Gate<T> {
+        match shift {
+            Some((i, delta)) if i == index => {
+                op.kind.resolve(self.angle_of(op, params, inputs) + delta, self.unitary_of(op))
+            }
+            _ => self.gate_of(op, params, inputs),
+        }
+    }
+
+    /// Calls `f(channel, qubits)` for each noise site after the moment `range` under `noise`.
+    #[inline]
+    pub(crate) fn for_each_noise_site(
+        &self,
+        range: core::ops::Range<usize>,
+        noise: &NoiseModel<T>,
+        mut f: impl FnMut(&Channel<T>, [usize; 2]),
+    ) {
+        match noise {
+            NoiseModel::Noiseless => {}
+            NoiseModel::PerMoment(ch) => {
+                for q in 0..self.qubits() {
+                    f(ch, [q, q]);
+                }
+            }
+            NoiseModel::PerGate { single, pair } => {
+                for op in &self.ops()[range] {
+                    let [a, b] = op.qubit_pair();
+                    if op.kind.arity() == 1 {
+                        f(single, [a, a]);
+                    } else if let Some(p) = pair {
+                        f(p, [a, b]);
+                    } else {
+                        f(single, [a, a]);
+                        f(single, [b, b]);
+                    }
+                }
+            }
+        }
+    }
+}
+
+// Quantum trajectories (see `crate::sim::trajectory`): one stochastic statevector run.
+impl<T: Real, const CAP: usize> Circuit<T, CAP> {
+    /// One trajectory from |0…0⟩. If `record` is given (length ≥ moments, ≤ 16 qubits), the Paulis drawn are
+    /// written into it. Fails on a record of the wrong length or an invalid noise model.
+    pub fn run_trajectory<const D: usize, R: Rng + ?Sized>(
+        &self,
+        psi: &mut StateVector<T, D>,
+        params: &[T],
+        inputs: &[T],
+        noise: &NoiseModel<T>,
+        rng: &mut R,
+        mut record: Option<&mut PauliRecord>,
+    ) -> Result<()> {
+        self.check_run(StateVector::<T, D>::QUBITS, params, inputs)?;
+        noise.validate()?;
+        if let Some(r) = record.as_deref() {
+            if r.len() < self.moments() {
+                return Err(crate::Error::LengthMismatch { got: r.len(), expected: self.moments() });
+            }
+        }
+        psi.reset();
+        let noisy = !noise.is_noiseless();
+        for (m, range) in self.moment_ranges().enumerate() {
+            self.gates_raw(psi, range.clone(), params, inputs, None);
+            let mut word = 0u32;
+            if noisy {
+                self.for_each_noise_site(range, noise, |ch, q| {
+                    jump(psi, ch, q, rng, &mut word);
+                });
+            }
+            if let Some(r) = record.as_deref_mut() {
+                r[m] = word;
+            }
+        }
+        Ok(())
     }
 }

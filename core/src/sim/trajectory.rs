@@ -4,15 +4,12 @@
 //! Pauli channels become a randomly chosen Pauli; amplitude and phase damping become quantum jumps (a Kraus
 //! operator chosen with its Born probability, then renormalised).
 
-use crate::channel::Channel;
-use crate::circuit::Circuit;
-use crate::complex::{c, Mat2};
-use crate::error::Result;
-use crate::gate::{Gate, GateKind};
-use crate::noise::NoiseModel;
-use crate::rng::{below, uniform01, Rng};
-use crate::state::QuantumState;
-use crate::statevector::StateVector;
+use crate::sim::channel::Channel;
+use crate::sim::complex::{c, Mat2};
+use crate::sim::gate::{Gate, GateKind};
+use crate::sim::rng::{below, uniform01, Rng};
+use crate::sim::state::QuantumState;
+use crate::sim::statevector::StateVector;
 use crate::Real;
 
 /// The Paulis a trajectory applied, two bits per qubit per moment (0 I, 1 X, 2 Y, 3 Z), so a gradient can
@@ -46,45 +43,8 @@ fn draw_pauli<T: Real, R: Rng + ?Sized>(probs: &[T; 4], rng: &mut R) -> u32 {
     0
 }
 
-impl<T: Real, const CAP: usize> Circuit<T, CAP> {
-    /// One trajectory from |0…0⟩. If `record` is given (length ≥ moments, ≤ 16 qubits), the Paulis drawn are
-    /// written into it. Fails on a record of the wrong length or an invalid noise model.
-    pub fn run_trajectory<const D: usize, R: Rng + ?Sized>(
-        &self,
-        psi: &mut StateVector<T, D>,
-        params: &[T],
-        inputs: &[T],
-        noise: &NoiseModel<T>,
-        rng: &mut R,
-        mut record: Option<&mut PauliRecord>,
-    ) -> Result<()> {
-        self.check_run(StateVector::<T, D>::QUBITS, params, inputs)?;
-        noise.validate()?;
-        if let Some(r) = record.as_deref() {
-            if r.len() < self.moments() {
-                return Err(crate::Error::LengthMismatch { got: r.len(), expected: self.moments() });
-            }
-        }
-        psi.reset();
-        let noisy = !noise.is_noiseless();
-        for (m, range) in self.moment_ranges().enumerate() {
-            self.gates_raw(psi, range.clone(), params, inputs, None);
-            let mut word = 0u32;
-            if noisy {
-                self.for_each_noise_site(range, noise, |ch, q| {
-                    jump(psi, ch, q, rng, &mut word);
-                });
-            }
-            if let Some(r) = record.as_deref_mut() {
-                r[m] = word;
-            }
-        }
-        Ok(())
-    }
-}
-
 /// Applies one stochastic realisation of `ch` on `q`, adding any Pauli drawn to `word`.
-fn jump<T: Real, const D: usize, R: Rng + ?Sized>(
+pub(crate) fn jump<T: Real, const D: usize, R: Rng + ?Sized>(
     psi: &mut StateVector<T, D>,
     ch: &Channel<T>,
     q: [usize; 2],

@@ -2,7 +2,7 @@
 //! optional gradient-norm clipping.
 
 use crate::error::{Error, Result};
-use crate::qfunction::ParamGroup;
+use crate::model::ParamGroup;
 use crate::Real;
 
 /// The most parameter groups with their own learning rate.

@@ -1,6 +1,6 @@
 //! The gate set, as resolved gates with numeric angles, and their matrices and generators.
 
-use crate::complex::{c, cis, one, zero, Mat2, C};
+use crate::sim::complex::{c, cis, one, zero, Mat2, C};
 use crate::Real;
 
 /// The kind of a gate, without its angle: what circuits store and parsers name.
@@ -132,7 +132,7 @@ impl<T: Real> Gate<T> {
     /// The inverse (conjugate transpose) gate.
     pub fn dagger(&self) -> Gate<T> {
         match *self {
-            Gate::Single(m) => Gate::Single(crate::complex::mat2_dagger(&m)),
+            Gate::Single(m) => Gate::Single(crate::sim::complex::mat2_dagger(&m)),
             Gate::Diagonal(a, b) => Gate::Diagonal(a.conj(), b.conj()),
             Gate::Cz => Gate::Cz,
             Gate::Cnot => Gate::Cnot,

@@ -1,10 +1,11 @@
 //! Mixed states: `DensityMatrix<T, D>`, the exact representation of noisy circuits.
 
-use crate::complex::{zero, Mat2, C};
 use crate::error::{Error, Result};
-use crate::pauli::{i_power, PauliString};
-use crate::state::{bit, pauli_phase, qubits_of, QuantumState};
-use crate::statevector::StateVector;
+use crate::sim::channel::{depolarize2_raw, Channel};
+use crate::sim::complex::{zero, Mat2, C};
+use crate::sim::pauli::{i_power, PauliString};
+use crate::sim::state::{bit, pauli_phase, qubits_of, QuantumState};
+use crate::sim::statevector::StateVector;
 use crate::Real;
 
 /// A density matrix of `n = log2(D)` qubits, `ρ[row][col]`, qubit 0 the most significant bit.
@@ -153,6 +154,42 @@ impl<T: Real, const D: usize> DensityMatrix<T, D> {
     pub(crate) fn row_pair(&mut self, i: usize, j: usize) -> (&mut [C<T>; D], &mut [C<T>; D]) {
         let (top, bottom) = self.m.split_at_mut(j);
         (&mut top[i], &mut bottom[0])
+    }
+}
+
+impl<T: Real, const D: usize> DensityMatrix<T, D> {
+    /// Applies a channel on `qubits` (one or two, matching its arity), after checking them.
+    pub fn apply_channel(&mut self, channel: &Channel<T>, qubits: &[usize]) -> Result<()> {
+        channel.validate()?;
+        let q = crate::sim::state::check_qubits(qubits, channel.arity(), Self::QUBITS)?;
+        self.channel_raw(channel, q);
+        Ok(())
+    }
+
+    /// Applies a validated channel; unchecked qubits.
+    #[inline]
+    pub(crate) fn channel_raw(&mut self, channel: &Channel<T>, q: [usize; 2]) {
+        match channel.block_map() {
+            Some(map) => map.apply_raw(self, q[0]),
+            None => {
+                if let Channel::Depolarize2 { p } = *channel {
+                    depolarize2_raw(self, q[0], q[1], p)
+                }
+            }
+        }
+    }
+
+    /// Applies the adjoint channel `E†` (for carrying a gradient's Λ backwards).
+    #[inline]
+    pub(crate) fn channel_adjoint_raw(&mut self, channel: &Channel<T>, q: [usize; 2]) {
+        match channel.block_map() {
+            Some(map) => map.adjoint().apply_raw(self, q[0]),
+            None => {
+                if let Channel::Depolarize2 { p } = *channel {
+                    depolarize2_raw(self, q[0], q[1], p)
+                }
+            }
+        }
     }
 }
 

@@ -1,26 +1,25 @@
 //! The VQC Q-function of seed 003 and the TensorFlow Quantum tutorial: a re-uploading circuit,
 //! `Q_a = (⟨O_a⟩ + 1)/2 · w_a`, evaluated and differentiated under noise with any estimator.
 
-use crate::circuit::Circuit;
 use crate::error::{Error, Result};
-use crate::estimator::Estimator;
-use crate::gradient::{DensityTape, StateTape};
-use crate::measure::shot_estimate;
-use crate::noise::NoiseModel;
-use crate::pauli::PauliString;
 #[cfg(feature = "fast")]
-use crate::qfunction::BATCH;
-use crate::qfunction::{
-    check_observation, forward_each, forward_vjp_each, BatchLossGrad, ParamGroup, QFunction, MAX_OUTPUTS,
-};
-use crate::reupload::Reupload;
-use crate::rng::{uniform, DefaultRng};
+use crate::fast::exact::LANES;
+use crate::grad::{DensityTape, StateTape};
+use crate::model::{check_observation, forward_each, forward_vjp_each, BatchLossGrad, Model, ParamGroup, MAX_OUTPUTS};
+use crate::sim::circuit::Circuit;
+use crate::sim::estimator::Estimator;
+use crate::sim::measure::shot_estimate;
+use crate::sim::noise::NoiseModel;
+use crate::sim::pauli::PauliString;
+use crate::sim::pauli::MAX_OBSERVABLES;
+use crate::sim::reupload::Reupload;
+use crate::sim::rng::{uniform, DefaultRng};
 use crate::Real;
 
 #[cfg(feature = "fast")]
 use crate::fast::exact::ExactEngine;
 #[cfg(feature = "fast")]
-use crate::trajectory_tape::TrajectoryTape;
+use crate::grad::trajectory_tape::TrajectoryTape;
 
 /// A VQC Q-function on `n = log2(D)` qubits with gate capacity `CAP` and `K` density-matrix checkpoints.
 ///
@@ -34,16 +33,16 @@ use crate::trajectory_tape::TrajectoryTape;
 /// networks). They give the reference tapes' results (within 1e-12 in f64, `core/tests/fast_equivalence.rs`)
 /// several times faster, for about `2·600·CAP` bytes of programs and `(K + 2)·D²` reals more; a circuit whose
 /// program does not fit them runs on the reference tapes. Trajectories under Pauli noise run on a
-/// [`TrajectoryTape`](crate::trajectory_tape::TrajectoryTape) (shared noiseless prefix and resolved gates; the
-/// same trajectories as one-by-one runs, summed in another order). Noiselessly, [`QFunction::forward_batch`] and
-/// [`QFunction::forward_vjp_batch`] evaluate [`crate::qfunction::BATCH`] samples side by side, with the same bits as
+/// [`TrajectoryTape`](crate::grad::trajectory_tape::TrajectoryTape) (shared noiseless prefix and resolved gates; the
+/// same trajectories as one-by-one runs, summed in another order). Noiselessly, [`Model::forward_batch`] and
+/// [`Model::forward_vjp_batch`] evaluate [`crate::fast::exact::LANES`] samples side by side, with the same bits as
 /// one at a time. Shot gradients are parameter shift with every
 /// shifted value estimated from shots; the exact values come from one reverse sweep per observable
 /// ([`DensityTape::shift_gradient`]).
 pub struct Vqc<T, const D: usize, const K: usize, const CAP: usize> {
     shape: Reupload,
     circuit: Circuit<T, CAP>,
-    observables: [PauliString; MAX_OUTPUTS],
+    observables: [PauliString; MAX_OBSERVABLES],
     outputs: usize,
     noise: NoiseModel<T>,
     estimator: Estimator,
@@ -68,11 +67,11 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> Vqc<T, D, K, CAP
         noise: NoiseModel<T>,
         estimator: Estimator,
     ) -> Result<Self> {
-        if shape.qubits != crate::state::qubits_of(D) {
-            return Err(Error::LengthMismatch { got: shape.qubits, expected: crate::state::qubits_of(D) });
+        if shape.qubits != crate::sim::state::qubits_of(D) {
+            return Err(Error::LengthMismatch { got: shape.qubits, expected: crate::sim::state::qubits_of(D) });
         }
-        if observables.is_empty() || observables.len() > MAX_OUTPUTS {
-            return Err(Error::CapacityExceeded { capacity: MAX_OUTPUTS });
+        if observables.is_empty() || observables.len() > MAX_OBSERVABLES.min(MAX_OUTPUTS) {
+            return Err(Error::CapacityExceeded { capacity: MAX_OBSERVABLES.min(MAX_OUTPUTS) });
         }
         for o in observables {
             if o.min_qubits() > shape.qubits {
@@ -86,7 +85,7 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> Vqc<T, D, K, CAP
             _ => {}
         }
         let circuit = shape.build::<T, CAP>()?;
-        let mut obs = [PauliString::IDENTITY; MAX_OUTPUTS];
+        let mut obs = [PauliString::IDENTITY; MAX_OBSERVABLES];
         obs[..observables.len()].copy_from_slice(observables);
         let (l, t) = (shape.lambda_len(), shape.theta_len());
         Ok(Vqc {
@@ -280,7 +279,7 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> Vqc<T, D, K, CAP
         obs[..count * d].chunks_exact(d.max(1)).try_for_each(|o| check_observation(o, d))
     }
 
-    /// The expectations of up to [`BATCH`] samples side by side (`obs` packed; `keep`: for a gradient);
+    /// The expectations of up to [`LANES`] samples side by side (`obs` packed; `keep`: for a gradient);
     /// `Ok(false)` when the compiled engine does not take them (then nothing was written).
     #[cfg(feature = "fast")]
     fn expectations_batch(&mut self, params: &[T], obs: &[T], count: usize, e: &mut [T], keep: bool) -> Result<bool> {
@@ -290,7 +289,7 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> Vqc<T, D, K, CAP
     }
 }
 
-impl<T: Real, const D: usize, const K: usize, const CAP: usize> QFunction<T> for Vqc<T, D, K, CAP> {
+impl<T: Real, const D: usize, const K: usize, const CAP: usize> Model<T> for Vqc<T, D, K, CAP> {
     fn input_len(&self) -> usize {
         self.shape.qubits
     }
@@ -422,10 +421,10 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> QFunction<T> for
         if self.batches() {
             self.check_batch(params, obs, count, out)?;
             let (d, k) = (self.shape.qubits, self.outputs);
-            for c0 in (0..count).step_by(BATCH) {
-                let m = BATCH.min(count - c0);
+            for c0 in (0..count).step_by(LANES) {
+                let m = LANES.min(count - c0);
                 let (o, q) = (&obs[c0 * d..(c0 + m) * d], &mut out[c0 * k..(c0 + m) * k]);
-                let mut e = [T::zero(); BATCH * MAX_OUTPUTS];
+                let mut e = [T::zero(); LANES * MAX_OUTPUTS];
                 if !self.expectations_batch(params, o, m, &mut e[..m * k], false)? {
                     forward_each(self, params, o, m, q, rng)?;
                     continue;
@@ -460,17 +459,17 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> QFunction<T> for
             }
             let (d, k) = (self.shape.qubits, self.outputs);
             let np = self.circuit.param_len();
-            for c0 in (0..count).step_by(BATCH) {
-                let m = BATCH.min(count - c0);
+            for c0 in (0..count).step_by(LANES) {
+                let m = LANES.min(count - c0);
                 let (o, q) = (&obs[c0 * d..(c0 + m) * d], &mut out[c0 * k..(c0 + m) * k]);
-                let mut e = [T::zero(); BATCH * MAX_OUTPUTS];
+                let mut e = [T::zero(); LANES * MAX_OUTPUTS];
                 if !self.expectations_batch(params, o, m, &mut e[..m * k], true)? {
                     let mut shifted = |i: usize, o: &[T], g: &mut [T]| loss_grad(c0 + i, o, g);
                     forward_vjp_each(self, params, o, m, q, &mut shifted, grad, rng)?;
                     continue;
                 }
                 // Per sample in order, as forward_vjp: outputs, the loss's gradient, the w group, the weights.
-                let mut weights = [T::zero(); BATCH * MAX_OUTPUTS];
+                let mut weights = [T::zero(); LANES * MAX_OUTPUTS];
                 for (s, (row, e)) in q.chunks_exact_mut(k).zip(e.chunks_exact(k)).enumerate() {
                     for a in 0..k {
                         row[a] = self.q_value(params, a, e[a]);

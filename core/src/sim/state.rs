@@ -1,9 +1,9 @@
 //! The one trait both representations implement, so a circuit runs on a statevector or a density matrix.
 
-use crate::complex::{Mat2, C};
 use crate::error::{Error, Result};
-use crate::gate::Gate;
-use crate::pauli::PauliString;
+use crate::sim::complex::{Mat2, C};
+use crate::sim::gate::Gate;
+use crate::sim::pauli::PauliString;
 use crate::Real;
 
 /// Number of qubits of a `D`-dimensional register; a compile-time error unless `D` is a power of two ≥ 2.

@@ -1,9 +1,9 @@
 //! Pure states: `StateVector<T, D>` with `D = 2^n` amplitudes, for noiseless runs and trajectories.
 
-use crate::complex::{zero, Mat2, C};
 use crate::error::{Error, Result};
-use crate::pauli::{i_power, PauliString};
-use crate::state::{bit, pauli_phase, qubits_of, QuantumState};
+use crate::sim::complex::{zero, Mat2, C};
+use crate::sim::pauli::{i_power, PauliString};
+use crate::sim::state::{bit, pauli_phase, qubits_of, QuantumState};
 use crate::Real;
 
 /// A pure state of `n = log2(D)` qubits; qubit 0 is the most significant bit of an amplitude's index.

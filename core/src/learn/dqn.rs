@@ -4,12 +4,12 @@
 //! Every hyperparameter has one named default in [`DqnConfig::TFQ`]; read `act`, `observe` and `update` top to
 //! bottom for the whole algorithm.
 
-use crate::adam::{Adam, AdamConfig};
 use crate::env::Environment;
 use crate::error::{Error, Result};
-use crate::qfunction::{QFunction, BATCH, MAX_OUTPUTS};
-use crate::replay::{ReplayBuffer, Transition};
-use crate::rng::{below, seeded, uniform01, DefaultRng};
+use crate::learn::adam::{Adam, AdamConfig};
+use crate::learn::replay::{ReplayBuffer, Transition};
+use crate::model::{Model, BATCH, MAX_OUTPUTS};
+use crate::sim::rng::{below, seeded, uniform01, DefaultRng};
 use crate::Real;
 
 /// The most samples in one update.
@@ -181,7 +181,7 @@ pub struct Dqn<T, Q, const P: usize, const OBS: usize, const CAP: usize> {
     epsilon: f64,
 }
 
-impl<T: Real, Q: QFunction<T>, const P: usize, const OBS: usize, const CAP: usize> Dqn<T, Q, P, OBS, CAP> {
+impl<T: Real, Q: Model<T>, const P: usize, const OBS: usize, const CAP: usize> Dqn<T, Q, P, OBS, CAP> {
     /// An agent with freshly initialised parameters (target = online) from `seed`.
     pub fn new(q: Q, config: DqnConfig, seed: u64) -> Result<Self> {
         config.validate()?;
@@ -299,7 +299,7 @@ impl<T: Real, Q: QFunction<T>, const P: usize, const OBS: usize, const CAP: usiz
             self.epsilon = start + (end - start) * f;
         }
         if uniform01(&mut self.rng) < self.epsilon {
-            crate::qfunction::check_observation(obs, self.q.input_len())?;
+            crate::model::check_observation(obs, self.q.input_len())?;
             Ok(below(&mut self.rng, self.q.output_len()))
         } else {
             self.greedy(obs)
@@ -317,8 +317,8 @@ impl<T: Real, Q: QFunction<T>, const P: usize, const OBS: usize, const CAP: usiz
         terminated: bool,
     ) -> Result<Option<T>> {
         let d = self.q.input_len();
-        crate::qfunction::check_observation(obs, d)?;
-        crate::qfunction::check_observation(next_obs, d)?;
+        crate::model::check_observation(obs, d)?;
+        crate::model::check_observation(next_obs, d)?;
         if !reward.is_finite() {
             return Err(Error::NonFinite);
         }

@@ -1,7 +1,7 @@
 //! A replay buffer of fixed capacity: the newest `CAP` transitions, sampled uniformly.
 
 use crate::error::{Error, Result};
-use crate::rng::{below, Rng};
+use crate::sim::rng::{below, Rng};
 use crate::Real;
 
 /// One environment transition `(s, a, r, s', terminated)`.
@@ -129,7 +129,7 @@ impl<T: Real, const OBS: usize, const CAP: usize> Default for ReplayBuffer<T, OB
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::rng::seeded;
+    use crate::sim::rng::seeded;
 
     fn t(r: f64) -> Transition<f64, 1> {
         Transition { reward: r, ..Default::default() }

@@ -2,7 +2,8 @@
 //! with an exact vector-Jacobian product. Q-functions are one use; policy and value heads are the next.
 
 use crate::error::Result;
-use crate::rng::DefaultRng;
+use crate::model::ParamGroup;
+use crate::sim::rng::DefaultRng;
 use crate::Real;
 
 /// The most outputs (actions) a model may have.
@@ -11,24 +12,13 @@ pub const MAX_OUTPUTS: usize = 8;
 /// The loss's gradient for a batch: `loss_grad(i, out_i, dout_i)` writes `dout_i` for sample `i`'s outputs.
 pub type BatchLossGrad<'a, T> = dyn FnMut(usize, &[T], &mut [T]) + 'a;
 
-/// How many samples an agent hands a model at once ([`QFunction::forward_batch`]); the VQC's noiseless engine
+/// How many samples an agent hands a model at once ([`Model::forward_batch`]); the VQC's noiseless engine
 /// evaluates this many side by side.
 pub const BATCH: usize = 4;
 
-/// A parameter group: a contiguous range of the parameter vector that shares a learning rate.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct ParamGroup {
-    /// Name for logs and checkpoints (`lambda`, `theta`, `w`, `weights`).
-    pub name: &'static str,
-    /// First index.
-    pub start: usize,
-    /// One past the last index.
-    pub end: usize,
-}
-
 /// A model whose parameters live outside it (the agent owns online, target and optimiser copies), so one
 /// model, with its simulation workspace, evaluates any of them.
-pub trait QFunction<T: Real> {
+pub trait Model<T: Real> {
     /// Observation length.
     fn input_len(&self) -> usize;
     /// Number of outputs (actions).
@@ -54,7 +44,7 @@ pub trait QFunction<T: Real> {
     ) -> Result<()>;
 
     /// Outputs for `count` observations stored one after another in `obs` (`input_len()` values each): row
-    /// `i` of `out` (`output_len()` values) is what [`QFunction::forward`] gives for observation `i`, called
+    /// `i` of `out` (`output_len()` values) is what [`Model::forward`] gives for observation `i`, called
     /// in turn. A model that evaluates samples together overrides it and must give exactly those values.
     fn forward_batch(
         &mut self,
@@ -67,7 +57,7 @@ pub trait QFunction<T: Real> {
         forward_each(self, params, obs, count, out, rng)
     }
 
-    /// [`QFunction::forward_vjp`] for `count` observations as in [`QFunction::forward_batch`]:
+    /// [`Model::forward_vjp`] for `count` observations as in [`Model::forward_batch`]:
     /// `loss_grad(i, out_i, dout_i)` for each sample `i` in order, every gradient added to `grad`. Overrides
     /// must give exactly the values (and the order of additions) of calling `forward_vjp` in turn.
     #[allow(clippy::too_many_arguments)]
@@ -86,7 +76,7 @@ pub trait QFunction<T: Real> {
 }
 
 /// Checks that `obs` and `out` hold `count` rows for `q`.
-fn check_batch<T: Real, Q: QFunction<T> + ?Sized>(q: &Q, obs: &[T], count: usize, out: &[T]) -> Result<(usize, usize)> {
+fn check_batch<T: Real, Q: Model<T> + ?Sized>(q: &Q, obs: &[T], count: usize, out: &[T]) -> Result<(usize, usize)> {
     let (d, k) = (q.input_len(), q.output_len());
     if obs.len() < count * d {
         return Err(crate::Error::LengthMismatch { got: obs.len(), expected: count * d });
@@ -97,8 +87,8 @@ fn check_batch<T: Real, Q: QFunction<T> + ?Sized>(q: &Q, obs: &[T], count: usize
     Ok((d, k))
 }
 
-/// [`QFunction::forward_batch`] one observation at a time.
-pub fn forward_each<T: Real, Q: QFunction<T> + ?Sized>(
+/// [`Model::forward_batch`] one observation at a time.
+pub fn forward_each<T: Real, Q: Model<T> + ?Sized>(
     q: &mut Q,
     params: &[T],
     obs: &[T],
@@ -113,9 +103,9 @@ pub fn forward_each<T: Real, Q: QFunction<T> + ?Sized>(
     Ok(())
 }
 
-/// [`QFunction::forward_vjp_batch`] one observation at a time.
+/// [`Model::forward_vjp_batch`] one observation at a time.
 #[allow(clippy::too_many_arguments)]
-pub fn forward_vjp_each<T: Real, Q: QFunction<T> + ?Sized>(
+pub fn forward_vjp_each<T: Real, Q: Model<T> + ?Sized>(
     q: &mut Q,
     params: &[T],
     obs: &[T],
@@ -146,7 +136,7 @@ pub(crate) fn check_observation<T: Real>(obs: &[T], expected: usize) -> Result<(
 
 /// A borrowed model is a model: an agent can use one that lives elsewhere (a static on a microcontroller, a
 /// `Box` shared with evaluation code) instead of taking it by value and copying its workspace.
-impl<T: Real, Q: QFunction<T> + ?Sized> QFunction<T> for &mut Q {
+impl<T: Real, Q: Model<T> + ?Sized> Model<T> for &mut Q {
     fn input_len(&self) -> usize {
         (**self).input_len()
     }
@@ -198,42 +188,5 @@ impl<T: Real, Q: QFunction<T> + ?Sized> QFunction<T> for &mut Q {
         rng: &mut DefaultRng,
     ) -> Result<()> {
         (**self).forward_vjp_batch(params, obs, count, out, loss_grad, grad, rng)
-    }
-}
-
-/// A model seen through its single-sample methods only: batches go through the trait's defaults, one
-/// observation at a time. Results are the same bits (batching overrides must guarantee it); use it to measure
-/// what batching buys, or to check an override.
-pub struct OneAtATime<Q>(pub Q);
-
-impl<T: Real, Q: QFunction<T>> QFunction<T> for OneAtATime<Q> {
-    fn input_len(&self) -> usize {
-        self.0.input_len()
-    }
-    fn output_len(&self) -> usize {
-        self.0.output_len()
-    }
-    fn param_len(&self) -> usize {
-        self.0.param_len()
-    }
-    fn groups(&self) -> &[ParamGroup] {
-        self.0.groups()
-    }
-    fn init(&self, params: &mut [T], rng: &mut DefaultRng) -> Result<()> {
-        self.0.init(params, rng)
-    }
-    fn forward(&mut self, params: &[T], obs: &[T], out: &mut [T], rng: &mut DefaultRng) -> Result<()> {
-        self.0.forward(params, obs, out, rng)
-    }
-    fn forward_vjp(
-        &mut self,
-        params: &[T],
-        obs: &[T],
-        out: &mut [T],
-        loss_grad: &mut dyn FnMut(&[T], &mut [T]),
-        grad: &mut [T],
-        rng: &mut DefaultRng,
-    ) -> Result<()> {
-        self.0.forward_vjp(params, obs, out, loss_grad, grad, rng)
     }
 }

@@ -2,8 +2,8 @@
 //! exact backpropagation, and Keras's default initialisation (Glorot-uniform weights, zero biases).
 
 use crate::error::{Error, Result};
-use crate::qfunction::{check_observation, ParamGroup, QFunction};
-use crate::rng::{uniform, DefaultRng};
+use crate::model::{check_observation, Model, ParamGroup};
+use crate::sim::rng::{uniform, DefaultRng};
 use crate::Real;
 
 /// The hidden layers' nonlinearity (the output layer is linear).
@@ -96,8 +96,8 @@ impl<T: Real, const W: usize> Mlp<T, W> {
         if shape.hidden[1] > W {
             return Err(Error::CapacityExceeded { capacity: W });
         }
-        if shape.outputs > crate::qfunction::MAX_OUTPUTS {
-            return Err(Error::CapacityExceeded { capacity: crate::qfunction::MAX_OUTPUTS });
+        if shape.outputs > crate::model::MAX_OUTPUTS {
+            return Err(Error::CapacityExceeded { capacity: crate::model::MAX_OUTPUTS });
         }
         Ok(Mlp {
             shape,
@@ -144,7 +144,7 @@ impl<T: Real, const W: usize> Mlp<T, W> {
     }
 }
 
-impl<T: Real, const W: usize> QFunction<T> for Mlp<T, W> {
+impl<T: Real, const W: usize> Model<T> for Mlp<T, W> {
     fn input_len(&self) -> usize {
         self.shape.inputs
     }

@@ -1,7 +1,7 @@
 //! Measurement: Z-basis samples with readout error, and shot estimates of Pauli expectations.
 
 use crate::error::{Error, Result};
-use crate::rng::{uniform01, Rng};
+use crate::sim::rng::{uniform01, Rng};
 use crate::Real;
 
 /// Draws a basis-state index from probabilities that sum to 1 (the last index absorbs rounding).
@@ -103,7 +103,7 @@ fn libm_powi(x: f64, k: u32) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::rng::seeded;
+    use crate::sim::rng::seeded;
 
     #[test]
     fn shot_estimates_are_unbiased_within_their_standard_error() {
