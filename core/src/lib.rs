@@ -8,16 +8,30 @@
 //!
 //! Qubit 0 is the most significant bit of a basis index (Cirq's order); channels follow Cirq's conventions.
 
-// The layers, bottom to top: each module uses only the ones listed before it. `env` is Gymnasium's interface,
-// which the agents of `learn` train on.
-pub mod env;
+// The layers, bottom to top: each module uses only the ones before it (`core/tests/layers.rs` checks it).
+// The comments keep rustfmt from sorting the list alphabetically.
+
+// What a caller can get wrong.
 pub mod error;
+
+// States, gates, channels, circuits and how they run.
+pub mod sim;
+
+// Exact gradients: reverse-mode tapes, parameter shift.
+pub mod grad;
+
+// Compiled engines, equal to the tapes and faster.
 #[cfg(feature = "fast")]
 pub mod fast;
-pub mod grad;
-pub mod learn;
+
+// Differentiable models: observation -> outputs with an exact vector-Jacobian product.
 pub mod model;
-pub mod sim;
+
+// The environment interface, in Gymnasium's shapes.
+pub mod env;
+
+// Optimiser, buffers and agents.
+pub mod learn;
 
 pub use env::{EnvError, Environment, Step};
 pub use error::{Error, Result};
