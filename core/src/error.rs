@@ -54,6 +54,21 @@ pub enum Error {
     /// A channel used where it cannot be: a two-qubit channel as per-moment noise, or a trajectory of a
     /// non-Pauli channel asked for a gradient.
     UnsupportedChannel,
+    /// A gate kind a method cannot build from its kind and angle alone: a general unitary (`U`) passed to
+    /// [`Circuit::append`](crate::Circuit::append), which has no matrix to give it.
+    UnsupportedGate {
+        /// The gate kind passed.
+        gate: crate::sim::gate::GateKind,
+    },
+    /// A hyperparameter outside the values that make sense, e.g. Adam's ε ≤ 0 or a negative learning rate.
+    InvalidHyperparameter {
+        /// Which one ("epsilon", "learning_rate", …).
+        name: &'static str,
+        /// The value passed.
+        value: f64,
+        /// What is allowed, in words ("> 0", "finite and ≥ 0").
+        allowed: &'static str,
+    },
     /// A sample of more items than a buffer holds.
     NotEnoughSamples {
         /// Items asked for.
@@ -99,6 +114,14 @@ impl core::fmt::Display for Error {
                 write!(f, "invalid Pauli string: expected letters X, Y, Z each followed by a qubit index, e.g. Z0Z1")
             }
             Error::UnsupportedChannel => write!(f, "channel not supported here"),
+            Error::UnsupportedGate { gate } => write!(
+                f,
+                "gate {gate:?} cannot be appended by kind: append takes Rx, Ry, Rz, H, X, Y, Z, S, Cz, Cnot or \
+                 CPhase; a general unitary goes through append_unitary with its matrix"
+            ),
+            Error::InvalidHyperparameter { name, value, allowed } => {
+                write!(f, "{name} = {value} is not allowed: {name} must be {allowed}")
+            }
             Error::NotEnoughSamples { requested, available } => {
                 write!(f, "asked for {requested} samples but only {available} are held")
             }
@@ -150,4 +173,22 @@ impl From<EnvError> for Error {
     fn from(e: EnvError) -> Self {
         Error::Env(e)
     }
+}
+
+/// Writes `e`'s Display line into `buf` (the core has no `format!`), for tests of the messages.
+#[cfg(test)]
+pub(crate) fn display<'a>(buf: &'a mut [u8], e: &Error) -> &'a str {
+    struct W<'b>(&'b mut [u8], usize);
+    impl core::fmt::Write for W<'_> {
+        fn write_str(&mut self, s: &str) -> core::fmt::Result {
+            let end = self.1 + s.len();
+            self.0.get_mut(self.1..end).ok_or(core::fmt::Error)?.copy_from_slice(s.as_bytes());
+            self.1 = end;
+            Ok(())
+        }
+    }
+    let mut w = W(&mut *buf, 0);
+    core::fmt::write(&mut w, format_args!("{e}")).expect("the message fits the buffer");
+    let n = w.1;
+    core::str::from_utf8(&buf[..n]).expect("Display writes UTF-8")
 }

@@ -38,24 +38,26 @@ impl AdamConfig {
         clip_norm: None,
     };
 
-    /// Checks the values: rates ≥ 0 and finite, betas in [0, 1), epsilon > 0, clip > 0.
+    /// Checks the values: rates finite and ≥ 0, betas in [0, 1), epsilon > 0, clip > 0 (NaN fails each).
     pub fn validate(&self) -> Result<()> {
+        let bad = |name, value, allowed| Err(Error::InvalidHyperparameter { name, value, allowed });
         for lr in self.learning_rates {
             if !lr.is_finite() || lr < 0.0 {
-                return Err(Error::ProbabilityOutOfRange { name: "learning_rate", value: lr, max: f64::INFINITY });
+                return bad("learning_rate", lr, "finite and >= 0");
             }
         }
         for (name, b) in [("beta1", self.beta1), ("beta2", self.beta2)] {
             if !(0.0..1.0).contains(&b) {
-                return Err(Error::ProbabilityOutOfRange { name, value: b, max: 1.0 });
+                return bad(name, b, "in [0, 1)");
             }
         }
+        // ε = 0 divides by zero wherever the second moment is still 0.
         if self.epsilon.is_nan() || self.epsilon <= 0.0 {
-            return Err(Error::ProbabilityOutOfRange { name: "epsilon", value: self.epsilon, max: f64::INFINITY });
+            return bad("epsilon", self.epsilon, "> 0");
         }
         if let Some(c) = self.clip_norm {
             if c.is_nan() || c <= 0.0 {
-                return Err(Error::ProbabilityOutOfRange { name: "clip_norm", value: c, max: f64::INFINITY });
+                return bad("clip_norm", c, "> 0");
             }
         }
         Ok(())
@@ -195,5 +197,35 @@ mod tests {
         adam.step(&mut [0.0, 0.0], &mut g, &groups, &cfg).unwrap();
         assert!((g[0] - 0.6).abs() < 1e-12 && (g[1] - 0.8).abs() < 1e-12);
         assert_eq!(adam.step(&mut [0.0, 0.0], &mut [f64::NAN, 0.0], &groups, &cfg), Err(Error::NonFinite));
+    }
+
+    #[test]
+    fn invalid_hyperparameters_say_what_is_allowed() {
+        let mut cfg = AdamConfig::TFQ;
+        cfg.epsilon = 0.0;
+        let e = cfg.validate().unwrap_err();
+        assert_eq!(e, Error::InvalidHyperparameter { name: "epsilon", value: 0.0, allowed: "> 0" });
+        let mut msg = [0u8; 128];
+        let msg = crate::error::display(&mut msg, &e);
+        assert_eq!(msg, "epsilon = 0 is not allowed: epsilon must be > 0");
+        assert!(!msg.contains("[0, inf]"), "{msg}");
+
+        let mut cfg = AdamConfig::TFQ;
+        cfg.beta2 = 1.0;
+        let mut buf = [0u8; 128];
+        assert_eq!(
+            crate::error::display(&mut buf, &cfg.validate().unwrap_err()),
+            "beta2 = 1 is not allowed: beta2 must be in [0, 1)"
+        );
+        let mut cfg = AdamConfig::TFQ;
+        cfg.learning_rates[1] = -0.1;
+        assert!(matches!(cfg.validate(), Err(Error::InvalidHyperparameter { name: "learning_rate", .. })));
+        let mut cfg = AdamConfig::TFQ;
+        cfg.clip_norm = Some(f64::NAN);
+        assert!(matches!(cfg.validate(), Err(Error::InvalidHyperparameter { name: "clip_norm", .. })));
+        let mut cfg = AdamConfig::TFQ;
+        cfg.epsilon = f64::NAN;
+        assert!(matches!(cfg.validate(), Err(Error::InvalidHyperparameter { name: "epsilon", .. })));
+        assert_eq!(AdamConfig::TFQ.validate(), Ok(()));
     }
 }

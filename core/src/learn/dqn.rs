@@ -124,7 +124,7 @@ impl DqnConfig {
         match self.target {
             TargetUpdate::Hard { every: 0 } => return Err(Error::ZeroCount),
             TargetUpdate::Polyak { tau } if !(tau > 0.0 && tau <= 1.0) => {
-                return Err(Error::ProbabilityOutOfRange { name: "tau", value: tau, max: 1.0 })
+                return Err(Error::InvalidHyperparameter { name: "tau", value: tau, allowed: "in (0, 1]" })
             }
             _ => {}
         }
@@ -372,17 +372,17 @@ impl<T: Real, Q: Model<T>, const P: usize, const OBS: usize, const CAP: usize> D
             let mut next_obs = [[T::zero(); OBS]; BATCH];
             let next_obs = next_obs.as_flattened_mut();
             // Rows of the chunk whose transition did not terminate: only those bootstrap.
-            let mut rows = [0usize; BATCH];
-            let mut m = 0;
+            let mut rows = heapless::Vec::<usize, BATCH>::new();
             for (r, &i) in chunk.iter().enumerate() {
                 let t = self.replay.get(i).ok_or(Error::IndexOutOfRange { index: i, len: self.replay.len() })?;
                 targets[c0 + r] = t.reward;
                 if !t.terminated {
+                    let m = rows.len();
                     next_obs[m * d..(m + 1) * d].copy_from_slice(&t.next_obs[..d]);
-                    rows[m] = r;
-                    m += 1;
+                    rows.push(r).map_err(|_| Error::CapacityExceeded { capacity: BATCH })?;
                 }
             }
+            let m = rows.len();
             if m == 0 {
                 continue;
             }
@@ -394,7 +394,7 @@ impl<T: Real, Q: Model<T>, const P: usize, const OBS: usize, const CAP: usize> D
             if self.config.double_dqn {
                 self.q.forward_batch(&self.params[..n], &next_obs[..m * d], m, &mut qo[..m * k], &mut self.rng)?;
             }
-            for (s, &r) in rows[..m].iter().enumerate() {
+            for (s, &r) in rows.iter().enumerate() {
                 let qt = &qt[s * k..(s + 1) * k];
                 let next = if self.config.double_dqn { qt[argmax(&qo[s * k..(s + 1) * k])] } else { qt[argmax(qt)] };
                 targets[c0 + r] = targets[c0 + r] + gamma * next;
@@ -505,13 +505,57 @@ fn loss_and_grad<T: Real>(kind: Loss, d: T) -> (T, T) {
     }
 }
 
-/// Index of the largest value (first on ties; NaN never wins).
+/// Index of the largest value: the first on ties, never a NaN while some value is not NaN, and 0 when all
+/// are NaN (or `v` is empty), so a broken Q-function still yields a valid action instead of a panic.
 pub fn argmax<T: Real>(v: &[T]) -> usize {
     let mut best = 0;
     for (i, x) in v.iter().enumerate() {
-        if *x > v[best] {
+        // Nothing compares greater than NaN, so a NaN at index 0 (the only place a NaN can be `best`) must
+        // give way to the first number explicitly.
+        if *x > v[best] || (v[best].is_nan() && !x.is_nan()) {
             best = i;
         }
     }
     best
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn argmax_takes_the_first_of_equal_maxima() {
+        assert_eq!(argmax(&[1.0, 3.0, 3.0, 2.0]), 1);
+        assert_eq!(argmax(&[-0.0, 0.0]), 0);
+        assert_eq!(argmax(&[f64::NEG_INFINITY, f64::NEG_INFINITY]), 0);
+        assert_eq!(argmax(&[-1.0f32, 5.0, f32::INFINITY, f32::INFINITY]), 2);
+        assert_eq!(argmax::<f64>(&[]), 0);
+    }
+
+    #[test]
+    fn argmax_never_picks_a_nan_while_a_number_is_there() {
+        let nan = f64::NAN;
+        // The old loop kept index 0 when it held the NaN: nothing compares greater than NaN.
+        assert_eq!(argmax(&[nan, 1.0, 2.0]), 2);
+        assert_eq!(argmax(&[nan, -1.0, -2.0]), 1);
+        assert_eq!(argmax(&[nan, nan, f64::NEG_INFINITY]), 2);
+        assert_eq!(argmax(&[1.0, nan, 0.5]), 0);
+        assert_eq!(argmax(&[0.5, nan, 1.0]), 2);
+        assert_eq!(argmax(&[f32::NAN, 3.0, f32::NAN, 3.0]), 1);
+    }
+
+    #[test]
+    fn argmax_of_only_nans_is_action_0() {
+        assert_eq!(argmax(&[f64::NAN]), 0);
+        assert_eq!(argmax(&[f64::NAN, f64::NAN, f64::NAN]), 0);
+    }
+
+    #[test]
+    fn tau_outside_its_range_says_what_is_allowed() {
+        let mut cfg = DqnConfig::TFQ;
+        cfg.target = TargetUpdate::Polyak { tau: 0.0 };
+        let e = cfg.validate().unwrap_err();
+        let mut buf = [0u8; 96];
+        assert_eq!(crate::error::display(&mut buf, &e), "tau = 0 is not allowed: tau must be in (0, 1]");
+    }
 }

@@ -5,6 +5,7 @@ use crate::error::{Error, Result};
 use crate::model::{check_observation, Model, ParamGroup};
 use crate::sim::rng::{uniform, DefaultRng};
 use crate::Real;
+use heapless::Vec;
 
 /// The hidden layers' nonlinearity (the output layer is linear).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -57,19 +58,22 @@ pub struct MlpShape {
 }
 
 impl MlpShape {
-    /// Sizes of the dense layers as (fan_in, fan_out).
-    fn layers(&self) -> ([(usize, usize); 3], usize) {
+    /// Sizes of the dense layers as (fan_in, fan_out): two or three.
+    fn layers(&self) -> Vec<(usize, usize), 3> {
         if self.hidden[1] == 0 {
-            ([(self.inputs, self.hidden[0]), (self.hidden[0], self.outputs), (0, 0)], 2)
+            Vec::from_array([(self.inputs, self.hidden[0]), (self.hidden[0], self.outputs)])
         } else {
-            ([(self.inputs, self.hidden[0]), (self.hidden[0], self.hidden[1]), (self.hidden[1], self.outputs)], 3)
+            Vec::from_array([
+                (self.inputs, self.hidden[0]),
+                (self.hidden[0], self.hidden[1]),
+                (self.hidden[1], self.outputs),
+            ])
         }
     }
 
     /// Number of parameters: Σ (fan_in + 1)·fan_out. 13 hidden units give 93 on CartPole and 121 on FrozenLake.
     pub fn param_len(&self) -> usize {
-        let (l, k) = self.layers();
-        l[..k].iter().map(|(i, o)| (i + 1) * o).sum()
+        self.layers().iter().map(|(i, o)| (i + 1) * o).sum()
     }
 }
 
@@ -113,9 +117,10 @@ impl<T: Real, const W: usize> Mlp<T, W> {
     }
 
     fn run(&mut self, params: &[T], obs: &[T], out: &mut [T]) {
-        let (layers, k) = self.shape.layers();
+        let layers = self.shape.layers();
+        let k = layers.len();
         let mut off = 0;
-        for (li, &(fi, fo)) in layers[..k].iter().enumerate() {
+        for (li, &(fi, fo)) in layers.iter().enumerate() {
             let (w, rest) = params[off..].split_at(fi * fo);
             let b = &rest[..fo];
             off += (fi + 1) * fo;
@@ -162,9 +167,8 @@ impl<T: Real, const W: usize> Model<T> for Mlp<T, W> {
         if params.len() != self.param_len() {
             return Err(Error::LengthMismatch { got: params.len(), expected: self.param_len() });
         }
-        let (layers, k) = self.shape.layers();
         let mut off = 0;
-        for &(fi, fo) in &layers[..k] {
+        for &(fi, fo) in &self.shape.layers() {
             let limit = libm::sqrt(6.0 / (fi + fo) as f64);
             for p in &mut params[off..off + fi * fo] {
                 *p = uniform(rng, -limit, limit);
@@ -197,7 +201,8 @@ impl<T: Real, const W: usize> Model<T> for Mlp<T, W> {
             return Err(Error::LengthMismatch { got: grad.len(), expected: self.param_len() });
         }
         self.run(params, obs, out);
-        let (layers, k) = self.shape.layers();
+        let layers = self.shape.layers();
+        let k = layers.len();
         // δ of the current layer's outputs; starts as dL/dout.
         let mut delta = [T::zero(); W];
         loss_grad(&out[..self.shape.outputs], &mut delta[..self.shape.outputs]);

@@ -14,6 +14,7 @@ use crate::sim::state::QuantumState;
 use crate::sim::statevector::StateVector;
 use crate::sim::trajectory::{jump, PauliRecord};
 use crate::Real;
+use heapless::Vec;
 
 /// The most qubits a circuit can have (masks and per-qubit bookkeeping are sized for it).
 pub const MAX_QUBITS: usize = 16;
@@ -78,16 +79,17 @@ impl<T: Real> Op<T> {
 #[derive(Clone, Debug)]
 pub struct Circuit<T, const CAP: usize> {
     n: usize,
-    ops: [Op<T>; CAP],
-    len: usize,
+    ops: Vec<Op<T>, CAP>,
     moments: usize,
     floor: usize,
     /// For each qubit, one past the last moment that touches it (0: untouched).
     next_free: [u16; MAX_QUBITS],
     n_params: usize,
     n_inputs: usize,
-    unitaries: [Mat2<T>; MAX_UNITARIES],
-    n_unitaries: usize,
+    /// The matrices of the `U` ops, in the order they were appended (`Op::unitary` indexes it).
+    unitaries: Vec<Mat2<T>, MAX_UNITARIES>,
+    /// What [`Circuit::unitary_of`] lends an op that is not `U` (its `resolve` ignores the matrix).
+    no_unitary: Mat2<T>,
     /// Whether some angle is `λ·s` unsquashed, which can overflow even for finite λ and s.
     unbounded_encoding: bool,
 }
@@ -101,15 +103,14 @@ impl<T: Real, const CAP: usize> Circuit<T, CAP> {
         let z = crate::sim::complex::zero();
         Ok(Circuit {
             n: qubits,
-            ops: [Op::default(); CAP],
-            len: 0,
+            ops: Vec::new(),
             moments: 0,
             floor: 0,
             next_free: [0; MAX_QUBITS],
             n_params: 0,
             n_inputs: 0,
-            unitaries: [[[z; 2]; 2]; MAX_UNITARIES],
-            n_unitaries: 0,
+            unitaries: Vec::new(),
+            no_unitary: [[z; 2]; 2],
             unbounded_encoding: false,
         })
     }
@@ -124,7 +125,7 @@ impl<T: Real, const CAP: usize> Circuit<T, CAP> {
     }
     /// The operations, ordered by moment.
     pub fn ops(&self) -> &[Op<T>] {
-        &self.ops[..self.len]
+        &self.ops
     }
     /// Length the parameter vector must have (highest index used + 1).
     pub fn param_len(&self) -> usize {
@@ -144,7 +145,7 @@ impl<T: Real, const CAP: usize> Circuit<T, CAP> {
     /// last [`Circuit::new_moment`]).
     pub fn append(&mut self, kind: GateKind, qubits: &[usize], angle: Angle<T>) -> Result<()> {
         if kind == GateKind::U {
-            return Err(Error::UnsupportedChannel);
+            return Err(Error::UnsupportedGate { gate: kind });
         }
         self.push(kind, qubits, angle, 0)
     }
@@ -157,14 +158,13 @@ impl<T: Real, const CAP: usize> Circuit<T, CAP> {
         if mat2_unitarity_defect(&u) > T::tolerance() {
             return Err(Error::NotNormalisable);
         }
-        if self.n_unitaries >= MAX_UNITARIES {
+        // Checked before the op goes in, so a full matrix list never leaves a `U` op without its matrix.
+        if self.unitaries.is_full() {
             return Err(Error::CapacityExceeded { capacity: MAX_UNITARIES });
         }
-        let idx = self.n_unitaries;
+        let idx = self.unitaries.len();
         self.push(GateKind::U, &[qubit], Angle::Fixed(T::zero()), idx as u8)?;
-        self.unitaries[idx] = u;
-        self.n_unitaries += 1;
-        Ok(())
+        self.unitaries.push(u).map_err(|_| Error::CapacityExceeded { capacity: MAX_UNITARIES })
     }
 
     /// Appends every gate of a moment-closed block: `new_moment`, then the gates.
@@ -178,10 +178,10 @@ impl<T: Real, const CAP: usize> Circuit<T, CAP> {
 
     fn push(&mut self, kind: GateKind, qubits: &[usize], angle: Angle<T>, unitary: u8) -> Result<()> {
         let q = crate::sim::state::check_qubits(qubits, kind.arity(), self.n)?;
-        if self.len >= CAP {
+        if self.ops.is_full() {
             return Err(Error::CapacityExceeded { capacity: CAP });
         }
-        let (mut np, mut ni) = (self.n_params, self.n_inputs);
+        let (mut np, mut ni, mut unbounded) = (self.n_params, self.n_inputs, self.unbounded_encoding);
         match angle {
             Angle::Fixed(a) => {
                 if !a.is_finite() {
@@ -192,7 +192,7 @@ impl<T: Real, const CAP: usize> Circuit<T, CAP> {
             Angle::Encoded { input, scale, encoding } => {
                 np = np.max(scale as usize + 1);
                 ni = ni.max(input as usize + 1);
-                self.unbounded_encoding |= encoding == Encoding::Identity;
+                unbounded |= encoding == Encoding::Identity;
             }
         }
         let touched = &q[..kind.arity()];
@@ -201,16 +201,16 @@ impl<T: Real, const CAP: usize> Circuit<T, CAP> {
             return Err(Error::CapacityExceeded { capacity: u16::MAX as usize });
         }
         // Keep ops sorted by moment: insert after every op of moments ≤ m.
-        let pos = self.ops[..self.len].iter().position(|o| o.moment as usize > m).unwrap_or(self.len);
-        self.ops.copy_within(pos..self.len, pos + 1);
-        self.ops[pos] = Op { kind, qubits: [q[0] as u8, q[1] as u8], angle, moment: m as u16, unitary };
-        self.len += 1;
+        let pos = self.ops.iter().position(|o| o.moment as usize > m).unwrap_or(self.ops.len());
+        let op = Op { kind, qubits: [q[0] as u8, q[1] as u8], angle, moment: m as u16, unitary };
+        self.ops.insert(pos, op).map_err(|_| Error::CapacityExceeded { capacity: CAP })?;
         for &x in touched {
             self.next_free[x] = (m + 1) as u16;
         }
         self.moments = self.moments.max(m + 1);
         self.n_params = np;
         self.n_inputs = ni;
+        self.unbounded_encoding = unbounded;
         Ok(())
     }
 
@@ -248,19 +248,19 @@ impl<T: Real, const CAP: usize> Circuit<T, CAP> {
     /// The matrix of a `U` op (meaningless for other kinds).
     #[inline(always)]
     pub(crate) fn unitary_of(&self, op: &Op<T>) -> &Mat2<T> {
-        &self.unitaries[op.unitary as usize]
+        self.unitaries.get(op.unitary as usize).unwrap_or(&self.no_unitary)
     }
 
     /// The resolved gate of `op`.
     #[inline]
     pub fn gate_of(&self, op: &Op<T>, params: &[T], inputs: &[T]) -> Gate<T> {
         let a = self.angle_of(op, params, inputs);
-        op.kind.resolve(a, &self.unitaries[op.unitary as usize])
+        op.kind.resolve(a, self.unitary_of(op))
     }
 
     /// Index ranges of the ops of each moment, first to last.
     pub fn moment_ranges(&self) -> MomentRanges<'_, T> {
-        MomentRanges { ops: self.ops(), start: 0, end: self.len }
+        MomentRanges { ops: self.ops(), start: 0, end: self.ops.len() }
     }
 }
 
@@ -455,5 +455,77 @@ impl<T: Real, const CAP: usize> Circuit<T, CAP> {
             }
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::complex::{c, one, zero};
+
+    fn identity() -> Mat2<f64> {
+        [[one(), zero()], [zero(), one()]]
+    }
+
+    #[test]
+    fn appending_a_unitary_by_kind_names_the_gate_and_the_way_to_append_it() {
+        let mut circuit = Circuit::<f64, 4>::new(1).unwrap();
+        let e = circuit.append(GateKind::U, &[0], Angle::Fixed(0.0)).unwrap_err();
+        assert_eq!(e, Error::UnsupportedGate { gate: GateKind::U });
+        let mut buf = [0u8; 192];
+        let msg = crate::error::display(&mut buf, &e);
+        assert!(msg.starts_with("gate U cannot be appended by kind"), "{msg}");
+        assert!(msg.contains("append_unitary") && !msg.contains("channel"), "{msg}");
+        assert_eq!(circuit.append_moment(&[(GateKind::U, [0, 0], Angle::Fixed(0.0))]), Err(e));
+        assert!(circuit.ops().is_empty());
+        circuit.append_unitary(0, identity()).unwrap();
+        assert_eq!(circuit.ops()[0].kind, GateKind::U);
+    }
+
+    #[test]
+    fn a_full_circuit_refuses_more_and_keeps_what_it_has() {
+        let mut circuit = Circuit::<f64, 3>::new(2).unwrap();
+        for _ in 0..3 {
+            circuit.append(GateKind::H, &[0], Angle::Fixed(0.0)).unwrap();
+        }
+        assert_eq!(circuit.append(GateKind::X, &[1], Angle::Fixed(0.0)), Err(Error::CapacityExceeded { capacity: 3 }));
+        assert_eq!(circuit.append_unitary(1, identity()), Err(Error::CapacityExceeded { capacity: 3 }));
+        assert_eq!(circuit.ops().len(), 3);
+        assert_eq!(circuit.unitaries.len(), 0, "no matrix without its op");
+    }
+
+    #[test]
+    fn the_unitary_list_is_bounded_and_each_op_finds_its_matrix() {
+        let mut circuit = Circuit::<f64, 64>::new(2).unwrap();
+        circuit.append(GateKind::Rx, &[1], Angle::Fixed(0.5)).unwrap();
+        for k in 0..MAX_UNITARIES {
+            let phase = c(libm::cos(k as f64), libm::sin(k as f64));
+            circuit.append_unitary(k % 2, [[phase, zero()], [zero(), one()]]).unwrap();
+        }
+        let before = circuit.ops().len();
+        assert_eq!(circuit.append_unitary(0, identity()), Err(Error::CapacityExceeded { capacity: MAX_UNITARIES }));
+        assert_eq!(circuit.ops().len(), before);
+        for op in circuit.ops().iter().filter(|o| o.kind == GateKind::U) {
+            let k = op.unitary as usize;
+            assert_eq!(circuit.unitary_of(op)[0][0], c(libm::cos(k as f64), libm::sin(k as f64)));
+        }
+        // A non-`U` op resolves without a matrix of its own.
+        let rx = circuit.ops().iter().find(|o| o.kind == GateKind::Rx).unwrap();
+        assert_eq!(circuit.gate_of(rx, &[], &[]), GateKind::Rx.resolve(0.5, &identity()));
+    }
+
+    #[test]
+    fn ops_stay_ordered_by_moment_when_a_gate_fills_an_earlier_one() {
+        let mut circuit = Circuit::<f64, 8>::new(2).unwrap();
+        circuit.append(GateKind::H, &[0], Angle::Fixed(0.0)).unwrap();
+        circuit.append(GateKind::X, &[0], Angle::Fixed(0.0)).unwrap();
+        circuit.append(GateKind::Y, &[1], Angle::Fixed(0.0)).unwrap();
+        let kinds: [(GateKind, u16); 3] = core::array::from_fn(|i| (circuit.ops()[i].kind, circuit.ops()[i].moment));
+        assert_eq!(kinds, [(GateKind::H, 0), (GateKind::Y, 0), (GateKind::X, 1)]);
+        let ranges: [core::ops::Range<usize>; 2] = {
+            let mut it = circuit.moment_ranges();
+            [it.next().unwrap(), it.next().unwrap()]
+        };
+        assert_eq!(ranges, [0..2, 2..3]);
     }
 }
