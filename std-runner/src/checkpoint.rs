@@ -1,5 +1,6 @@
 //! The versioned JSON checkpoint (`decohere-checkpoint/1`): a model's shape and parameters in named, shaped
-//! arrays so other tools can write one, plus the training configuration and metrics.
+//! arrays so other tools can write one, the algorithm that trained it (and any state of its own), plus the
+//! training configuration and metrics. Files without `algo` are DQN's (they predate the field).
 //!
 //! ```json
 //! {"format": "decohere-checkpoint/1",
@@ -10,13 +11,13 @@
 //!  "params": {"layers": [{"weights": [[…inputs] …outputs], "bias": […outputs]}, …]}}
 //! ```
 
-use crate::agent::{Agent, AgentSpec};
+use crate::agent::{Agent, AgentSpec, Algo, AlgoSpec, AlgoState};
 use crate::bail;
 use crate::config::TrainConfig;
 use crate::error::{CliError, Result};
 use crate::model::ModelSpec;
 use crate::spec::{EstimatorSpec, NoiseSpec, Precision};
-use decohere_core::{Activation, DqnConfig, Encoding, Reupload};
+use decohere_core::{Activation, Encoding, Reupload};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -96,10 +97,16 @@ pub enum ParamsRecord {
 pub struct Checkpoint {
     /// Always [`FORMAT`].
     pub format: String,
+    /// The algorithm that trained the model.
+    #[serde(default)]
+    pub algo: Algo,
     /// The model's shape.
     pub model: ModelRecord,
     /// Its parameters.
     pub params: ParamsRecord,
+    /// What the algorithm keeps besides the parameters (absent when nothing).
+    #[serde(default, skip_serializing_if = "AlgoState::is_empty")]
+    pub algo_state: AlgoState,
     /// The environment it was trained on.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub env: Option<crate::envs::EnvSpec>,
@@ -142,8 +149,10 @@ impl Checkpoint {
         };
         Ok(Checkpoint {
             format: FORMAT.into(),
+            algo: agent.algo(),
             model,
             params,
+            algo_state: agent.algo_state(),
             env: Some(cfg.env),
             noise: Some(cfg.noise),
             estimator: Some(cfg.estimator),
@@ -256,18 +265,20 @@ impl Checkpoint {
         seed: u64,
     ) -> Result<Box<dyn Agent>> {
         let (inputs, actions) = self.io_shape();
+        // The algorithm's default hyperparameters: restoring evaluates, it does not resume training.
         let spec = AgentSpec {
+            algo: AlgoSpec::default_for(self.algo),
             model: self.model_spec(),
             inputs,
             actions,
             noise: noise.or(self.noise).unwrap_or(NoiseSpec::NONE),
             estimator: estimator.or(self.estimator).unwrap_or_default().0,
             precision: precision.or(self.precision).unwrap_or_default(),
-            dqn: DqnConfig::TFQ,
             seed,
         };
         let mut agent = crate::agent::build(&spec)?;
         agent.set_params(&self.flat_params()?)?;
+        agent.set_algo_state(&self.algo_state)?;
         Ok(agent)
     }
 }

@@ -1,18 +1,18 @@
 //! Command-line interface: `decohere train | eval | q-values | sweep | merge | bench`.
 
-use crate::agent::with_agent_stack;
+use crate::agent::{with_agent_stack, Algo};
 use crate::bail;
 use crate::checkpoint::Checkpoint;
-use crate::config::{solve_threshold, success_threshold, StopRule, TrainConfig};
+use crate::config::{StopRule, TrainConfig};
 use crate::error::{CliError, Result};
 use crate::eval::evaluate;
-use crate::model::ModelSpec;
+use crate::model::{ModelKind, ModelSpec};
 use crate::spec::{ChannelKind, EstimatorSpec, NoiseSpec, Placement, Precision};
 use clap::{Args, Parser, Subcommand};
 use decohere_core::{Activation, Encoding, Exploration, Loss, TargetUpdate};
 use std::path::PathBuf;
 
-/// Noise-aware quantum reinforcement learning: train, evaluate and sweep VQC and MLP deep-Q agents.
+/// Noise-aware quantum reinforcement learning: train, evaluate and sweep agents (DQN) on VQC and MLP models.
 #[derive(Parser, Debug)]
 #[command(name = "decohere", version, about)]
 pub struct Cli {
@@ -83,9 +83,12 @@ pub struct TrainArgs {
     /// Environment for the final evaluation (e.g. train on CartPole-v0, evaluate on CartPole-v1).
     #[arg(long)]
     pub eval_env: Option<String>,
-    /// Agent: vqc or mlp.
+    /// Learning algorithm: dqn.
     #[arg(long)]
-    pub agent: Option<String>,
+    pub algo: Option<Algo>,
+    /// Model: vqc or mlp (--agent is the old name of this flag and still accepted).
+    #[arg(long, visible_alias = "agent")]
+    pub model: Option<ModelKind>,
     /// VQC re-uploading layers.
     #[arg(long)]
     pub layers: Option<usize>,
@@ -101,6 +104,7 @@ pub struct TrainArgs {
     /// MLP activation: tanh or relu.
     #[arg(long)]
     pub activation: Option<String>,
+    /// The noise flags (`--noise`, `--placement`, `--channel`).
     #[command(flatten)]
     pub noise: NoiseArgs,
     /// Estimator: exact, trajectories:R, shots:S[:readout=r].
@@ -142,18 +146,19 @@ pub struct TrainArgs {
     /// Multiplicative ε decay per episode.
     #[arg(long)]
     pub epsilon_decay: Option<f64>,
-    /// Learning rate of λ (VQC input scaling).
-    #[arg(long)]
-    pub lr_lambda: Option<f64>,
-    /// Learning rate of θ (VQC rotations).
-    #[arg(long)]
-    pub lr_theta: Option<f64>,
-    /// Learning rate of w (VQC output weights).
-    #[arg(long)]
-    pub lr_w: Option<f64>,
-    /// Learning rate of an MLP.
+    /// Learning rate of every parameter group (an MLP has one group; a VQC three: λ, θ, w).
+    /// --lr-lambda, --lr-theta and --lr-w override it for one VQC group.
     #[arg(long)]
     pub lr: Option<f64>,
+    /// Learning rate of λ (VQC input scaling); overrides --lr for this group.
+    #[arg(long)]
+    pub lr_lambda: Option<f64>,
+    /// Learning rate of θ (VQC rotations); overrides --lr for this group.
+    #[arg(long)]
+    pub lr_theta: Option<f64>,
+    /// Learning rate of w (VQC output weights); overrides --lr for this group.
+    #[arg(long)]
+    pub lr_w: Option<f64>,
     /// AMSGrad on or off.
     #[arg(long)]
     pub amsgrad: Option<bool>,
@@ -208,14 +213,14 @@ impl TrainArgs {
         if let Some(e) = &self.eval_env {
             c.eval_env = Some(e.parse()?);
         }
-        if let Some(a) = &self.agent {
-            c.model = match a.as_str() {
-                "vqc" if c.model.kind() == "vqc" => c.model.clone(),
-                "vqc" => ModelSpec::vqc(),
-                "mlp" if c.model.kind() == "mlp" => c.model.clone(),
-                "mlp" => ModelSpec::mlp(),
-                _ => bail!("unknown agent '{a}': allowed are vqc, mlp"),
-            };
+        if let Some(a) = self.algo {
+            c.algo = a;
+        }
+        // Another kind replaces the shape by that kind's default; the same kind keeps the preset's shape.
+        if let Some(kind) = self.model {
+            if c.model.kind() != kind {
+                c.model = ModelSpec::default_for(kind);
+            }
         }
         match &mut c.model {
             ModelSpec::Vqc { layers, encoding, observables } => {
@@ -231,7 +236,7 @@ impl TrainArgs {
                     *observables = o.clone();
                 }
                 if self.hidden.is_some() || self.activation.is_some() {
-                    bail!("--hidden and --activation apply to --agent mlp, not to a VQC");
+                    bail!("--hidden and --activation apply to --model mlp, not to a VQC");
                 }
             }
             ModelSpec::Mlp { hidden, activation } => {
@@ -246,7 +251,7 @@ impl TrainArgs {
                     };
                 }
                 if self.layers.is_some() || self.encoding.is_some() || self.observables.is_some() {
-                    bail!("--layers, --encoding and --observables apply to --agent vqc, not to an MLP");
+                    bail!("--layers, --encoding and --observables apply to --model vqc, not to an MLP");
                 }
             }
         }
@@ -299,13 +304,15 @@ impl TrainArgs {
             k = self.epsilon_decay.unwrap_or(k);
             d.exploration = Exploration::Multiplicative { start: s, floor: f, decay: k };
         }
+        // --lr first, so the per-group flags override it. A VQC's groups are λ, θ, w (indices 0, 1, 2); an
+        // MLP has one group (index 0), so --lr is the only rate it reads.
+        if let Some(lr) = self.lr {
+            d.adam.learning_rates.fill(lr);
+        }
         for (i, lr) in [self.lr_lambda, self.lr_theta, self.lr_w].into_iter().enumerate() {
             if let Some(lr) = lr {
                 d.adam.learning_rates[i] = lr;
             }
-        }
-        if let Some(lr) = self.lr {
-            d.adam.learning_rates[0] = lr;
         }
         if let Some(a) = self.amsgrad {
             d.adam.amsgrad = a;
@@ -340,6 +347,7 @@ pub struct EvalArgs {
     /// Greedy episodes.
     #[arg(long, default_value_t = 100)]
     pub episodes: usize,
+    /// The noise flags (`--noise`, `--placement`, `--channel`).
     #[command(flatten)]
     pub noise: NoiseArgs,
     /// Estimator.
@@ -359,6 +367,7 @@ pub struct QValuesArgs {
     /// The observation, comma-separated.
     #[arg(long, value_delimiter = ',', allow_hyphen_values = true, required = true)]
     pub obs: Vec<f64>,
+    /// The noise flags (`--noise`, `--placement`, `--channel`).
     #[command(flatten)]
     pub noise: NoiseArgs,
     /// Estimator.
@@ -392,7 +401,8 @@ fn train_cmd(a: TrainArgs) -> Result<()> {
     let out = a.out.clone().unwrap_or_else(|| PathBuf::from(format!("results/train/{name}-seed{}", cfg.seed)));
     let mut agent = crate::agent::build(&cfg.agent_spec())?;
     eprintln!(
-        "training {} on {} ({} parameters), noise p = {} {}, estimator {}, {} episodes, seed {} -> {}",
+        "training {} {} on {} ({} parameters), noise p = {} {}, estimator {}, {} episodes, seed {} -> {}",
+        cfg.algo,
         cfg.model.kind(),
         cfg.env,
         agent.param_len(),
@@ -419,7 +429,8 @@ fn train_cmd(a: TrainArgs) -> Result<()> {
         }
         let mean = recent.iter().sum::<f64>() / recent.len() as f64;
         bar.set_position(r.episode as u64);
-        bar.set_message(format!("return {:.1} (last 10: {mean:.1}) ε {:.3}", r.episode_return, r.epsilon));
+        let stats: String = r.stats.iter().map(|(n, v)| format!(" {n} {v:.3}")).collect();
+        bar.set_message(format!("return {:.1} (last 10: {mean:.1}){stats}", r.episode_return));
         // A crash or kill loses at most `every` episodes: the latest parameters are on disk.
         if every > 0 && r.episode % every == 0 {
             let m = serde_json::json!({"episodes_trained": r.episode, "partial": true});
@@ -439,7 +450,7 @@ fn train_cmd(a: TrainArgs) -> Result<()> {
     let returns: Vec<f64> = outcome.curve.iter().map(|r| r.episode_return).collect();
     crate::plot::learning_curves(
         &out.join("curve"),
-        &format!("{} {} on {} (p = {})", cfg.model.kind(), name, cfg.env, cfg.noise.p),
+        &format!("{} {} {} on {} (p = {})", cfg.algo, cfg.model.kind(), name, cfg.env, cfg.noise.p),
         &[(format!("seed {}", cfg.seed), returns)],
         10,
     )?;
@@ -467,8 +478,8 @@ fn eval_cmd(a: EvalArgs) -> Result<()> {
     }
     let noise = a.noise.given().then(|| a.noise.apply(ck.noise.unwrap_or(NoiseSpec::NONE)));
     let mut agent = ck.restore(noise, a.estimator, None, a.seed)?;
-    let mut env = env_spec.make(crate::config::env_seed(a.seed) ^ 0xe7a1);
-    let report = evaluate(&mut *agent, &mut env, a.episodes, success_threshold(&env_spec), solve_threshold(&env_spec))?;
+    let mut env = env_spec.make(crate::seeds::eval_env_seed(a.seed));
+    let report = evaluate(&mut *agent, &mut env, &env_spec, a.episodes)?;
     let out = serde_json::json!({"env": env_spec.to_string(), "report": report});
     println!("{}", serde_json::to_string(&out).unwrap_or_default());
     Ok(())
@@ -494,7 +505,7 @@ fn q_values_cmd(a: QValuesArgs) -> Result<()> {
             let q: Vec<f64> = e.iter().zip(w).map(|(e, w)| (e + 1.0) * 0.5 * w).collect();
             (e, q)
         }
-        None => (vec![], agent.q_values(&a.obs)?),
+        None => (vec![], agent.outputs(&a.obs)?),
     };
     let out = serde_json::json!({"expectations": e, "q_values": q});
     println!("{}", serde_json::to_string(&out).unwrap_or_default());

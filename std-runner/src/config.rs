@@ -1,6 +1,7 @@
-//! A training run's whole configuration: environment, model, noise, estimator, precision, every DQN
-//! hyperparameter, episodes, seed and stopping rule. Loaded from TOML or a preset, overridden by flags.
+//! A training run's whole configuration: environment, algorithm and its hyperparameters, model, noise,
+//! estimator, precision, episodes, seed and stopping rule. Loaded from TOML or a preset, overridden by flags.
 
+use crate::agent::{AgentSpec, Algo, AlgoSpec};
 use crate::bail;
 use crate::envs::{AnyEnv, EnvSpec};
 use crate::error::Result;
@@ -43,7 +44,10 @@ pub struct TrainConfig {
     /// Environment for the final evaluation, if not `env` (seed 003: train on CartPole-v0, test on v1).
     #[serde(default)]
     pub eval_env: Option<EnvSpec>,
-    /// The Q-function.
+    /// The learning algorithm (`dqn` when absent, as in every config written before the axis existed).
+    #[serde(default)]
+    pub algo: Algo,
+    /// The model it learns.
     pub model: ModelSpec,
     /// Training noise (the VQC's; an MLP ignores it).
     #[serde(default)]
@@ -54,7 +58,8 @@ pub struct TrainConfig {
     /// Scalar precision.
     #[serde(default)]
     pub precision: Precision,
-    /// DQN hyperparameters (every field defaults to the TFQ tutorial's).
+    /// DQN's hyperparameters, read when `algo = "dqn"` (every field defaults to the TFQ tutorial's). Each
+    /// algorithm keeps its own section, so switching `algo` never reinterprets another's numbers.
     #[serde(default)]
     pub dqn: DqnConfig,
     /// Training episodes (the budget).
@@ -92,14 +97,7 @@ impl TrainConfig {
             }
         }
         self.noise.validate()?;
-        self.dqn.validate().map_err(|e| crate::error::CliError(format!("invalid DQN hyperparameter: {e}")))?;
-        if self.dqn.memory > crate::agent::REPLAY_CAPACITY {
-            bail!(
-                "memory = {} exceeds the compiled replay capacity {}",
-                self.dqn.memory,
-                crate::agent::REPLAY_CAPACITY
-            );
-        }
+        self.algo_spec().validate()?;
         if self.episodes == 0 {
             bail!("episodes = 0: train at least one episode");
         }
@@ -114,59 +112,46 @@ impl TrainConfig {
         Ok(())
     }
 
+    /// The chosen algorithm with its section's hyperparameters.
+    pub fn algo_spec(&self) -> AlgoSpec {
+        match self.algo {
+            Algo::Dqn => AlgoSpec::Dqn(self.dqn),
+        }
+    }
+
     /// The agent this configuration trains.
-    pub fn agent_spec(&self) -> crate::agent::AgentSpec {
-        crate::agent::AgentSpec {
+    pub fn agent_spec(&self) -> AgentSpec {
+        AgentSpec {
+            algo: self.algo_spec(),
             model: self.model.clone(),
             inputs: self.env.observation_len(),
             actions: self.env.action_count(),
             noise: self.noise,
             estimator: self.estimator.0,
             precision: self.precision,
-            dqn: self.dqn,
             seed: self.seed,
         }
     }
 
     /// The training environment, seeded from the run's seed on its own stream.
     pub fn make_env(&self) -> AnyEnv {
-        self.env.make(env_seed(self.seed))
+        self.env.make(crate::seeds::env_seed(self.seed))
+    }
+
+    /// The environment the final evaluation runs on (`eval_env`, else `env`).
+    pub fn eval_spec(&self) -> EnvSpec {
+        self.eval_env.unwrap_or(self.env)
     }
 
     /// The evaluation environment, seeded on another stream than training's.
     pub fn make_eval_env(&self) -> AnyEnv {
-        self.eval_env.unwrap_or(self.env).make(env_seed(self.seed) ^ 0xe7a1)
+        self.eval_spec().make(crate::seeds::eval_env_seed(self.seed))
     }
-}
-
-/// The environment's seed, decorrelated from the agent's.
-pub fn env_seed(seed: u64) -> u64 {
-    seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ 0x0e11
 }
 
 /// Folds a multi-line parser message into one line.
 pub fn one_line(s: &str) -> String {
     s.split('\n').map(str::trim).filter(|l| !l.is_empty()).collect::<Vec<_>>().join(" ")
-}
-
-/// The mean return an evaluation must reach for the environment to count as solved: 95 % of the maximum
-/// episode length on CartPole (seed 003), the goal in ≥ 95 % of episodes on FrozenLake and GridWorld, and
-/// Gymnasium's threshold elsewhere.
-pub fn solve_threshold(env: &EnvSpec) -> f64 {
-    match env {
-        EnvSpec::CartPole { .. } => 0.95 * env.max_episode_steps() as f64,
-        EnvSpec::FrozenLake { .. } | EnvSpec::GridWorld { .. } => 0.95,
-        EnvSpec::Acrobot => env.reward_threshold(),
-    }
-}
-
-/// The return one episode must reach to count as a success (CartPole: 95 % of the maximum length; lakes and
-/// grids: reaching the goal; Acrobot: Gymnasium's threshold).
-pub fn success_threshold(env: &EnvSpec) -> f64 {
-    match env {
-        EnvSpec::FrozenLake { .. } | EnvSpec::GridWorld { .. } => 1.0,
-        _ => solve_threshold(env),
-    }
 }
 
 #[cfg(test)]
@@ -191,8 +176,21 @@ mod tests {
         assert_eq!(cfg.dqn.gamma, 0.9);
         assert_eq!(cfg.dqn.batch_size, 16);
         assert_eq!(cfg.eval_episodes, 100);
+        assert_eq!(cfg.algo, Algo::Dqn, "configs without `algo` are DQN's");
         let back = TrainConfig::from_toml(&toml::to_string(&cfg).unwrap()).unwrap();
         assert_eq!(back, cfg);
+    }
+
+    #[test]
+    fn algo_is_read_and_bad_algos_are_named() {
+        let cfg =
+            TrainConfig::from_toml("env = \"CartPole-v1\"\nepisodes = 1\nalgo = \"dqn\"\nmodel = { kind = \"mlp\" }")
+                .unwrap();
+        assert_eq!(cfg.algo_spec(), AlgoSpec::Dqn(DqnConfig::default()));
+        let e =
+            TrainConfig::from_toml("env = \"CartPole-v1\"\nepisodes = 1\nalgo = \"ppo9\"\nmodel = { kind = \"mlp\" }")
+                .unwrap_err();
+        assert!(e.0.contains("ppo9") && e.0.contains("dqn"), "{e}");
     }
 
     #[test]

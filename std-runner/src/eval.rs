@@ -1,7 +1,7 @@
 //! Greedy evaluation: success rate, mean and spread of returns, path lengths.
 
 use crate::agent::Agent;
-use crate::envs::AnyEnv;
+use crate::envs::{AnyEnv, EnvSpec};
 use crate::error::Result;
 use serde::{Deserialize, Serialize};
 
@@ -24,14 +24,8 @@ pub struct EvalReport {
     pub solved: bool,
 }
 
-/// Runs `episodes` greedy episodes on `env`.
-pub fn evaluate(
-    agent: &mut dyn Agent,
-    env: &mut AnyEnv,
-    episodes: usize,
-    success_threshold: f64,
-    solve_threshold: f64,
-) -> Result<EvalReport> {
+/// Runs `episodes` greedy episodes on `env` (built from `spec`, whose thresholds judge them).
+pub fn evaluate(agent: &mut dyn Agent, env: &mut AnyEnv, spec: &EnvSpec, episodes: usize) -> Result<EvalReport> {
     let mut returns = Vec::with_capacity(episodes);
     let mut lengths = Vec::with_capacity(episodes);
     for _ in 0..episodes {
@@ -39,7 +33,7 @@ pub fn evaluate(
         returns.push(s.episode_return);
         lengths.push(s.steps as f64);
     }
-    Ok(report(&returns, &lengths, success_threshold, solve_threshold))
+    Ok(report(&returns, &lengths, spec.success_threshold(), spec.solve_threshold()))
 }
 
 /// Summarises returns and lengths.

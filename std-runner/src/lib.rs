@@ -1,5 +1,20 @@
 //! decohere: Gymnasium-compatible environments, training, evaluation, checkpoints and noise sweeps for the
-//! noise-aware VQC agents of `decohere-core`.
+//! noise-aware agents of `decohere-core`.
+//!
+//! A run is environment × algorithm × model × noise × estimator × seed. Modules, lower ones first (each uses
+//! only those above it in this list):
+//!
+//! ```text
+//! error, io, seeds, spec    one-line errors, whole files, named RNG streams, noise / estimator / precision
+//! envs                      the environment registry (EnvSpec, AnyEnv) and each environment's file
+//! model                     ModelKind (vqc | mlp), ModelSpec, compiled capacities
+//! agent                     the Agent trait, Algo (dqn), the const-generic boundary, one file per algorithm
+//! config, presets           TrainConfig (one run), the named training presets
+//! eval, train, checkpoint   greedy evaluation, the training loop, the checkpoint file
+//! sweep, plot, bench, cli   the main job, its charts, speed measurements, the command line
+//! ```
+#![deny(missing_docs)]
+#![forbid(unsafe_code)]
 
 pub mod agent;
 pub mod bench;
@@ -13,6 +28,7 @@ pub mod io;
 pub mod model;
 pub mod plot;
 pub mod presets;
+pub mod seeds;
 pub mod spec;
 pub mod sweep;
 pub mod train;

@@ -37,7 +37,9 @@ pub const HEIGHT: u32 = 600;
 /// One point of a [`Series`]: `(x, y)` with an optional 95 % interval `(lo, hi)` for `y`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Point {
+    /// Abscissa, in data units (the symlog transform is the chart's, not the point's).
     pub x: f64,
+    /// Ordinate.
     pub y: f64,
     /// The interval around `y`, drawn as error bars (few points) or a shaded band (many points).
     /// Ignored unless both ends are finite; the ends may come in either order.
@@ -61,6 +63,7 @@ impl Point {
 pub struct Series {
     /// The legend entry; an empty name leaves the series out of the legend.
     pub name: String,
+    /// The points, in any order.
     pub points: Vec<Point>,
 }
 
@@ -74,9 +77,13 @@ impl Series {
 /// What [`line_chart`] draws.
 #[derive(Debug, Clone, Copy)]
 pub struct Chart<'a> {
+    /// Heading above the plot area.
     pub title: &'a str,
+    /// Label of the x axis.
     pub x_label: &'a str,
+    /// Label of the y axis.
     pub y_label: &'a str,
+    /// The lines, one legend entry each.
     pub series: &'a [Series],
     /// Use a symmetric-log x axis: `x ↦ sign(x)·log10(1 + |x|/c)`, with `c` the smallest non-zero
     /// `|x|` in the data. Unlike a log axis it still shows `x = 0` (the noiseless end of a sweep),

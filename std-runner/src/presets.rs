@@ -1,6 +1,7 @@
 //! Named training configurations that reproduce the references. Every hyperparameter not set here is the
 //! TFQ tutorial's default ([`DqnConfig::TFQ`]).
 
+use crate::agent::Algo;
 use crate::bail;
 use crate::config::{StopRule, TrainConfig};
 use crate::envs::EnvSpec;
@@ -51,6 +52,7 @@ pub fn train_preset(name: &str) -> Result<TrainConfig> {
     let base = |env_name: &str, model: ModelSpec, dqn: DqnConfig, episodes: usize, stop: StopRule| TrainConfig {
         env: env(env_name),
         eval_env: None,
+        algo: Algo::Dqn,
         model,
         noise: NoiseSpec::NONE,
         estimator: EstimatorSpec::default(),

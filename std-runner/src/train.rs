@@ -1,13 +1,13 @@
-//! A training run: episodes with ε-greedy DQN, optional early stopping, then a greedy evaluation.
+//! A training run: episodes of any algorithm, optional early stopping, then a greedy evaluation.
 
-use crate::agent::Agent;
-use crate::config::{solve_threshold, success_threshold, StopRule, TrainConfig};
+use crate::agent::{Agent, AlgoStats};
+use crate::config::{StopRule, TrainConfig};
 use crate::error::Result;
 use crate::eval::{evaluate, EvalReport};
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 
 /// One training episode as recorded in the learning curve.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct EpisodeRecord {
     /// 1-based episode number.
     pub episode: usize,
@@ -15,14 +15,14 @@ pub struct EpisodeRecord {
     pub episode_return: f64,
     /// Its length.
     pub steps: usize,
-    /// ε after it.
-    pub epsilon: f64,
+    /// The algorithm's own numbers after it (DQN: ε).
+    pub stats: AlgoStats,
     /// Mean loss of its updates.
     pub mean_loss: f64,
 }
 
 /// What a run produced.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct TrainOutcome {
     /// Every training episode.
     pub curve: Vec<EpisodeRecord>,
@@ -35,14 +35,18 @@ pub struct TrainOutcome {
 }
 
 impl TrainOutcome {
-    /// The learning curve as CSV.
+    /// The learning curve as CSV: episode, return, steps, one column per algorithm statistic (DQN: epsilon),
+    /// mean_loss.
     pub fn curve_csv(&self) -> String {
-        let mut s = String::from("episode,return,steps,epsilon,mean_loss\n");
+        let names: Vec<&str> =
+            self.curve.first().map(|r| r.stats.iter().map(|(n, _)| *n).collect()).unwrap_or_default();
+        let mut s = String::from("episode,return,steps,");
+        names.iter().for_each(|n| s.push_str(&format!("{n},")));
+        s.push_str("mean_loss\n");
         for r in &self.curve {
-            s.push_str(&format!(
-                "{},{},{},{:.6},{:.6e}\n",
-                r.episode, r.episode_return, r.steps, r.epsilon, r.mean_loss
-            ));
+            s.push_str(&format!("{},{},{},", r.episode, r.episode_return, r.steps));
+            r.stats.iter().for_each(|(_, v)| s.push_str(&format!("{v:.6},")));
+            s.push_str(&format!("{:.6e}\n", r.mean_loss));
         }
         s
     }
@@ -56,7 +60,7 @@ pub type EpisodeHook<'a> = &'a mut dyn FnMut(&dyn Agent, &EpisodeRecord) -> Resu
 pub fn train(agent: &mut dyn Agent, cfg: &TrainConfig, hook: EpisodeHook) -> Result<TrainOutcome> {
     let start = std::time::Instant::now();
     let mut env = cfg.make_env();
-    let mut check_env = cfg.env.make(crate::config::env_seed(cfg.seed) ^ 0xc4ec);
+    let mut check_env = cfg.env.make(crate::seeds::stop_check_env_seed(cfg.seed));
     let mut curve = Vec::with_capacity(cfg.episodes);
     let mut solved_at = None;
     for episode in 1..=cfg.episodes {
@@ -65,11 +69,11 @@ pub fn train(agent: &mut dyn Agent, cfg: &TrainConfig, hook: EpisodeHook) -> Res
             episode,
             episode_return: s.episode_return,
             steps: s.steps,
-            epsilon: agent.epsilon(),
+            stats: agent.stats(),
             mean_loss: s.mean_loss,
         };
-        curve.push(rec);
         hook(&*agent, &rec)?;
+        curve.push(rec);
         let stop = match cfg.stop {
             StopRule::Never => false,
             StopRule::TrainingMean { window, at_least } => {
@@ -78,10 +82,7 @@ pub fn train(agent: &mut dyn Agent, cfg: &TrainConfig, hook: EpisodeHook) -> Res
                         >= at_least
             }
             StopRule::Greedy { every, episodes } => {
-                episode % every == 0 && {
-                    let t = solve_threshold(&cfg.env);
-                    evaluate(agent, &mut check_env, episodes, success_threshold(&cfg.env), t)?.solved
-                }
+                episode % every == 0 && evaluate(agent, &mut check_env, &cfg.env, episodes)?.solved
             }
         };
         if stop {
@@ -89,9 +90,7 @@ pub fn train(agent: &mut dyn Agent, cfg: &TrainConfig, hook: EpisodeHook) -> Res
             break;
         }
     }
-    let eval_spec = cfg.eval_env.unwrap_or(cfg.env);
     let mut eval_env = cfg.make_eval_env();
-    let eval =
-        evaluate(agent, &mut eval_env, cfg.eval_episodes, success_threshold(&eval_spec), solve_threshold(&eval_spec))?;
+    let eval = evaluate(agent, &mut eval_env, &cfg.eval_spec(), cfg.eval_episodes)?;
     Ok(TrainOutcome { curve, episodes_to_solve: solved_at, eval, wall_seconds: start.elapsed().as_secs_f64() })
 }

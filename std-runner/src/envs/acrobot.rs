@@ -15,6 +15,7 @@ use rand_core::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 
 use super::{check_action, check_obs_len, uniform, SolvedCriterion};
+use super::{AnyEnv, EnvKind, ParseEnvError};
 
 /// Integration time step (s).
 pub const DT: f64 = 0.2;
@@ -253,6 +254,43 @@ impl<T: Real> Environment<T> for Acrobot {
         self.over = terminated || truncated;
         self.observe(obs)?;
         Ok(Step { reward: T::of(if terminated { 0.0 } else { -1.0 }), terminated, truncated })
+    }
+}
+
+/// The registry's description of Acrobot-v1 (it has no options).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct AcrobotSpec;
+
+impl core::fmt::Display for AcrobotSpec {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str("Acrobot-v1")
+    }
+}
+
+impl EnvKind for AcrobotSpec {
+    fn name_patterns() -> &'static [&'static str] {
+        &["Acrobot-v1"]
+    }
+    fn default_names() -> Vec<String> {
+        vec!["Acrobot-v1".into()]
+    }
+    fn parse(name: &str, base: &str, options: &[&str]) -> Option<Result<Self, ParseEnvError>> {
+        (base == "Acrobot-v1").then(|| super::kind::parse_options(name, options, false, false).map(|_| AcrobotSpec))
+    }
+    fn make(&self, seed: u64) -> AnyEnv {
+        Acrobot::new(seed).into()
+    }
+    fn observation_len(&self) -> usize {
+        Acrobot::OBSERVATION_LEN
+    }
+    fn action_count(&self) -> usize {
+        Acrobot::ACTION_COUNT
+    }
+    fn max_episode_steps(&self) -> usize {
+        MAX_EPISODE_STEPS
+    }
+    fn reward_threshold(&self) -> f64 {
+        REWARD_THRESHOLD
     }
 }
 

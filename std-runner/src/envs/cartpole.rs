@@ -16,6 +16,7 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 use serde::{Deserialize, Serialize};
 
 use super::{check_action, check_obs_len, uniform, SolvedCriterion};
+use super::{AnyEnv, EnvKind, ParseEnvError};
 
 /// Gravitational acceleration (m/s²).
 pub const GRAVITY: f64 = 9.8;
@@ -217,6 +218,55 @@ impl<T: Real> Environment<T> for CartPole {
         self.over = terminated || truncated;
         self.observe(obs)?;
         Ok(Step { reward: T::of(1.0), terminated, truncated })
+    }
+}
+
+/// The registry's description of CartPole: which version.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct CartPoleSpec {
+    /// Which registered version.
+    pub version: CartPoleVersion,
+}
+
+impl core::fmt::Display for CartPoleSpec {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(self.version.name())
+    }
+}
+
+impl EnvKind for CartPoleSpec {
+    fn name_patterns() -> &'static [&'static str] {
+        &["CartPole-v0", "CartPole-v1"]
+    }
+    fn default_names() -> Vec<String> {
+        Self::name_patterns().iter().map(|n| n.to_string()).collect()
+    }
+    fn parse(name: &str, base: &str, options: &[&str]) -> Option<Result<Self, ParseEnvError>> {
+        let version = match base {
+            "CartPole-v0" => CartPoleVersion::V0,
+            "CartPole-v1" => CartPoleVersion::V1,
+            _ => return None,
+        };
+        Some(super::kind::parse_options(name, options, false, false).map(|_| CartPoleSpec { version }))
+    }
+    fn make(&self, seed: u64) -> AnyEnv {
+        CartPole::new(self.version, seed).into()
+    }
+    fn observation_len(&self) -> usize {
+        CartPole::OBSERVATION_LEN
+    }
+    fn action_count(&self) -> usize {
+        CartPole::ACTION_COUNT
+    }
+    fn max_episode_steps(&self) -> usize {
+        self.version.max_episode_steps()
+    }
+    fn reward_threshold(&self) -> f64 {
+        self.version.reward_threshold()
+    }
+    /// Seed 003's criterion: 95 % of the maximum episode length (stricter than Gymnasium's 195 / 475).
+    fn solve_threshold(&self) -> f64 {
+        0.95 * self.max_episode_steps() as f64
     }
 }
 

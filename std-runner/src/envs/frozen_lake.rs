@@ -20,7 +20,9 @@ use rand_core::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 use serde::{Deserialize, Serialize};
 
+use super::kind::{encoding_suffix, parse_options};
 use super::{check_action, check_obs_len, unit_interval, SolvedCriterion};
+use super::{AnyEnv, EnvKind, ParseEnvError};
 
 /// Move left (decrease the column).
 pub const LEFT: usize = 0;
@@ -597,6 +599,69 @@ impl<T: Real> Environment<T> for FrozenLake {
         self.over = chosen.terminated || truncated;
         self.observe(obs)?;
         Ok(Step { reward: T::of(chosen.reward), terminated: chosen.terminated, truncated })
+    }
+}
+
+/// The registry's description of a predefined lake.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct FrozenLakeSpec {
+    /// Which predefined map.
+    pub map: LakeMap,
+    /// Whether moves slip (off by default, unlike Gymnasium).
+    pub slippery: bool,
+    /// How the position is encoded (binary by default).
+    pub encoding: Encoding,
+}
+
+impl fmt::Display for FrozenLakeSpec {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let slip = if self.slippery { ":slippery" } else { "" };
+        write!(f, "{}{slip}{}", self.map.name(), encoding_suffix(self.encoding))
+    }
+}
+
+impl EnvKind for FrozenLakeSpec {
+    fn name_patterns() -> &'static [&'static str] {
+        &["FrozenLake-v1[:slippery][:onehot]", "FrozenLake8x8-v1[:slippery][:onehot]"]
+    }
+    fn default_names() -> Vec<String> {
+        [LakeMap::Map4x4, LakeMap::Map8x8].map(|m| m.name().to_string()).into()
+    }
+    fn parse(name: &str, base: &str, options: &[&str]) -> Option<Result<Self, ParseEnvError>> {
+        let map = match base {
+            "FrozenLake-v1" => LakeMap::Map4x4,
+            "FrozenLake8x8-v1" => LakeMap::Map8x8,
+            _ => return None,
+        };
+        Some(parse_options(name, options, true, true).map(|o| FrozenLakeSpec {
+            map,
+            slippery: o.slippery,
+            encoding: o.encoding,
+        }))
+    }
+    fn make(&self, seed: u64) -> AnyEnv {
+        FrozenLake::new(self.map, self.slippery, seed).with_encoding(self.encoding).into()
+    }
+    fn observation_len(&self) -> usize {
+        let rows = self.map.rows();
+        self.encoding.len(rows.len() * rows[0].len())
+    }
+    fn action_count(&self) -> usize {
+        FrozenLake::ACTION_COUNT
+    }
+    fn max_episode_steps(&self) -> usize {
+        self.map.max_episode_steps()
+    }
+    fn reward_threshold(&self) -> f64 {
+        self.map.reward_threshold()
+    }
+    /// Seed 003's criterion: the goal reached in ≥ 95 % of episodes (the reward is 1 at the goal, else 0).
+    fn solve_threshold(&self) -> f64 {
+        0.95
+    }
+    /// An episode succeeds when it reaches the goal.
+    fn success_threshold(&self) -> f64 {
+        1.0
     }
 }
 

@@ -10,7 +10,9 @@ use decohere_core::{EnvError, Environment, Real, Step};
 use serde::{Deserialize, Serialize};
 
 use super::frozen_lake::{Encoding, FrozenLake, Tile};
+use super::kind::{encoding_suffix, parse_options};
 use super::SolvedCriterion;
+use super::{AnyEnv, EnvKind, ParseEnvError};
 
 /// Time limit per cell: an episode is truncated after `GRID_WORLD_STEPS_PER_CELL · l²` steps. The optimal
 /// path takes 2(l − 1) steps; a limit that grows with the area rather than the side leaves an untrained,
@@ -179,6 +181,70 @@ impl<T: Real> Environment<T> for GridWorld {
 
     fn step(&mut self, action: usize, obs: &mut [T]) -> Result<Step<T>, EnvError> {
         self.lake.step(action, obs)
+    }
+}
+
+/// The registry's description of a grid world.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct GridWorldSpec {
+    /// The side length.
+    pub size: GridSize,
+    /// How the position is encoded (binary by default).
+    pub encoding: Encoding,
+}
+
+impl fmt::Display for GridWorldSpec {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let l = self.size.get();
+        write!(f, "GridWorld-{l}x{l}{}", encoding_suffix(self.encoding))
+    }
+}
+
+impl EnvKind for GridWorldSpec {
+    fn name_patterns() -> &'static [&'static str] {
+        &["GridWorld-LxL[:onehot] (L = 3..=16)"]
+    }
+    fn default_names() -> Vec<String> {
+        (GridSize::MIN..=GridSize::MAX).map(|l| format!("GridWorld-{l}x{l}")).collect()
+    }
+    fn parse(name: &str, base: &str, options: &[&str]) -> Option<Result<Self, ParseEnvError>> {
+        let (rows, cols) = base.strip_prefix("GridWorld-")?.split_once('x')?;
+        // Only decimal digits: `usize::from_str` would also take a leading '+'.
+        let side = |s: &str| {
+            (!s.is_empty() && s.bytes().all(|b| b.is_ascii_digit())).then(|| s.parse::<usize>().ok()).flatten()
+        };
+        let (rows, cols) = (side(rows)?, side(cols)?);
+        if rows != cols {
+            return None;
+        }
+        Some((|| {
+            let size = GridSize::new(rows).map_err(|source| ParseEnvError::GridSize { name: name.into(), source })?;
+            let o = parse_options(name, options, false, true)?;
+            Ok(GridWorldSpec { size, encoding: o.encoding })
+        })())
+    }
+    fn make(&self, _seed: u64) -> AnyEnv {
+        GridWorld::new(self.size, self.encoding).into()
+    }
+    fn observation_len(&self) -> usize {
+        self.encoding.len(self.size.get() * self.size.get())
+    }
+    fn action_count(&self) -> usize {
+        FrozenLake::ACTION_COUNT
+    }
+    fn max_episode_steps(&self) -> usize {
+        GRID_WORLD_STEPS_PER_CELL * self.size.get() * self.size.get()
+    }
+    fn reward_threshold(&self) -> f64 {
+        GRID_WORLD_REWARD_THRESHOLD
+    }
+    /// Seed 003's criterion: the goal reached in ≥ 95 % of episodes.
+    fn solve_threshold(&self) -> f64 {
+        0.95
+    }
+    /// An episode succeeds when it reaches the goal.
+    fn success_threshold(&self) -> f64 {
+        1.0
     }
 }
 

@@ -2,9 +2,11 @@
 
 use super::config::SweepConfig;
 use super::plan::Shard;
-use super::run::{canonicalise, read_jsonl, run_sweep, RunLine, RunOptions, TimingLine};
+use super::record::{RunLine, TimingLine};
+use super::run::{canonicalise, run_sweep, RunOptions};
 use crate::bail;
 use crate::error::{CliError, Result};
+use crate::io::read_jsonl;
 use clap::Args;
 use std::path::PathBuf;
 

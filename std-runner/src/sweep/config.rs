@@ -57,14 +57,19 @@ impl Task {
         Ok(c)
     }
 
-    /// A short label: the preset's name, or env + agent.
+    /// A short label: the preset's name, or env + model (env + algo + model for algorithms other than DQN;
+    /// DQN's labels stay as they were before the axis, so old results directories resume).
     pub fn label(&self) -> Result<String> {
         Ok(match &self.preset {
             Some(p) if self.env.is_some() => format!("{p}@{}", self.base()?.env),
             Some(p) => p.clone(),
             None => {
                 let b = self.base()?;
-                format!("{}-{}", b.env, b.model.kind())
+                match b.algo {
+                    crate::agent::Algo::Dqn => format!("{}-{}", b.env, b.model.kind()),
+                    #[allow(unreachable_patterns)] // the arm every further algorithm takes
+                    algo => format!("{}-{algo}-{}", b.env, b.model.kind()),
+                }
             }
         })
     }
@@ -89,7 +94,7 @@ pub struct SweepConfig {
     pub estimators: Vec<EstimatorSpec>,
     /// Seeds.
     pub seeds: Vec<u64>,
-    /// The tasks; MLP tasks run once per seed without quantum noise (the reference row).
+    /// The tasks; tasks of classical models run once per seed without quantum noise (the reference row).
     pub tasks: Vec<Task>,
 }
 

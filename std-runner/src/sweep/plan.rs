@@ -1,37 +1,10 @@
 //! Expanding a sweep into its cells, in a fixed order, and splitting them into shards.
 
 use super::config::SweepConfig;
+use super::record::CellKey;
 use crate::config::TrainConfig;
 use crate::error::Result;
 use crate::spec::{EstimatorSpec, NoiseSpec, Placement};
-use serde::{Deserialize, Serialize};
-
-/// What identifies a cell: the key under which its result is stored.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct CellKey {
-    /// The task's label.
-    pub task: String,
-    /// Environment trained on.
-    pub env: String,
-    /// vqc or mlp.
-    pub agent: String,
-    /// Noise probability.
-    pub p: f64,
-    /// Noise placement.
-    pub placement: Placement,
-    /// Estimator.
-    pub estimator: EstimatorSpec,
-    /// Seed.
-    pub seed: u64,
-}
-
-impl CellKey {
-    /// A canonical string for lookups (serde_json writes fields in declaration order).
-    pub fn id(&self) -> String {
-        serde_json::to_string(self).unwrap_or_default()
-    }
-}
 
 /// One unit of work.
 #[derive(Clone, Debug)]
@@ -50,7 +23,7 @@ pub fn plan(s: &SweepConfig) -> Result<Vec<Cell>> {
     for task in &s.tasks {
         let base = task.base()?;
         let label = task.label()?;
-        let quantum = base.model.kind() == "vqc";
+        let quantum = base.model.kind().is_quantum();
         let noise = task.noise.as_ref().unwrap_or(&s.noise);
         let grid: Vec<(f64, Placement, EstimatorSpec)> = if quantum {
             noise
@@ -69,7 +42,8 @@ pub fn plan(s: &SweepConfig) -> Result<Vec<Cell>> {
                 let key = CellKey {
                     task: label.clone(),
                     env: config.env.to_string(),
-                    agent: config.model.kind().to_string(),
+                    algo: config.algo,
+                    model: config.model.kind(),
                     p,
                     placement,
                     estimator,

@@ -2,63 +2,15 @@
 //! sweep killed at any point resumes where it stopped and repeats nothing.
 
 use super::config::SweepConfig;
-use super::plan::{plan, Cell, CellKey, Shard};
+use super::plan::{plan, Cell, Shard};
+use super::record::{CellResult, RunLine, TimingLine};
 use crate::bail;
 use crate::error::{CliError, Result};
+use crate::io::{append_line, read_jsonl};
 use rayon::prelude::*;
-use serde::{Deserialize, Serialize};
 use std::collections::HashSet;
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
-
-/// What a cell measured. Deterministic given its key: wall time is kept apart in `timings.jsonl`, so
-/// `runs.jsonl` is identical whatever the number of jobs.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct CellResult {
-    /// The evaluation met the environment's solve criterion.
-    pub solved: bool,
-    /// Training episodes run.
-    pub episodes_trained: usize,
-    /// The episode at which the stop rule first held (convergence), if it did.
-    pub episodes_to_solve: Option<usize>,
-    /// Evaluation environment.
-    pub eval_env: String,
-    /// Evaluation episodes.
-    pub eval_episodes: usize,
-    /// Fraction of evaluation episodes that succeeded.
-    pub success_rate: f64,
-    /// Mean evaluation return.
-    pub mean_return: f64,
-    /// Standard deviation of evaluation returns.
-    pub std_return: f64,
-    /// Mean evaluation episode length.
-    pub mean_length: f64,
-    /// Mean length of successful evaluation episodes (path length), if any.
-    pub mean_success_length: Option<f64>,
-    /// Trainable parameters.
-    pub params: usize,
-    /// Training returns, episode by episode (the learning curve).
-    pub curve: Vec<f64>,
-}
-
-/// One line of `runs.jsonl`.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct RunLine {
-    /// The cell.
-    pub key: CellKey,
-    /// Its result.
-    pub result: CellResult,
-}
-
-/// One line of `timings.jsonl`.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct TimingLine {
-    /// The cell.
-    pub key: CellKey,
-    /// Wall time of training and evaluation, seconds.
-    pub wall_seconds: f64,
-}
 
 /// Trains and evaluates one cell.
 pub fn run_cell(cell: &Cell) -> Result<(CellResult, f64)> {
@@ -68,7 +20,7 @@ pub fn run_cell(cell: &Cell) -> Result<(CellResult, f64)> {
         solved: o.eval.solved,
         episodes_trained: o.curve.len(),
         episodes_to_solve: o.episodes_to_solve,
-        eval_env: cell.config.eval_env.unwrap_or(cell.config.env).to_string(),
+        eval_env: cell.config.eval_spec().to_string(),
         eval_episodes: o.eval.episodes,
         success_rate: o.eval.success_rate,
         mean_return: o.eval.mean_return,
@@ -79,36 +31,6 @@ pub fn run_cell(cell: &Cell) -> Result<(CellResult, f64)> {
         curve: o.curve.iter().map(|r| r.episode_return).collect(),
     };
     Ok((result, o.wall_seconds))
-}
-
-/// Reads the whole lines of a JSONL file, dropping (and cutting off) a trailing partial line a kill left.
-pub fn read_jsonl<T: for<'de> Deserialize<'de>>(path: &Path, repair: bool) -> Result<Vec<T>> {
-    let Ok(text) = std::fs::read_to_string(path) else { return Ok(vec![]) };
-    let complete = match text.rfind('\n') {
-        Some(i) => &text[..=i],
-        None => "",
-    };
-    if repair && complete.len() != text.len() {
-        let f = std::fs::OpenOptions::new().write(true).open(path)?;
-        f.set_len(complete.len() as u64)?;
-        f.sync_all()?;
-    }
-    complete
-        .lines()
-        .filter(|l| !l.trim().is_empty())
-        .enumerate()
-        .map(|(i, l)| serde_json::from_str(l).map_err(|e| CliError(format!("{} line {}: {e}", path.display(), i + 1))))
-        .collect()
-}
-
-/// Appends one line and syncs it to disk.
-fn append_line(path: &Path, line: &str) -> Result<()> {
-    let mut f = std::fs::OpenOptions::new().create(true).append(true).open(path)?;
-    let mut buf = line.as_bytes().to_vec();
-    buf.push(b'\n');
-    f.write_all(&buf)?;
-    f.sync_data()?;
-    Ok(())
 }
 
 /// Options of a sweep run.
@@ -169,7 +91,8 @@ pub fn run_sweep(cfg: &SweepConfig, opts: &RunOptions) -> Result<()> {
             append_line(&runs_path, &line)?;
             append_line(&dir.join("timings.jsonl"), &timing)?;
             bar.inc(1);
-            bar.set_message(format!("{} {} p={} seed {}", cell.key.env, cell.key.agent, cell.key.p, cell.key.seed));
+            let k = &cell.key;
+            bar.set_message(format!("{} {} {} p={} seed {}", k.env, k.algo, k.model, k.p, k.seed));
             Ok(())
         })
     })?;
@@ -197,7 +120,7 @@ pub fn canonicalise(cfg: &SweepConfig, dir: &Path) -> Result<()> {
 fn print_plan(cfg: &SweepConfig, cells: &[Cell], pending: usize, opts: &RunOptions) {
     let mut kinds: Vec<(String, usize)> = Vec::new();
     for c in cells {
-        let k = format!("{} ({} on {})", c.key.task, c.key.agent, c.key.env);
+        let k = format!("{} ({} {} on {})", c.key.task, c.key.algo, c.key.model, c.key.env);
         match kinds.iter_mut().find(|(n, _)| *n == k) {
             Some((_, count)) => *count += 1,
             None => kinds.push((k, 1)),

@@ -1,9 +1,12 @@
 //! Aggregating a sweep over seeds: solved % with a 95 % interval, episodes to solve, returns and path
-//! lengths per env × agent × estimator × placement × p; as Markdown, CSV and plots.
+//! lengths per env × algo × model × estimator × placement × p; as Markdown, CSV and plots.
 
 use super::config::SweepConfig;
-use super::run::{read_jsonl, RunLine, TimingLine};
+use super::record::{RunLine, TimingLine};
+use crate::agent::Algo;
 use crate::error::Result;
+use crate::io::read_jsonl;
+use crate::model::ModelKind;
 use crate::plot::{Chart, Point, Series};
 use serde::Serialize;
 use std::path::Path;
@@ -17,8 +20,10 @@ pub struct Row {
     pub env: String,
     /// Environment evaluated on.
     pub eval_env: String,
-    /// vqc or mlp.
-    pub agent: String,
+    /// The learning algorithm.
+    pub algo: Algo,
+    /// The model.
+    pub model: ModelKind,
     /// Estimator.
     pub estimator: String,
     /// Placement.
@@ -78,7 +83,7 @@ pub fn rows(lines: &[RunLine], timings: &[TimingLine]) -> Vec<Row> {
     let mut out: Vec<(String, Vec<&RunLine>)> = Vec::new();
     for l in lines {
         let k = &l.key;
-        let id = format!("{}|{}|{}|{}|{}", k.task, k.estimator, k.placement, k.p, k.agent);
+        let id = format!("{}|{}|{}|{}|{}|{}", k.task, k.estimator, k.placement, k.p, k.algo, k.model);
         match out.iter_mut().find(|(i, _)| *i == id) {
             Some((_, v)) => v.push(l),
             None => out.push((id, vec![l])),
@@ -99,7 +104,8 @@ pub fn rows(lines: &[RunLine], timings: &[TimingLine]) -> Vec<Row> {
                 task: k.task.clone(),
                 env: k.env.clone(),
                 eval_env: group[0].result.eval_env.clone(),
-                agent: k.agent.clone(),
+                algo: k.algo,
+                model: k.model,
                 estimator: k.estimator.to_string(),
                 placement: k.placement.to_string(),
                 p: k.p,
@@ -129,16 +135,17 @@ pub fn markdown(name: &str, rows: &[Row]) -> String {
     let mut s = format!(
         "# Sweep `{name}`\n\nSolved % is over seeds, with a Wilson 95 % interval. p is the depolarizing probability \
          per qubit per moment (per-moment placement) or per gate.\n\n\
-         | task | env → eval | agent | params | estimator | placement | p (%) | seeds | solved % | 95 % CI | median ep. to solve | success % | mean return ± sd | path length | s/cell |\n\
-         |---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n"
+         | task | env → eval | algo | model | params | estimator | placement | p (%) | seeds | solved % | 95 % CI | median ep. to solve | success % | mean return ± sd | path length | s/cell |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n"
     );
     for r in rows {
         let env = if r.env == r.eval_env { r.env.clone() } else { format!("{} → {}", r.env, r.eval_env) };
         s.push_str(&format!(
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {:.0} | {:.0}–{:.0} | {} | {:.1} | {:.2} ± {:.2} | {} | {} |\n",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.0} | {:.0}–{:.0} | {} | {:.1} | {:.2} ± {:.2} | {} | {} |\n",
             r.task,
             env,
-            r.agent,
+            r.algo,
+            r.model,
             r.params,
             r.estimator,
             r.placement,
@@ -166,16 +173,17 @@ fn trim(x: f64) -> String {
 /// The summary as CSV.
 pub fn csv(rows: &[Row]) -> String {
     let mut s = String::from(
-        "task,env,eval_env,agent,params,estimator,placement,p,seeds,solved_pct,solved_ci_lo,solved_ci_hi,median_episodes_to_solve,success_pct,mean_return,return_sd,mean_path_length,mean_wall_seconds\n",
+        "task,env,eval_env,algo,model,params,estimator,placement,p,seeds,solved_pct,solved_ci_lo,solved_ci_hi,median_episodes_to_solve,success_pct,mean_return,return_sd,mean_path_length,mean_wall_seconds\n",
     );
     let o = |v: Option<f64>| v.map(|x| x.to_string()).unwrap_or_default();
     for r in rows {
         s.push_str(&format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
             r.task,
             r.env,
             r.eval_env,
-            r.agent,
+            r.algo,
+            r.model,
             r.params,
             r.estimator,
             r.placement,
@@ -199,18 +207,18 @@ fn file_safe(s: &str) -> String {
     s.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '.' { c } else { '_' }).collect()
 }
 
-/// Series of one metric against p per agent/estimator/placement of one environment. MLP reference rows
-/// (no quantum noise) are drawn flat across the p range.
+/// Series of one metric against p per algo/model/estimator/placement of one environment. Classical reference
+/// rows (no quantum noise) are drawn flat across the p range.
 fn series_for(rows: &[&Row], ps: &[f64], metric: impl Fn(&Row) -> Option<(f64, Option<(f64, f64)>)>) -> Vec<Series> {
     let mut out: Vec<Series> = Vec::new();
     for r in rows {
-        let name = if r.agent == "mlp" {
-            format!("mlp ({} params, noiseless reference)", r.params)
+        let name = if r.model.is_quantum() {
+            format!("{} {} {} {} ({} params)", r.algo, r.model, r.estimator, r.placement, r.params)
         } else {
-            format!("vqc {} {} ({} params)", r.estimator, r.placement, r.params)
+            format!("{} {} ({} params, noiseless reference)", r.algo, r.model, r.params)
         };
         let Some((y, interval)) = metric(r) else { continue };
-        let xs: Vec<f64> = if r.agent == "mlp" { ps.to_vec() } else { vec![r.p * 100.0] };
+        let xs: Vec<f64> = if r.model.is_quantum() { vec![r.p * 100.0] } else { ps.to_vec() };
         let s = match out.iter_mut().position(|s| s.name == name) {
             Some(i) => &mut out[i],
             None => {

@@ -1,14 +1,13 @@
-//! What a user asks for as a Q-function: a VQC of some shape or a small MLP, with the defaults of seed 003.
+//! A model's shape as a user writes it: a VQC of some shape or a small MLP, with the defaults of seed 003.
 
+use super::capacity::{MAX_LAYERS, MAX_VQC_QUBITS, MLP_MAX_INPUTS, MLP_WIDTH};
+use super::ModelKind;
 use crate::bail;
 use crate::error::Result;
 use decohere_core::{Activation, Encoding, PauliString};
 use serde::{Deserialize, Serialize};
 
-/// The most re-uploading layers compiled in (the gate and parameter capacities are sized for it).
-pub const MAX_LAYERS: usize = 10;
-
-/// A Q-function description.
+/// A model description (today both are Q-functions: one output per action).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
 pub enum ModelSpec {
@@ -52,11 +51,19 @@ impl ModelSpec {
         ModelSpec::Mlp { hidden: vec![13], activation: Activation::Tanh }
     }
 
-    /// `vqc` or `mlp`.
-    pub fn kind(&self) -> &'static str {
+    /// Which kind of model this is.
+    pub fn kind(&self) -> ModelKind {
         match self {
-            ModelSpec::Vqc { .. } => "vqc",
-            ModelSpec::Mlp { .. } => "mlp",
+            ModelSpec::Vqc { .. } => ModelKind::Vqc,
+            ModelSpec::Mlp { .. } => ModelKind::Mlp,
+        }
+    }
+
+    /// The default shape of a kind (seed 003's).
+    pub fn default_for(kind: ModelKind) -> Self {
+        match kind {
+            ModelKind::Vqc => ModelSpec::vqc(),
+            ModelKind::Mlp => ModelSpec::mlp(),
         }
     }
 
@@ -67,10 +74,10 @@ impl ModelSpec {
                 if *layers == 0 || *layers > MAX_LAYERS {
                     bail!("layers = {layers} is not allowed: use 1..={MAX_LAYERS}");
                 }
-                if !(1..=crate::agent::MAX_VQC_QUBITS).contains(&inputs) {
+                if !(1..=MAX_VQC_QUBITS).contains(&inputs) {
                     bail!(
                         "a VQC needs one qubit per observation value: {inputs} qubits asked for, 1..={} are compiled in",
-                        crate::agent::MAX_VQC_QUBITS
+                        MAX_VQC_QUBITS
                     );
                 }
                 let obs = self.observables(inputs, actions)?;
@@ -79,17 +86,11 @@ impl ModelSpec {
                 }
             }
             ModelSpec::Mlp { hidden, .. } => {
-                if hidden.is_empty()
-                    || hidden.len() > 2
-                    || hidden.iter().any(|&h| h == 0 || h > crate::agent::MLP_WIDTH)
-                {
-                    bail!(
-                        "hidden = {hidden:?} is not allowed: one or two layers of 1..={} units",
-                        crate::agent::MLP_WIDTH
-                    );
+                if hidden.is_empty() || hidden.len() > 2 || hidden.iter().any(|&h| h == 0 || h > MLP_WIDTH) {
+                    bail!("hidden = {hidden:?} is not allowed: one or two layers of 1..={} units", MLP_WIDTH);
                 }
-                if inputs > crate::agent::MLP_MAX_INPUTS {
-                    bail!("{inputs} inputs: the MLP is compiled for at most {}", crate::agent::MLP_MAX_INPUTS);
+                if inputs > MLP_MAX_INPUTS {
+                    bail!("{inputs} inputs: the MLP is compiled for at most {}", MLP_MAX_INPUTS);
                 }
             }
         }

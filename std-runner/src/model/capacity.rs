@@ -1,0 +1,11 @@
+//! The largest models compiled in. The agent builder sizes its const-generic capacities from these, and
+//! [`ModelSpec::validate`](super::ModelSpec::validate) refuses anything larger, so both sides read one list.
+
+/// The most re-uploading layers (the gate and parameter capacities are sized for it).
+pub const MAX_LAYERS: usize = 10;
+/// The most qubits a VQC may have: density matrices beyond 10 qubits (16 MiB each) are not compiled in.
+pub const MAX_VQC_QUBITS: usize = 10;
+/// The widest hidden layer of an MLP.
+pub const MLP_WIDTH: usize = 64;
+/// The longest MLP input (one-hot positions of a 16×16 GridWorld).
+pub const MLP_MAX_INPUTS: usize = 256;
