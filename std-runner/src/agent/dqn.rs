@@ -139,6 +139,11 @@ mod tests {
     /// algorithm that only implements act / observe / end_episode trains exactly as the core would.
     #[test]
     fn generic_episode_loop_equals_the_cores() {
+        // Agents are built in place on the stack of the thread that runs them.
+        super::super::with_agent_stack(generic_episode_loop_equals_the_cores_body);
+    }
+
+    fn generic_episode_loop_equals_the_cores_body() {
         let small = ModelSpec::Vqc { layers: 1, encoding: decohere_core::Encoding::Tanh, observables: vec![] };
         for (precision, model, env) in [
             (Precision::F64, small.clone(), "FrozenLake-v1"),

@@ -150,6 +150,7 @@ fn uniform(rng: &mut impl Rng, low: f64, high: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use decohere_core::Environment;
 
     #[test]
     fn every_name_round_trips() {
