@@ -511,3 +511,42 @@ fn q_values_cmd(a: QValuesArgs) -> Result<()> {
     println!("{}", serde_json::to_string(&out).unwrap_or_default());
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn config(args: &[&str]) -> Result<TrainConfig> {
+        let mut argv = vec!["decohere", "train"];
+        argv.extend_from_slice(args);
+        match Cli::try_parse_from(argv).map_err(|e| CliError(e.to_string()))?.command {
+            Command::Train(a) => a.config().map(|(_, c)| c),
+            _ => unreachable!("parsed a train command"),
+        }
+    }
+
+    #[test]
+    fn lr_sets_every_group_and_per_group_flags_override_it() {
+        let c = config(&["--preset", "smoke", "--lr", "0.02"]).unwrap();
+        assert_eq!(c.dqn.adam.learning_rates, [0.02; 4]);
+        let c = config(&["--preset", "smoke", "--lr", "0.02", "--lr-theta", "0.3", "--lr-w", "0.4"]).unwrap();
+        assert_eq!(c.dqn.adam.learning_rates, [0.02, 0.3, 0.4, 0.02]);
+        let c = config(&["--preset", "smoke", "--lr-lambda", "0.7"]).unwrap();
+        assert_eq!(c.dqn.adam.learning_rates, [0.7, 0.05, 0.1, 0.01], "the preset's other rates stay");
+    }
+
+    #[test]
+    fn model_and_algo_flags_are_typed() {
+        let c = config(&["--preset", "smoke", "--model", "mlp", "--algo", "dqn"]).unwrap();
+        assert_eq!((c.algo, c.model.kind()), (Algo::Dqn, ModelKind::Mlp));
+        // The old flag name still works, and the same kind keeps the preset's shape (smoke's 2 layers).
+        let c = config(&["--preset", "smoke", "--agent", "vqc"]).unwrap();
+        assert!(matches!(c.model, ModelSpec::Vqc { layers: 2, .. }));
+        let e = config(&["--preset", "smoke", "--model", "cnn"]).unwrap_err();
+        assert!(e.0.contains("unknown model 'cnn': allowed are vqc, mlp"), "{e}");
+        let e = config(&["--preset", "smoke", "--algo", "ppo9"]).unwrap_err();
+        assert!(e.0.contains("unknown algorithm 'ppo9': allowed are dqn"), "{e}");
+        let e = config(&["--preset", "smoke", "--hidden", "4"]).unwrap_err();
+        assert!(e.0.contains("--model mlp"), "{e}");
+    }
+}

@@ -663,6 +663,9 @@ impl EnvKind for FrozenLakeSpec {
     fn success_threshold(&self) -> f64 {
         1.0
     }
+    fn has_goal(&self) -> bool {
+        true
+    }
 }
 
 #[cfg(test)]

@@ -246,6 +246,9 @@ impl EnvKind for GridWorldSpec {
     fn success_threshold(&self) -> f64 {
         1.0
     }
+    fn has_goal(&self) -> bool {
+        true
+    }
 }
 
 #[cfg(test)]

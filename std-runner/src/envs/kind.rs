@@ -52,6 +52,12 @@ pub trait EnvKind: fmt::Display + fmt::Debug {
     fn success_threshold(&self) -> f64 {
         self.solve_threshold()
     }
+
+    /// Whether success means reaching a goal, so a successful episode's length is a path length (the sweep
+    /// plots it). False unless the family says so.
+    fn has_goal(&self) -> bool {
+        false
+    }
 }
 
 /// The options after a name's base that the lake-like families share.

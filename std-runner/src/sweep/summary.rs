@@ -285,7 +285,7 @@ pub fn write_summary(cfg: &SweepConfig, dir: &Path) -> Result<()> {
                 y_range: None,
             },
         )?;
-        if env.starts_with("GridWorld") || env.starts_with("FrozenLake") {
+        if env.parse::<crate::envs::EnvSpec>().is_ok_and(|s| s.kind().has_goal()) {
             let path = series_for(&er, &ps, |r| r.mean_path_length.map(|l| (l, None)));
             crate::plot::line_chart(
                 &plots.join(format!("path-{f}")),
