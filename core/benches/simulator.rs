@@ -12,6 +12,7 @@ use decohere_core::grad::{DensityTape, StateTape};
 use decohere_core::sim::complex::{one, zero, Mat2};
 use decohere_core::sim::reupload::Reupload;
 use decohere_core::sim::rng::{seeded, uniform};
+use decohere_core::Problem;
 use decohere_core::{
     Channel, Circuit, DensityMatrix, Encoding, GateKind, NoiseModel, PauliString, QuantumState, Real, StateVector,
 };
@@ -80,16 +81,22 @@ fn gradient<T: Real>(c: &mut Criterion, name: &str) {
     let mut tape = Box::new(DensityTape::<T, D, 48>::new());
     group.bench_function(format!("density_tape_depolarize_{name}"), |b| {
         b.iter(|| {
-            tape.forward(&s.circuit, &s.params, &s.inputs, &s.noise, &s.observables, &mut out).unwrap();
-            tape.backward(&s.circuit, &s.params, &s.inputs, &s.noise, &s.observables, &weights, &mut grad).unwrap();
+            tape.forward(&Problem::new(&s.circuit, &s.params, &s.inputs, &s.noise, &s.observables), &mut out).unwrap();
+            tape.backward(
+                &Problem::new(&s.circuit, &s.params, &s.inputs, &s.noise, &s.observables),
+                &weights,
+                &mut grad,
+            )
+            .unwrap();
             black_box(&grad);
         })
     });
     let mut tape = Box::new(StateTape::<T, D>::new());
     group.bench_function(format!("state_tape_noiseless_{name}"), |b| {
         b.iter(|| {
-            tape.forward(&s.circuit, &s.params, &s.inputs, &s.observables, &mut out).unwrap();
-            tape.backward(&s.circuit, &s.params, &s.inputs, &s.observables, &weights, &mut grad).unwrap();
+            tape.forward(&Problem::noiseless(&s.circuit, &s.params, &s.inputs, &s.observables), &mut out).unwrap();
+            tape.backward(&Problem::noiseless(&s.circuit, &s.params, &s.inputs, &s.observables), &weights, &mut grad)
+                .unwrap();
             black_box(&grad);
         })
     });

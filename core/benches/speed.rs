@@ -24,7 +24,8 @@ use decohere_core::grad::{parameter_shift_density, DensityTape, StateTape};
 use decohere_core::model::OneAtATime;
 use decohere_core::sim::rng::{seeded, uniform};
 use decohere_core::{
-    Circuit, Dqn, DqnConfig, Encoding, Estimator, Model, NoiseModel, PauliString, QuantumState, Real, Reupload, Vqc,
+    Circuit, Dqn, DqnConfig, Encoding, Estimator, Model, NoiseModel, PauliString, Problem, QuantumState, Real,
+    Reupload, Vqc,
 };
 
 const SHAPE: Reupload = Reupload { qubits: 4, layers: 5, encoding: Encoding::Tanh };
@@ -40,6 +41,15 @@ struct Setup<T: Real> {
     noise: NoiseModel<T>,
     observables: [PauliString; 2],
     weights: [T; 2],
+}
+
+impl<T: Real> Setup<T> {
+    fn problem(&self) -> Problem<'_, T, CAP> {
+        Problem::new(&self.circuit, &self.params, &self.inputs, &self.noise, &self.observables)
+    }
+    fn noiseless(&self) -> Problem<'_, T, CAP> {
+        Problem::noiseless(&self.circuit, &self.params, &self.inputs, &self.observables)
+    }
 }
 
 fn setup<T: Real>() -> Setup<T> {
@@ -72,7 +82,7 @@ fn pauli<T: Real>(c: &mut Criterion, name: &str) {
             b.iter(|| {
                 prog.bind(&s.circuit, &s.params, &s.inputs).unwrap();
                 tape.forward(&prog, &s.observables, &mut e).unwrap();
-                tape.backward(&prog, &s.circuit, &s.params, &s.inputs, &s.observables, &s.weights, &mut grad).unwrap();
+                tape.backward(&prog, &s.problem(), &s.weights, &mut grad).unwrap();
                 black_box(&grad);
             })
         });
@@ -80,14 +90,14 @@ fn pauli<T: Real>(c: &mut Criterion, name: &str) {
     let mut dm = Box::new(DensityTape::<T, D, K>::new());
     g.bench_function(format!("forward_reference_{name}"), |b| {
         b.iter(|| {
-            dm.forward(&s.circuit, &s.params, &s.inputs, &s.noise, &s.observables, &mut e).unwrap();
+            dm.forward(&s.problem(), &mut e).unwrap();
             black_box(e)
         })
     });
     g.bench_function(format!("forward_gradient_reference_{name}"), |b| {
         b.iter(|| {
-            dm.forward(&s.circuit, &s.params, &s.inputs, &s.noise, &s.observables, &mut e).unwrap();
-            dm.backward(&s.circuit, &s.params, &s.inputs, &s.noise, &s.observables, &s.weights, &mut grad).unwrap();
+            dm.forward(&s.problem(), &mut e).unwrap();
+            dm.backward(&s.problem(), &s.weights, &mut grad).unwrap();
             black_box(&grad);
         })
     });
@@ -122,14 +132,14 @@ fn statevector<T: Real>(c: &mut Criterion, name: &str) {
     let mut sv = StateTape::<T, D>::new();
     g.bench_function(format!("forward_reference_{name}"), |b| {
         b.iter(|| {
-            sv.forward(&s.circuit, &s.params, &s.inputs, &s.observables, &mut e).unwrap();
+            sv.forward(&s.noiseless(), &mut e).unwrap();
             black_box(e)
         })
     });
     g.bench_function(format!("forward_gradient_reference_{name}"), |b| {
         b.iter(|| {
-            sv.forward(&s.circuit, &s.params, &s.inputs, &s.observables, &mut e).unwrap();
-            sv.backward(&s.circuit, &s.params, &s.inputs, &s.observables, &s.weights, &mut grad).unwrap();
+            sv.forward(&s.noiseless(), &mut e).unwrap();
+            sv.backward(&s.noiseless(), &s.weights, &mut grad).unwrap();
             black_box(&grad);
         })
     });
@@ -203,11 +213,8 @@ fn shot_gradient(c: &mut Criterion) {
     let mut e = [0.0; 2];
     g.bench_function("one_sweep_f64", |b| {
         b.iter(|| {
-            dm.forward(&s.circuit, &s.params, &s.inputs, &s.noise, &s.observables, &mut e).unwrap();
-            for (o, w) in s.observables.iter().zip(s.weights) {
-                dm.shift_gradient(&s.circuit, &s.params, &s.inputs, &s.noise, o, w, &mut grad, |x| shots(x, &mut rng))
-                    .unwrap();
-            }
+            dm.forward(&s.problem(), &mut e).unwrap();
+            dm.shift_gradient(&s.problem(), &s.weights, &mut grad, |_, x| shots(x, &mut rng)).unwrap();
             black_box(&grad);
         })
     });

@@ -36,6 +36,7 @@ pub use sim::estimator::Estimator;
 pub use sim::gate::{Gate, GateKind};
 pub use sim::noise::NoiseModel;
 pub use sim::pauli::PauliString;
+pub use sim::problem::Problem;
 pub use sim::real::Real;
 pub use sim::reupload::Reupload;
 pub use sim::state::QuantumState;

@@ -9,7 +9,8 @@ use decohere_core::grad::{DensityTape, StateTape};
 use decohere_core::sim::complex::{c, Mat2};
 use decohere_core::sim::rng::{below, seeded, uniform, DefaultRng};
 use decohere_core::{
-    Angle, Channel, Circuit, Encoding, Estimator, GateKind, Model, NoiseModel, PauliString, Real, Reupload, Vqc,
+    Angle, Channel, Circuit, Encoding, Estimator, GateKind, Model, NoiseModel, PauliString, Problem, Real, Reupload,
+    Vqc,
 };
 
 const CAP: usize = 128;
@@ -164,36 +165,33 @@ fn check_circuit<T: Real, const D: usize>(seed: u64, gates: usize, tol: f64) {
         let what = format!("seed {seed} n {n} {noise:?}");
         let mut reference = Box::new(DensityTape::<T, D, 64>::new());
         let mut e_ref = vec![T::zero(); k];
-        reference.forward(&c, &params, &inputs, &noise, &obs, &mut e_ref).unwrap();
+        let problem = Problem::new(&c, &params, &inputs, &noise, &obs);
+        reference.forward(&problem, &mut e_ref).unwrap();
         let mut g_ref = vec![T::zero(); params.len()];
-        reference.backward(&c, &params, &inputs, &noise, &obs, &w, &mut g_ref).unwrap();
+        reference.backward(&problem, &w, &mut g_ref).unwrap();
 
         let mut prog = Box::new(PauliProgram::<T, CAP>::compile(&c, &params, &noise).unwrap());
         prog.bind(&c, &params, &inputs).unwrap();
         let mut e = vec![T::zero(); k];
         let mut g = vec![T::zero(); params.len()];
-        #[allow(clippy::too_many_arguments)]
         fn run<T: Real, const D: usize, const K: usize>(
             prog: &PauliProgram<T, CAP>,
-            c: &Circuit<T, CAP>,
-            params: &[T],
-            inputs: &[T],
-            obs: &[PauliString],
+            problem: &Problem<'_, T, CAP>,
             w: &[T],
             e: &mut [T],
             g: &mut [T],
         ) {
             let mut tape = Box::new(PauliTape::<T, D, K>::new());
-            tape.forward(prog, obs, e).unwrap();
+            tape.forward(prog, problem.observables, e).unwrap();
             g.iter_mut().for_each(|x| *x = T::zero());
-            tape.backward(prog, c, params, inputs, obs, w, g).unwrap();
+            tape.backward(prog, problem, w, g).unwrap();
         }
-        run::<T, D, 256>(&prog, &c, &params, &inputs, &obs, &w, &mut e, &mut g);
+        run::<T, D, 256>(&prog, &problem, &w, &mut e, &mut g);
         close(&format!("{what} pauli expectations"), &e, &e_ref, tol);
         close(&format!("{what} pauli gradient"), &g, &g_ref, tol);
-        run::<T, D, 3>(&prog, &c, &params, &inputs, &obs, &w, &mut e, &mut g);
+        run::<T, D, 3>(&prog, &problem, &w, &mut e, &mut g);
         close(&format!("{what} pauli gradient, 3 checkpoints"), &g, &g_ref, tol);
-        run::<T, D, 1>(&prog, &c, &params, &inputs, &obs, &w, &mut e, &mut g);
+        run::<T, D, 1>(&prog, &problem, &w, &mut e, &mut g);
         close(&format!("{what} pauli gradient, 1 checkpoint"), &g, &g_ref, tol);
         // A program recompiled in place, and the cache key.
         assert!(prog.matches(&c, &params, &noise));
@@ -208,9 +206,9 @@ fn check_circuit<T: Real, const D: usize>(seed: u64, gates: usize, tol: f64) {
         if noise.is_noiseless() {
             let mut sv = StateTape::<T, D>::new();
             let mut e_sv = vec![T::zero(); k];
-            sv.forward(&c, &params, &inputs, &obs, &mut e_sv).unwrap();
+            sv.forward(&Problem::noiseless(&c, &params, &inputs, &obs), &mut e_sv).unwrap();
             let mut g_sv = vec![T::zero(); params.len()];
-            sv.backward(&c, &params, &inputs, &obs, &w, &mut g_sv).unwrap();
+            sv.backward(&Problem::noiseless(&c, &params, &inputs, &obs), &w, &mut g_sv).unwrap();
             let mut sp = Box::new(StateProgram::<T, CAP>::compile(&c, &params).unwrap());
             sp.bind(&c, &params, &inputs).unwrap();
             // With a slot per step (states kept), and with one (states undone).
@@ -328,15 +326,15 @@ fn long_single_qubit_runs_split_into_blocks() {
     for noise in [NoiseModel::Noiseless, NoiseModel::PerMoment(Channel::amplitude_damp(0.01).unwrap())] {
         let mut reference = Box::new(DensityTape::<f64, 4, 64>::new());
         let (mut e_ref, mut e) = ([0.0; 2], [0.0; 2]);
-        reference.forward(&c, &params, &[], &noise, &obs, &mut e_ref).unwrap();
+        reference.forward(&Problem::new(&c, &params, &[], &noise, &obs), &mut e_ref).unwrap();
         let mut g_ref = vec![0.0; 60];
-        reference.backward(&c, &params, &[], &noise, &obs, &w, &mut g_ref).unwrap();
+        reference.backward(&Problem::new(&c, &params, &[], &noise, &obs), &w, &mut g_ref).unwrap();
         let mut prog = PauliProgram::<f64, CAP>::compile(&c, &params, &noise).unwrap();
         prog.bind(&c, &params, &[]).unwrap();
         let mut tape = Box::new(PauliTape::<f64, 4, 8>::new());
         tape.forward(&prog, &obs, &mut e).unwrap();
         let mut g = vec![0.0; 60];
-        tape.backward(&prog, &c, &params, &[], &obs, &w, &mut g).unwrap();
+        tape.backward(&prog, &Problem::new(&c, &params, &[], &noise, &obs), &w, &mut g).unwrap();
         close("long run expectations", &e, &e_ref, 1e-12);
         close("long run gradient", &g, &g_ref, 1e-12);
     }
@@ -364,10 +362,10 @@ fn vqc_matches_the_reference_on_the_reuploading_circuit() {
             let mut e = [0.0; 2];
             if noise.is_noiseless() {
                 let mut sv = StateTape::<f64, 16>::new();
-                sv.forward(q.circuit(), &params[..np], &s, &obs, &mut e).unwrap();
+                sv.forward(&Problem::noiseless(q.circuit(), &params[..np], &s, &obs), &mut e).unwrap();
             } else {
                 let mut dm = Box::new(DensityTape::<f64, 16, 48>::new());
-                dm.forward(q.circuit(), &params[..np], &s, &noise, &obs, &mut e).unwrap();
+                dm.forward(&Problem::new(q.circuit(), &params[..np], &s, &noise, &obs), &mut e).unwrap();
             }
             let mut out = [0.0; 2];
             q.expectations(&params, &s, &mut out, &mut rng).unwrap();
@@ -394,12 +392,14 @@ fn vqc_matches_the_reference_on_the_reuploading_circuit() {
             let mut g_ref = vec![0.0; q.param_len()];
             if noise.is_noiseless() {
                 let mut sv = StateTape::<f64, 16>::new();
-                sv.forward(q.circuit(), &params[..np], &s, &obs, &mut e).unwrap();
-                sv.backward(q.circuit(), &params[..np], &s, &obs, &weights, &mut g_ref[..np]).unwrap();
+                sv.forward(&Problem::noiseless(q.circuit(), &params[..np], &s, &obs), &mut e).unwrap();
+                sv.backward(&Problem::noiseless(q.circuit(), &params[..np], &s, &obs), &weights, &mut g_ref[..np])
+                    .unwrap();
             } else {
                 let mut dm = Box::new(DensityTape::<f64, 16, 48>::new());
-                dm.forward(q.circuit(), &params[..np], &s, &noise, &obs, &mut e).unwrap();
-                dm.backward(q.circuit(), &params[..np], &s, &noise, &obs, &weights, &mut g_ref[..np]).unwrap();
+                dm.forward(&Problem::new(q.circuit(), &params[..np], &s, &noise, &obs), &mut e).unwrap();
+                dm.backward(&Problem::new(q.circuit(), &params[..np], &s, &noise, &obs), &weights, &mut g_ref[..np])
+                    .unwrap();
             }
             g_ref[np + a] = 0.5 * (e[a] + 1.0);
             close("vqc q-values", &qv, &[(e[0] + 1.0) * 0.5 * params[np], (e[1] + 1.0) * 0.5 * params[np + 1]], 1e-12);
@@ -431,10 +431,12 @@ fn reference_engines_reproduce_the_tapes_exactly() {
         q.expectations(&params, &s, &mut e, &mut rng).unwrap();
         let mut r = [0.0; 2];
         if noise.is_noiseless() {
-            StateTape::<f64, 16>::new().forward(q.circuit(), &params[..np], &s, &obs, &mut r).unwrap();
+            StateTape::<f64, 16>::new()
+                .forward(&Problem::noiseless(q.circuit(), &params[..np], &s, &obs), &mut r)
+                .unwrap();
         } else {
             let mut dm = Box::new(DensityTape::<f64, 16, 48>::new());
-            dm.forward(q.circuit(), &params[..np], &s, &noise, &obs, &mut r).unwrap();
+            dm.forward(&Problem::new(q.circuit(), &params[..np], &s, &noise, &obs), &mut r).unwrap();
         }
         assert_eq!(e.map(f64::to_bits), r.map(f64::to_bits));
     }

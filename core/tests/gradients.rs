@@ -4,7 +4,8 @@
 use decohere_core::grad::{parameter_shift_density, DensityTape, StateTape};
 use decohere_core::sim::rng::{seeded, uniform};
 use decohere_core::{
-    Angle, Channel, Circuit, DensityMatrix, Encoding, GateKind, NoiseModel, PauliString, QuantumState, TrajectoryTape,
+    Angle, Channel, Circuit, DensityMatrix, Encoding, GateKind, NoiseModel, PauliString, Problem, QuantumState,
+    TrajectoryTape,
 };
 
 const CAP: usize = 128;
@@ -109,9 +110,9 @@ fn density_gradient<const K: usize>(
 ) -> Vec<f64> {
     let mut tape = Box::new(DensityTape::<f64, D, K>::new());
     let mut out = [0.0; 5];
-    tape.forward(c, params, inputs, noise, &observables(), &mut out).unwrap();
+    tape.forward(&Problem::new(c, params, inputs, noise, &observables()), &mut out).unwrap();
     let mut grad = vec![0.0; params.len()];
-    tape.backward(c, params, inputs, noise, &observables(), &WEIGHTS, &mut grad).unwrap();
+    tape.backward(&Problem::new(c, params, inputs, noise, &observables()), &WEIGHTS, &mut grad).unwrap();
     grad
 }
 
@@ -136,9 +137,9 @@ fn statevector_adjoint_matches_finite_differences() {
     let fd = finite_difference(&params, |p| loss_density(&c, p, &inputs, &NoiseModel::Noiseless));
     let mut tape = StateTape::<f64, D>::new();
     let mut out = [0.0; 5];
-    tape.forward(&c, &params, &inputs, &observables(), &mut out).unwrap();
+    tape.forward(&Problem::noiseless(&c, &params, &inputs, &observables()), &mut out).unwrap();
     let mut grad = vec![0.0; params.len()];
-    tape.backward(&c, &params, &inputs, &observables(), &WEIGHTS, &mut grad).unwrap();
+    tape.backward(&Problem::noiseless(&c, &params, &inputs, &observables()), &WEIGHTS, &mut grad).unwrap();
     assert_close("statevector adjoint", &grad, &fd, 1e-7);
 }
 
@@ -151,15 +152,17 @@ fn trajectory_gradient_is_exact_for_its_drawn_paulis() {
     let loss = |p: &[f64]| {
         let mut tape = StateTape::<f64, D>::new();
         let mut out = [0.0; 5];
-        tape.forward_trajectory(&c, p, &inputs, &noise, &observables(), &mut seeded(11), &mut out).unwrap();
+        tape.forward_trajectory(&Problem::new(&c, p, &inputs, &noise, &observables()), &mut seeded(11), &mut out)
+            .unwrap();
         out.iter().zip(WEIGHTS).map(|(o, w)| o * w).sum::<f64>()
     };
     let fd = finite_difference(&params, loss);
     let mut tape = StateTape::<f64, D>::new();
     let mut out = [0.0; 5];
-    tape.forward_trajectory(&c, &params, &inputs, &noise, &observables(), &mut seeded(11), &mut out).unwrap();
+    tape.forward_trajectory(&Problem::new(&c, &params, &inputs, &noise, &observables()), &mut seeded(11), &mut out)
+        .unwrap();
     let mut grad = vec![0.0; params.len()];
-    tape.backward(&c, &params, &inputs, &observables(), &WEIGHTS, &mut grad).unwrap();
+    tape.backward(&Problem::noiseless(&c, &params, &inputs, &observables()), &WEIGHTS, &mut grad).unwrap();
     assert_close("trajectory adjoint", &grad, &fd, 1e-7);
 }
 
@@ -180,9 +183,10 @@ fn trajectory_tape_matches_one_by_one_trajectories() {
         let mut rng = seeded(5);
         for _ in 0..R {
             let mut out = [0.0; 5];
-            one.forward_trajectory(&c, &params, &inputs, &noise, &observables(), &mut rng, &mut out).unwrap();
+            one.forward_trajectory(&Problem::new(&c, &params, &inputs, &noise, &observables()), &mut rng, &mut out)
+                .unwrap();
             let w: Vec<f64> = WEIGHTS.iter().map(|w| w / R as f64).collect();
-            one.backward(&c, &params, &inputs, &observables(), &w, &mut grad_ref).unwrap();
+            one.backward(&Problem::noiseless(&c, &params, &inputs, &observables()), &w, &mut grad_ref).unwrap();
             mean.iter_mut().zip(out).for_each(|(m, o)| *m += o / R as f64);
         }
         fn check<const K: usize>(
@@ -195,12 +199,19 @@ fn trajectory_tape_matches_one_by_one_trajectories() {
         ) {
             let mut tape = TrajectoryTape::<f64, D, K, CAP>::new();
             let mut out = [0.0; 5];
-            tape.forward(c, params, inputs, noise, &observables(), R, &mut seeded(5), &mut out).unwrap();
+            tape.forward(&Problem::new(c, params, inputs, noise, &observables()), R, &mut seeded(5), &mut out).unwrap();
             for (a, b) in out.iter().zip(mean) {
                 assert!((a - b).abs() < 1e-12, "K = {K}: mean {a} vs one by one {b}");
             }
             let mut grad = vec![0.0; params.len()];
-            tape.backward(c, params, inputs, noise, &observables(), &WEIGHTS, R, &mut seeded(5), &mut grad).unwrap();
+            tape.backward(
+                &Problem::new(c, params, inputs, noise, &observables()),
+                &WEIGHTS,
+                R,
+                &mut seeded(5),
+                &mut grad,
+            )
+            .unwrap();
             assert_close("trajectory tape vs one by one", &grad, grad_ref, 1e-11);
         }
         check::<64>(&c, &params, &inputs, &noise, &mean, &grad_ref);
@@ -216,27 +227,28 @@ fn trajectory_tape_gradient_matches_finite_differences() {
     let loss = |p: &[f64]| {
         let mut tape = TrajectoryTape::<f64, D, 4, CAP>::new();
         let mut out = [0.0; 5];
-        tape.forward(&c, p, &inputs, &noise, &observables(), 25, &mut seeded(3), &mut out).unwrap();
+        tape.forward(&Problem::new(&c, p, &inputs, &noise, &observables()), 25, &mut seeded(3), &mut out).unwrap();
         out.iter().zip(WEIGHTS).map(|(o, w)| o * w).sum::<f64>()
     };
     let fd = finite_difference(&params, loss);
     let mut tape = TrajectoryTape::<f64, D, 4, CAP>::new();
     let mut grad = vec![0.0; params.len()];
-    tape.backward(&c, &params, &inputs, &noise, &observables(), &WEIGHTS, 25, &mut seeded(3), &mut grad).unwrap();
+    tape.backward(&Problem::new(&c, &params, &inputs, &noise, &observables()), &WEIGHTS, 25, &mut seeded(3), &mut grad)
+        .unwrap();
     assert_close("trajectory tape", &grad, &fd, 1e-7);
     // Quantum jumps are not Pauli draws: refused, not approximated.
     let damp = NoiseModel::PerMoment(Channel::amplitude_damp(0.1).unwrap());
     let mut out = [0.0; 5];
-    let r = tape.forward(&c, &params, &inputs, &damp, &observables(), 4, &mut seeded(3), &mut out);
+    let r = tape.forward(&Problem::new(&c, &params, &inputs, &damp, &observables()), 4, &mut seeded(3), &mut out);
     assert_eq!(r, Err(decohere_core::Error::UnsupportedChannel));
     assert_eq!(
-        tape.forward(&c, &params, &inputs, &noise, &observables(), 0, &mut seeded(3), &mut out),
+        tape.forward(&Problem::new(&c, &params, &inputs, &noise, &observables()), 0, &mut seeded(3), &mut out),
         Err(decohere_core::Error::ZeroCount)
     );
     // A tape sized for fewer gates than the circuit has refuses it.
     let mut small = TrajectoryTape::<f64, D, 4, 8>::new();
     assert_eq!(
-        small.forward(&c, &params, &inputs, &noise, &observables(), 4, &mut seeded(3), &mut out),
+        small.forward(&Problem::new(&c, &params, &inputs, &noise, &observables()), 4, &mut seeded(3), &mut out),
         Err(decohere_core::Error::CapacityExceeded { capacity: 8 })
     );
 }
@@ -247,9 +259,10 @@ fn trajectory_gradient_refuses_non_pauli_noise() {
     let noise = NoiseModel::PerMoment(Channel::amplitude_damp(0.1).unwrap());
     let mut tape = StateTape::<f64, D>::new();
     let mut out = [0.0; 5];
-    tape.forward_trajectory(&c, &params, &inputs, &noise, &observables(), &mut seeded(1), &mut out).unwrap();
+    tape.forward_trajectory(&Problem::new(&c, &params, &inputs, &noise, &observables()), &mut seeded(1), &mut out)
+        .unwrap();
     let mut grad = vec![0.0; params.len()];
-    let r = tape.backward(&c, &params, &inputs, &observables(), &WEIGHTS, &mut grad);
+    let r = tape.backward(&Problem::noiseless(&c, &params, &inputs, &observables()), &WEIGHTS, &mut grad);
     assert_eq!(r, Err(decohere_core::Error::UnsupportedChannel));
 }
 
@@ -286,11 +299,11 @@ fn shift_sweep_matches_gate_by_gate_parameter_shift() {
     ) -> Vec<f64> {
         let mut tape = DensityTape::<f64, D, K>::new();
         let mut out = [0.0; 5];
-        tape.forward(c, params, inputs, noise, &observables(), &mut out).unwrap();
+        let obs = observables();
+        let problem = Problem::new(c, params, inputs, noise, &obs);
+        tape.forward(&problem, &mut out).unwrap();
         let mut grad = vec![0.0; params.len()];
-        for (o, w) in observables().iter().zip(WEIGHTS) {
-            tape.shift_gradient(c, params, inputs, noise, o, w, &mut grad, &estimate).unwrap();
-        }
+        tape.shift_gradient(&problem, &WEIGHTS, &mut grad, |_, x| estimate(x)).unwrap();
         grad
     }
     for (name, noise) in noise_models() {
@@ -314,9 +327,15 @@ fn statevector_backward_needs_a_forward_pass() {
     let mut tape = StateTape::<f64, D>::new();
     let mut grad = vec![0.0; params.len()];
     let no_forward = Err(decohere_core::Error::NoForwardPass);
-    assert_eq!(tape.backward(&c, &params, &inputs, &observables(), &WEIGHTS, &mut grad), no_forward);
+    assert_eq!(
+        tape.backward(&Problem::noiseless(&c, &params, &inputs, &observables()), &WEIGHTS, &mut grad),
+        no_forward
+    );
     let mut out = [0.0; 5];
-    tape.forward(&c, &params, &inputs, &observables(), &mut out).unwrap();
-    tape.backward(&c, &params, &inputs, &observables(), &WEIGHTS, &mut grad).unwrap();
-    assert_eq!(tape.backward(&c, &params, &inputs, &observables(), &WEIGHTS, &mut grad), no_forward);
+    tape.forward(&Problem::noiseless(&c, &params, &inputs, &observables()), &mut out).unwrap();
+    tape.backward(&Problem::noiseless(&c, &params, &inputs, &observables()), &WEIGHTS, &mut grad).unwrap();
+    assert_eq!(
+        tape.backward(&Problem::noiseless(&c, &params, &inputs, &observables()), &WEIGHTS, &mut grad),
+        no_forward
+    );
 }

@@ -13,6 +13,7 @@ use decohere_core::model::Model;
 use decohere_core::sim::measure::{apply_readout_error, sample_index, shot_estimate};
 use decohere_core::sim::reupload::Reupload;
 use decohere_core::sim::rng::{seeded, uniform};
+use decohere_core::Problem;
 use decohere_core::{
     Activation, Angle, Channel, Circuit, DensityMatrix, Dqn, DqnConfig, Encoding, Estimator, GateKind, Mlp, MlpShape,
     NoiseModel, PauliString, QuantumState, StateVector,
@@ -237,22 +238,23 @@ fn gradients_do_not_allocate() {
     let mut full = Box::new(DensityTape::<f64, D, 48>::new());
     let mut sparse = Box::new(DensityTape::<f64, D, 5>::new());
     assert_no_alloc("DensityTape<_, 16, 48> forward + backward", || {
-        full.forward(&c, &params, &inputs, &noise, &obs, &mut out).unwrap();
-        full.backward(&c, &params, &inputs, &noise, &obs, &weights, &mut grad).unwrap();
+        full.forward(&Problem::new(&c, &params, &inputs, &noise, &obs), &mut out).unwrap();
+        full.backward(&Problem::new(&c, &params, &inputs, &noise, &obs), &weights, &mut grad).unwrap();
     });
     assert_no_alloc("DensityTape<_, 16, 5> forward + backward", || {
-        sparse.forward(&c, &params, &inputs, &noise, &obs, &mut out).unwrap();
-        sparse.backward(&c, &params, &inputs, &noise, &obs, &weights, &mut grad).unwrap();
+        sparse.forward(&Problem::new(&c, &params, &inputs, &noise, &obs), &mut out).unwrap();
+        sparse.backward(&Problem::new(&c, &params, &inputs, &noise, &obs), &weights, &mut grad).unwrap();
     });
     let mut tape = Box::new(StateTape::<f64, D>::new());
     assert_no_alloc("StateTape forward + backward", || {
-        tape.forward(&c, &params, &inputs, &obs, &mut out).unwrap();
-        tape.backward(&c, &params, &inputs, &obs, &weights, &mut grad).unwrap();
+        tape.forward(&Problem::noiseless(&c, &params, &inputs, &obs), &mut out).unwrap();
+        tape.backward(&Problem::noiseless(&c, &params, &inputs, &obs), &weights, &mut grad).unwrap();
     });
     assert_no_alloc("StateTape trajectory forward + backward", || {
         for _ in 0..10 {
-            tape.forward_trajectory(&c, &params, &inputs, &pauli_noise, &obs, &mut rng, &mut out).unwrap();
-            tape.backward(&c, &params, &inputs, &obs, &weights, &mut grad).unwrap();
+            tape.forward_trajectory(&Problem::new(&c, &params, &inputs, &pauli_noise, &obs), &mut rng, &mut out)
+                .unwrap();
+            tape.backward(&Problem::noiseless(&c, &params, &inputs, &obs), &weights, &mut grad).unwrap();
         }
     });
     let mut rho = Box::new(DensityMatrix::<f64, D>::new());

@@ -11,6 +11,7 @@ use decohere_core::fast::pauli::{PauliProgram, PauliTape};
 use decohere_core::fast::statevector::{FastStateTape, StateProgram};
 use decohere_core::grad::{DensityTape, StateTape};
 use decohere_core::sim::rng::{seeded, uniform};
+use decohere_core::Problem;
 use decohere_core::{
     Dqn, DqnConfig, Encoding, Estimator, Model, NoiseModel, PauliString, Real, Reupload, Transition, Vqc,
 };
@@ -79,18 +80,18 @@ fn circuit_workloads<T: Real>(name: &str, reps: usize, out: &mut Vec<Metric>) ->
     let mut dm = Box::new(DensityTape::<T, 16, 48>::new());
     let mut sv = StateTape::<T, 16>::new();
     let push = |out: &mut Vec<Metric>, m: String, v: f64| out.push(Metric { metric: m, unit: "us", value: v, reps });
-    let v = time_us(reps, 50, || dm.forward(&c, &params, &x, &noise, &obs, &mut e).unwrap_or(()));
+    let v = time_us(reps, 50, || dm.forward(&Problem::new(&c, &params, &x, &noise, &obs), &mut e).unwrap_or(()));
     push(out, format!("reference_forward_density_p0.003_{name}"), v);
     let v = time_us(reps, 20, || {
-        dm.forward(&c, &params, &x, &noise, &obs, &mut e).unwrap_or(());
-        dm.backward(&c, &params, &x, &noise, &obs, &w, &mut grad).unwrap_or(());
+        dm.forward(&Problem::new(&c, &params, &x, &noise, &obs), &mut e).unwrap_or(());
+        dm.backward(&Problem::new(&c, &params, &x, &noise, &obs), &w, &mut grad).unwrap_or(());
     });
     push(out, format!("reference_forward_gradient_density_p0.003_{name}"), v);
-    let v = time_us(reps, 500, || sv.forward(&c, &params, &x, &obs, &mut e).unwrap_or(()));
+    let v = time_us(reps, 500, || sv.forward(&Problem::noiseless(&c, &params, &x, &obs), &mut e).unwrap_or(()));
     push(out, format!("reference_forward_statevector_noiseless_{name}"), v);
     let v = time_us(reps, 200, || {
-        sv.forward(&c, &params, &x, &obs, &mut e).unwrap_or(());
-        sv.backward(&c, &params, &x, &obs, &w, &mut grad).unwrap_or(());
+        sv.forward(&Problem::noiseless(&c, &params, &x, &obs), &mut e).unwrap_or(());
+        sv.backward(&Problem::noiseless(&c, &params, &x, &obs), &w, &mut grad).unwrap_or(());
     });
     push(out, format!("reference_forward_gradient_statevector_noiseless_{name}"), v);
     black_box(&grad);

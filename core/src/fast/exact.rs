@@ -1,38 +1,115 @@
 //! The exact estimator's fast path for a model that evaluates one circuit many times: the noiseless
-//! statevector engine or the Pauli-basis engine, with programs cached for the last two parameter vectors (a
-//! DQN update alternates the target and online networks).
+//! statevector engine or the Pauli-basis engine (the caller picks which, [`Kind`]), with programs cached for
+//! the last two parameter vectors (a DQN update alternates the target and online networks).
 
 use super::pauli::{PauliProgram, PauliTape};
 use super::statevector::{BatchStateTape, FastStateTape, StateProgram};
+use super::CompiledEngine;
 use crate::error::{Error, Result};
-use crate::sim::circuit::Circuit;
 use crate::sim::noise::NoiseModel;
-use crate::sim::pauli::PauliString;
+use crate::sim::problem::Problem;
 use crate::Real;
 
 /// How many noiseless samples the batch engine evaluates side by side.
 pub const LANES: usize = 4;
 
-/// The engine a noise model needs, with its programs and workspace.
+/// Which compiled engine an [`ExactEngine`] runs: each is the compiled twin of a reference tape.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Kind {
+    /// The fused statevector ([`FastStateTape`], twin of [`crate::grad::StateTape`]): noiseless circuits only.
+    Statevector,
+    /// The Pauli basis ([`PauliTape`], twin of [`crate::grad::DensityTape`]): any noise.
+    Pauli,
+}
+
+impl Kind {
+    /// The engine for circuits under `noise`.
+    pub fn for_noise<T: Real>(noise: &NoiseModel<T>) -> Self {
+        if super::statevector::applies(noise) {
+            Kind::Statevector
+        } else {
+            Kind::Pauli
+        }
+    }
+}
+
+/// One compiled engine `E`'s programs `P` (for the last two parameter vectors) and the tape that runs them.
+struct Programs<P, E> {
+    progs: [P; 2],
+    tape: E,
+}
+
+impl<P: Default, E: Default> Programs<P, E> {
+    fn new() -> Self {
+        Programs { progs: [P::default(), P::default()], tape: E::default() }
+    }
+
+    /// The slot whose program matches the problem, or `fresh` recompiled for it.
+    fn slot<T: Real, const CAP: usize>(&mut self, problem: &Problem<'_, T, CAP>, fresh: usize) -> Result<usize>
+    where
+        E: CompiledEngine<T, CAP, Program = P>,
+    {
+        match self.progs.iter().position(|p| E::matches(p, problem)) {
+            Some(s) => Ok(s),
+            None => E::compile(&mut self.progs[fresh], problem).map(|()| fresh),
+        }
+    }
+
+    fn forward<T: Real, const CAP: usize>(
+        &mut self,
+        slot: usize,
+        problem: &Problem<'_, T, CAP>,
+        out: &mut [T],
+    ) -> Result<()>
+    where
+        E: CompiledEngine<T, CAP, Program = P>,
+    {
+        E::bind(&mut self.progs[slot], problem)?;
+        self.tape.forward(&self.progs[slot], problem, out)
+    }
+
+    fn backward<T: Real, const CAP: usize>(
+        &mut self,
+        slot: usize,
+        problem: &Problem<'_, T, CAP>,
+        weights: &[T],
+        grad: &mut [T],
+    ) -> Result<()>
+    where
+        E: CompiledEngine<T, CAP, Program = P>,
+    {
+        self.tape.backward(&self.progs[slot], problem, weights, grad)
+    }
+}
+
+/// The programs and workspace of the engine in use (built on first use).
 enum Engine<T, const D: usize, const K: usize, const CAP: usize> {
     None,
     State {
-        progs: [StateProgram<T, CAP>; 2],
-        tape: FastStateTape<T, D, K>,
-        /// Up to [`LANES`] samples at once (a DQN update's batch), bit-identical to `tape` on each.
+        programs: Programs<StateProgram<T, CAP>, FastStateTape<T, D, K>>,
+        /// Up to [`LANES`] samples at once (a DQN update's batch), bit-identical to `programs.tape` on each.
         batch: BatchStateTape<T, D, K, CAP, LANES>,
     },
-    Pauli {
-        progs: [PauliProgram<T, CAP>; 2],
-        tape: PauliTape<T, D, K>,
-    },
+    Pauli(Programs<PauliProgram<T, CAP>, PauliTape<T, D, K>>),
 }
 
-/// Exact expectations and gradients of one circuit by the fast engines. Results agree with the reference
+/// Runs `$body` with `$p` the engine's [`Programs`] (whichever engine it is); `$none` when none is built.
+macro_rules! with_programs {
+    ($engine:expr, $p:ident => $body:expr, $none:expr) => {
+        match $engine {
+            Engine::State { programs: $p, .. } => $body,
+            Engine::Pauli($p) => $body,
+            Engine::None => $none,
+        }
+    };
+}
+
+/// Exact expectations and gradients of one circuit by a fast engine. Results agree with the reference
 /// tapes to rounding (1e-12 in f64); circuits whose program does not fit the capacities are reported as not
 /// handled, for the caller's reference engine. Two compiled programs (for the last two parameter vectors)
 /// and a workspace of `(K + 2)·D²` reals: about `2·600·CAP` bytes plus that in f64.
 pub struct ExactEngine<T, const D: usize, const K: usize, const CAP: usize> {
+    kind: Kind,
     engine: Engine<T, D, K, CAP>,
     /// The slot used last (the other is replaced first).
     recent: usize,
@@ -43,160 +120,117 @@ pub struct ExactEngine<T, const D: usize, const K: usize, const CAP: usize> {
 }
 
 impl<T: Real, const D: usize, const K: usize, const CAP: usize> ExactEngine<T, D, K, CAP> {
-    /// An engine without programs (they are built on first use).
-    pub fn new() -> Self {
-        ExactEngine { engine: Engine::None, recent: 0, last: None, unsupported: None }
+    /// An engine of `kind` without programs (they are built on first use).
+    pub fn new(kind: Kind) -> Self {
+        ExactEngine { kind, engine: Engine::None, recent: 0, last: None, unsupported: None }
     }
 
-    /// The program slot for `params` under `noise`, switching engines and compiling as needed; `None` when the
-    /// fast engines do not handle it.
-    fn slot(&mut self, circuit: &Circuit<T, CAP>, params: &[T], noise: &NoiseModel<T>) -> Result<Option<usize>> {
+    /// The engine in use.
+    pub fn kind(&self) -> Kind {
+        self.kind
+    }
+
+    /// Runs `kind` from now on. Its programs are built on first use (the other engine's are dropped then).
+    pub fn select(&mut self, kind: Kind) {
+        if kind != self.kind {
+            self.kind = kind;
+            self.last = None;
+        }
+    }
+
+    /// The program slot for the problem, building the selected engine and compiling as needed; `None` when
+    /// the fast engines do not handle it.
+    fn slot(&mut self, problem: &Problem<'_, T, CAP>) -> Result<Option<usize>> {
         self.last = None;
-        if self.unsupported.as_ref() == Some(noise) {
+        if self.unsupported.as_ref() == Some(&problem.noise) {
             return Ok(None);
         }
-        let noiseless = noise.is_noiseless();
-        match (&self.engine, noiseless) {
-            (Engine::State { .. }, true) | (Engine::Pauli { .. }, false) => {}
-            _ => self.switch(noiseless),
+        match (&self.engine, self.kind) {
+            (Engine::State { .. }, Kind::Statevector) | (Engine::Pauli(_), Kind::Pauli) => {}
+            _ => self.switch(),
         }
         let fresh = 1 - self.recent;
-        let compiled = match &mut self.engine {
-            Engine::State { progs, .. } => match progs.iter().position(|p| p.matches(circuit, params)) {
-                Some(s) => return Ok(Some(s)),
-                None => progs[fresh].compile_into(circuit, params),
-            },
-            Engine::Pauli { progs, .. } => match progs.iter().position(|p| p.matches(circuit, params, noise)) {
-                Some(s) => return Ok(Some(s)),
-                None => progs[fresh].compile_into(circuit, params, noise),
-            },
-            Engine::None => return Ok(None),
-        };
+        let compiled = with_programs!(&mut self.engine, p => p.slot(problem, fresh), return Ok(None));
         match compiled {
-            Ok(()) => Ok(Some(fresh)),
-            Err(e) => self.refuse(e, noise).map(|_| None),
+            Ok(s) => Ok(Some(s)),
+            Err(e) => self.refuse(e, &problem.noise).map(|_| None),
         }
     }
 
-    /// Writes `⟨O_k⟩` for one sample under `noise`; `Ok(false)` when the fast engines do not handle it (then
-    /// nothing was written).
-    #[allow(clippy::too_many_arguments)]
-    pub fn forward(
-        &mut self,
-        circuit: &Circuit<T, CAP>,
-        params: &[T],
-        inputs: &[T],
-        noise: &NoiseModel<T>,
-        observables: &[PauliString],
-        out: &mut [T],
-    ) -> Result<bool> {
-        let Some(slot) = self.slot(circuit, params, noise)? else { return Ok(false) };
-        match &mut self.engine {
-            Engine::State { progs, tape, .. } => {
-                progs[slot].bind(circuit, params, inputs)?;
-                tape.forward(&progs[slot], observables, out)?;
-            }
-            Engine::Pauli { progs, tape } => {
-                progs[slot].bind(circuit, params, inputs)?;
-                tape.forward(&progs[slot], observables, out)?;
-            }
-            Engine::None => return Ok(false),
-        }
+    /// Writes `⟨O_k⟩` of the problem (one sample) to `out`; `Ok(false)` when the fast engines do not handle it
+    /// (then nothing was written).
+    pub fn forward(&mut self, problem: &Problem<'_, T, CAP>, out: &mut [T]) -> Result<bool> {
+        let Some(slot) = self.slot(problem)? else { return Ok(false) };
+        with_programs!(&mut self.engine, p => p.forward(slot, problem, out)?, return Ok(false));
         self.recent = slot;
         self.last = Some((slot, false));
         Ok(true)
     }
 
-    /// [`ExactEngine::forward`] for `count ≤ LANES` noiseless samples at once (`inputs`: one after another,
-    /// `stride` values each; `out`: `observables.len()` values per sample), bit-identical to one at a time;
-    /// `Ok(false)` when not handled here (noisy circuits are evaluated one at a time). `keep`: keep the states
-    /// for [`ExactEngine::backward_batch`].
-    #[allow(clippy::too_many_arguments)]
+    /// [`ExactEngine::forward`] for `count ≤ LANES` noiseless samples at once (the problem's `inputs`: one
+    /// after another, `stride` values each; `out`: `observables.len()` values per sample), bit-identical to one
+    /// at a time; `Ok(false)` when not handled here (noisy circuits are evaluated one at a time). `keep`: keep
+    /// the states for [`ExactEngine::backward_batch`].
     pub fn forward_batch(
         &mut self,
-        circuit: &Circuit<T, CAP>,
-        params: &[T],
-        inputs: &[T],
+        problem: &Problem<'_, T, CAP>,
         stride: usize,
         count: usize,
-        noise: &NoiseModel<T>,
-        observables: &[PauliString],
         out: &mut [T],
         keep: bool,
     ) -> Result<bool> {
-        if !noise.is_noiseless() {
+        if self.kind != Kind::Statevector || !problem.noise.is_noiseless() {
             self.last = None;
             return Ok(false);
         }
-        let Some(slot) = self.slot(circuit, params, noise)? else { return Ok(false) };
-        let Engine::State { progs, batch, .. } = &mut self.engine else { return Ok(false) };
-        batch.bind(&mut progs[slot], circuit, params, inputs, stride, count)?;
-        batch.forward(&progs[slot], observables, out, keep)?;
+        let Some(slot) = self.slot(problem)? else { return Ok(false) };
+        let Engine::State { programs, batch } = &mut self.engine else { return Ok(false) };
+        let Problem { circuit, params, inputs, observables, .. } = *problem;
+        batch.bind(&mut programs.progs[slot], circuit, params, inputs, stride, count)?;
+        batch.forward(&programs.progs[slot], observables, out, keep)?;
         self.recent = slot;
         self.last = if keep { Some((slot, true)) } else { None };
         Ok(true)
     }
 
-    /// Adds `∂/∂params Σ_k weights[k]·⟨O_k⟩` for the last forward pass (same circuit, parameters, inputs and
-    /// observables); `Ok(false)` when that forward pass was not handled.
-    #[allow(clippy::too_many_arguments)]
-    pub fn backward(
-        &mut self,
-        circuit: &Circuit<T, CAP>,
-        params: &[T],
-        inputs: &[T],
-        observables: &[PauliString],
-        weights: &[T],
-        grad: &mut [T],
-    ) -> Result<bool> {
+    /// Adds `∂/∂params Σ_k weights[k]·⟨O_k⟩` for the last forward pass (of the same problem); `Ok(false)`
+    /// when that forward pass was not handled.
+    pub fn backward(&mut self, problem: &Problem<'_, T, CAP>, weights: &[T], grad: &mut [T]) -> Result<bool> {
         let Some((slot, false)) = self.last.take() else { return Ok(false) };
-        match &mut self.engine {
-            Engine::State { progs, tape, .. } => {
-                tape.backward(&progs[slot], circuit, params, inputs, observables, weights, grad)?
-            }
-            Engine::Pauli { progs, tape } => {
-                tape.backward(&progs[slot], circuit, params, inputs, observables, weights, grad)?
-            }
-            Engine::None => return Ok(false),
-        }
+        with_programs!(&mut self.engine, p => p.backward(slot, problem, weights, grad)?, return Ok(false));
         Ok(true)
     }
 
-    /// The gradient of the last [`ExactEngine::forward_batch`] (same inputs and observables; `weights` per
+    /// The gradient of the last [`ExactEngine::forward_batch`] (same problem and `stride`; `weights` per
     /// sample as its `out`), added sample by sample; `Ok(false)` when that batch was not handled.
     pub fn backward_batch(
         &mut self,
-        circuit: &Circuit<T, CAP>,
-        inputs: &[T],
+        problem: &Problem<'_, T, CAP>,
         stride: usize,
-        observables: &[PauliString],
         weights: &[T],
         grad: &mut [T],
     ) -> Result<bool> {
         let Some((slot, true)) = self.last.take() else { return Ok(false) };
-        let Engine::State { progs, batch, .. } = &mut self.engine else { return Ok(false) };
-        batch.backward(&progs[slot], circuit, inputs, stride, observables, weights, grad)?;
+        let Engine::State { programs, batch } = &mut self.engine else { return Ok(false) };
+        let Problem { circuit, inputs, observables, .. } = *problem;
+        batch.backward(&programs.progs[slot], circuit, inputs, stride, observables, weights, grad)?;
         Ok(true)
     }
 
-    /// Builds the engine a noise model needs. Out of line: a new engine is built on the stack (about
-    /// `2·600·CAP` bytes plus its tape), and inlined into `slot` that frame was probed page by page on every
-    /// call, a few percent of a DQN update.
+    /// Builds the selected engine. Out of line: a new engine is built on the stack (about `2·600·CAP` bytes
+    /// plus its tape), and inlined into `slot` that frame was probed page by page on every call, a few percent
+    /// of a DQN update.
     #[cold]
     #[inline(never)]
-    fn switch(&mut self, noiseless: bool) {
-        self.engine = if noiseless {
-            Engine::State {
-                progs: [StateProgram::new(), StateProgram::new()],
-                tape: FastStateTape::new(),
-                batch: BatchStateTape::new(),
-            }
-        } else {
-            Engine::Pauli { progs: [PauliProgram::new(), PauliProgram::new()], tape: PauliTape::new() }
+    fn switch(&mut self) {
+        self.engine = match self.kind {
+            Kind::Statevector => Engine::State { programs: Programs::new(), batch: BatchStateTape::new() },
+            Kind::Pauli => Engine::Pauli(Programs::new()),
         };
     }
 
-    /// A compile failure: too big for the capacities means "use the reference"; bad values are errors.
+    /// A compile failure: too big for the capacities (or a channel the engine lacks) means "use the
+    /// reference"; bad values are errors.
     fn refuse(&mut self, e: Error, noise: &NoiseModel<T>) -> Result<bool> {
         match e {
             Error::CapacityExceeded { .. } | Error::UnsupportedChannel => {
@@ -205,11 +239,5 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> ExactEngine<T, D
             }
             e => Err(e),
         }
-    }
-}
-
-impl<T: Real, const D: usize, const K: usize, const CAP: usize> Default for ExactEngine<T, D, K, CAP> {
-    fn default() -> Self {
-        Self::new()
     }
 }

@@ -10,7 +10,8 @@
 //!   bit-identical to running them one at a time.
 //!
 //! A program is compiled once per parameter vector (angles of trainable gates resolved, noise placed) and
-//! bound per sample (only encoded inputs change); every part is fixed-capacity and allocation-free.
+//! bound per sample (only encoded inputs change); every part is fixed-capacity and allocation-free. Both
+//! engines implement [`CompiledEngine`], through which [`exact::ExactEngine`] caches and runs either.
 
 /// Runs `$body` with the const `$M` equal to the qubit bit `$m` when it is small (where loop overheads would
 /// dominate), 0 (meaning: use the runtime value) otherwise. Shared by both engines' block kernels; defined
@@ -51,8 +52,47 @@ pub mod pauli;
 pub mod ptm;
 pub mod statevector;
 
+use crate::error::Result;
 use crate::sim::circuit::{Angle, Op};
+use crate::sim::noise::NoiseModel;
+use crate::sim::problem::Problem;
 use crate::Real;
+
+/// A compiled exact engine: the workspace (tape) that runs its [`CompiledEngine::Program`] — a circuit compiled
+/// for one parameter vector under one noise model, then bound to one sample at a time — forward, and back for
+/// the vector-Jacobian product. Implemented by [`pauli::PauliTape`] (noisy circuits) and
+/// [`statevector::FastStateTape`] (noiseless ones).
+pub trait CompiledEngine<T: Real, const CAP: usize>: Default {
+    /// The compiled circuit.
+    type Program: Default;
+
+    /// Whether this engine simulates circuits under `noise` (others fail to compile with
+    /// [`crate::Error::UnsupportedChannel`]).
+    fn handles(noise: &NoiseModel<T>) -> bool;
+
+    /// Whether `program` was compiled from the problem's circuit (same number of ops: the caller keeps the
+    /// circuit), parameters (bit for bit) and noise, so it can be bound to the problem's inputs as it is.
+    fn matches(program: &Self::Program, problem: &Problem<'_, T, CAP>) -> bool;
+
+    /// Compiles the problem's circuit for its parameters and noise into `program` (inputs are not read).
+    fn compile(program: &mut Self::Program, problem: &Problem<'_, T, CAP>) -> Result<()>;
+
+    /// Binds a compiled `program` to the problem's inputs (one sample).
+    fn bind(program: &mut Self::Program, problem: &Problem<'_, T, CAP>) -> Result<()>;
+
+    /// Runs a bound program from |0…0⟩ and writes the expectations of the problem's observables to `out`.
+    fn forward(&mut self, program: &Self::Program, problem: &Problem<'_, T, CAP>, out: &mut [T]) -> Result<()>;
+
+    /// Adds `∂/∂params Σ_k weights[k]·⟨O_k⟩` to `grad` for the last [`CompiledEngine::forward`] (same program,
+    /// bound to the same sample, and problem).
+    fn backward(
+        &mut self,
+        program: &Self::Program,
+        problem: &Problem<'_, T, CAP>,
+        weights: &[T],
+        grad: &mut [T],
+    ) -> Result<()>;
+}
 
 /// Bit-exact equality (so that `-0.0` and `0.0` keys differ: a cached program reproduces a fresh one exactly).
 #[inline]

@@ -20,13 +20,14 @@
 //! [`crate::grad::DensityTape`].
 
 use super::ptm::{self, Affine, Clifford2, Mat3};
-use super::{axis_of, same, source, Grad, Source, NO_SPLIT};
+use super::{axis_of, same, source, CompiledEngine, Grad, Source, NO_SPLIT};
 use crate::error::{Error, Result};
 use crate::sim::channel::Channel;
-use crate::sim::circuit::{Angle, Circuit, MAX_QUBITS};
+use crate::sim::circuit::{Angle, Circuit, Op, MAX_QUBITS};
 use crate::sim::gate::GateKind;
 use crate::sim::noise::NoiseModel;
 use crate::sim::pauli::PauliString;
+use crate::sim::problem::Problem;
 use crate::sim::state::{bit, qubits_of};
 use crate::Real;
 
@@ -1250,19 +1251,16 @@ impl<T: Real, const D: usize, const K: usize> PauliTape<T, D, K> {
         Ok(())
     }
 
-    /// Adds `∂/∂params Σ_k weights[k]·⟨O_k⟩` to `grad` for the last [`PauliTape::forward`] of `prog` (bound
-    /// to the same sample; pass the circuit, parameters and inputs it was compiled and bound with).
-    #[allow(clippy::too_many_arguments)]
+    /// Adds `∂/∂params Σ_k weights[k]·⟨O_k⟩` to `grad` for the last [`PauliTape::forward`] of `prog` (compiled
+    /// for the problem's circuit, parameters and noise, and bound to its inputs).
     pub fn backward<const CAP: usize>(
         &mut self,
         prog: &PauliProgram<T, CAP>,
-        circuit: &Circuit<T, CAP>,
-        params: &[T],
-        inputs: &[T],
-        observables: &[PauliString],
+        problem: &Problem<'_, T, CAP>,
         weights: &[T],
         grad: &mut [T],
     ) -> Result<()> {
+        let Problem { circuit, params, inputs, observables, .. } = *problem;
         Self::check(prog, observables, weights)?;
         // `bind` checked the values; the gradient only indexes them.
         if params.len() < circuit.param_len() || inputs.len() < circuit.input_len() {
@@ -1274,134 +1272,256 @@ impl<T: Real, const D: usize, const K: usize> PauliTape<T, D, K> {
         if prog.n_steps != self.steps || circuit.ops().len() != prog.n_ops {
             return Err(Error::LengthMismatch { got: prog.n_steps, expected: self.steps });
         }
+        self.seed_adjoint(prog, observables, weights);
+        let steps = &prog.steps.as_flattened()[..prog.n_steps];
+        let mut sink = GradSink { ops: circuit.ops(), dfac: &prog.dfac, inputs, grad };
+        let mut j = steps.iter().filter(|s| prog.needs_state(**s)).count();
+        for i in (0..steps.len()).rev() {
+            let step = steps[i];
+            let (seg, from_checkpoint) = if prog.needs_state(step) {
+                j -= 1;
+                self.restore_state(prog, steps, i, j)
+            } else {
+                (0, false)
+            };
+            match step {
+                Step::Block(bi) => {
+                    let state = if from_checkpoint { &self.checkpoints[seg] } else { &self.c };
+                    block_step_backward(prog, prog.block(bi), state, &mut self.lambda, &mut sink);
+                }
+                Step::Two(ti) => {
+                    let two = &prog.twos[ti as usize];
+                    match two.kind {
+                        TwoKind::CPhase { op } => {
+                            if from_checkpoint {
+                                self.c = self.checkpoints[seg];
+                            }
+                            cphase_step_backward(prog, two, op, &mut self.c, &mut self.lambda, &mut sink);
+                        }
+                        _ => {
+                            let n = Self::QUBITS;
+                            clifford(&mut self.lambda, bit(n, two.a as usize), bit(n, two.b as usize), two, true)
+                        }
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// `λ = Σ_k w_k·s_k·P_k`, `s_k` the final pending factors on `O_k`'s support (the adjoint after the last step).
+    fn seed_adjoint<const CAP: usize>(
+        &mut self,
+        prog: &PauliProgram<T, CAP>,
+        observables: &[PauliString],
+        weights: &[T],
+    ) {
         let n = Self::QUBITS;
         self.lambda = [[T::zero(); D]; D];
         for (p, &w) in observables.iter().zip(weights) {
             let (xm, zm) = p.basis_masks(n);
             self.lambda[xm][zm] = self.lambda[xm][zm] + w * Self::scale_of(prog, p);
         }
-        let steps = &prog.steps.as_flattened()[..prog.n_steps];
-        let ops = circuit.ops();
-        let mut j = steps.iter().filter(|s| prog.needs_state(**s)).count();
-        for i in (0..steps.len()).rev() {
-            let step = steps[i];
-            let needs_state = prog.needs_state(step);
-            // The state before this step: its checkpoint, or recomputed from the segment's.
-            let mut seg = 0;
-            let mut from_checkpoint = false;
-            if needs_state {
-                j -= 1;
-                seg = j / self.segment;
-                from_checkpoint = j % self.segment == 0;
-                if !from_checkpoint {
-                    self.c = self.checkpoints[seg];
-                    for &s in &steps[self.checkpoint_step[seg]..i] {
-                        Self::apply_step(prog, &mut self.c, s);
-                    }
-                }
+    }
+
+    /// The state before step `i`, the `j`-th step that needs one: its checkpoint (returned as `(segment, true)`),
+    /// or recomputed into `c` from its segment's checkpoint (`(segment, false)`).
+    fn restore_state<const CAP: usize>(
+        &mut self,
+        prog: &PauliProgram<T, CAP>,
+        steps: &[Step],
+        i: usize,
+        j: usize,
+    ) -> (usize, bool) {
+        let seg = j / self.segment;
+        let from_checkpoint = j % self.segment == 0;
+        if !from_checkpoint {
+            self.c = self.checkpoints[seg];
+            for &s in &steps[self.checkpoint_step[seg]..i] {
+                Self::apply_step(prog, &mut self.c, s);
             }
-            let state = if from_checkpoint { &self.checkpoints[seg] } else { &self.c };
-            match step {
-                Step::Block(bi) => {
-                    let b = prog.block(bi);
-                    let m = bit(n, b.q as usize);
-                    let map = prog.block_map(b);
-                    let atoms = &prog.atoms.as_flattened()[b.atoms.0 as usize..b.atoms.1 as usize];
-                    if !b.general {
-                        let wb = block_backward_rotation(state, &mut self.lambda, m, &map.m, b.trainable);
-                        if b.trainable {
-                            // ω at the block's output: (Rc)×(Rλ) = R(c×λ) for a rotation R.
-                            let w = ptm::apply(&map.m, wb);
-                            // ∂L/∂θ_k = (Q_k e_k)·ω: column `axis` of the rotations after gate k.
-                            for gr in &prog.grads[b.grads.0 as usize..b.grads.1 as usize] {
-                                let g = gr.v[0] * w[0] + gr.v[1] * w[1] + gr.v[2] * w[2];
-                                super::accumulate(&ops[gr.op as usize], g, prog.dfac[gr.op as usize], inputs, grad);
-                            }
-                            if b.split != NO_SPLIT {
-                                let split = b.split as usize;
-                                let mut cur = prog.mats.as_flattened()[b.tail as usize].m;
-                                if let Some((_, axis, c, s)) = prog.atom_cs(&atoms[split]) {
-                                    ptm::rotate_columns(&mut cur, axis, c, s);
-                                }
-                                for atom in atoms[..split].iter().rev() {
-                                    match prog.atom_cs(atom) {
-                                        None => {
-                                            if let Atom::Static(mi) = *atom {
-                                                cur = ptm::mul(&cur, &prog.mats.as_flattened()[mi as usize].m);
-                                            }
-                                        }
-                                        Some((op, axis, c, s)) => {
-                                            let g = cur[0][axis] * w[0] + cur[1][axis] * w[1] + cur[2][axis] * w[2];
-                                            let d = prog.dfac[op as usize];
-                                            super::accumulate(&ops[op as usize], g, d, inputs, grad);
-                                            ptm::rotate_columns(&mut cur, axis, c, s);
-                                        }
-                                    }
-                                }
-                            }
-                        }
-                    } else if !b.trainable {
-                        block_transpose(&mut self.lambda, m, map);
-                    } else {
-                        let (sm, sv) = block_backward_general(state, &mut self.lambda, m, map);
-                        for (k, atom) in atoms.iter().enumerate() {
-                            let Some((op, axis, _, _)) = prog.atom_cs(atom) else { continue };
-                            let mut p = Affine::identity();
-                            for a in &atoms[..=k] {
-                                p = prog.atom_map(a).after(&p);
-                            }
-                            let mut q = ptm::identity::<T>();
-                            for a in &atoms[k + 1..] {
-                                q = ptm::mul(&prog.atom_map(a).m, &q);
-                            }
-                            // K = [e_axis]×: (K M)[u] = −M[v], (K M)[v] = M[u].
-                            let (u, v) = ptm::plane(axis);
-                            let mut kp = [[T::zero(); 3]; 3];
-                            let mut kt = [T::zero(); 3];
-                            kp[u] = [-p.m[v][0], -p.m[v][1], -p.m[v][2]];
-                            kp[v] = p.m[u];
-                            kt[u] = -p.t[v];
-                            kt[v] = p.t[u];
-                            let mm = ptm::mul(&q, &kp);
-                            let mv = ptm::apply(&q, kt);
-                            let mut g = T::zero();
-                            for r in 0..3 {
-                                for j in 0..3 {
-                                    g = g + mm[r][j] * sm[j][r];
-                                }
-                                g = g + mv[r] * sv[r];
-                            }
-                            super::accumulate(&ops[op as usize], g, prog.dfac[op as usize], inputs, grad);
-                        }
+        }
+        (seg, from_checkpoint)
+    }
+}
+
+/// Where a gate's `∂L/∂angle` goes: through its angle source (and the bound encoding's derivative) into `grad`.
+struct GradSink<'a, T> {
+    ops: &'a [Op<T>],
+    dfac: &'a [T],
+    inputs: &'a [T],
+    grad: &'a mut [T],
+}
+
+impl<T: Real> GradSink<'_, T> {
+    #[inline]
+    fn add(&mut self, op: u16, g: T) {
+        super::accumulate(&self.ops[op as usize], g, self.dfac[op as usize], self.inputs, self.grad);
+    }
+}
+
+/// A block step backwards: `λ ← Aᵀλ`, and the gradients of its gates from `c` (the state before it) and `λ`.
+fn block_step_backward<T: Real, const D: usize, const CAP: usize>(
+    prog: &PauliProgram<T, CAP>,
+    b: &Block,
+    c: &[[T; D]; D],
+    lambda: &mut [[T; D]; D],
+    sink: &mut GradSink<'_, T>,
+) {
+    let m = bit(qubits_of(D), b.q as usize);
+    let map = prog.block_map(b);
+    if !b.general {
+        let wb = block_backward_rotation(c, lambda, m, &map.m, b.trainable);
+        if b.trainable {
+            // ω at the block's output: (Rc)×(Rλ) = R(c×λ) for a rotation R.
+            let w = ptm::apply(&map.m, wb);
+            prog.compiled_direction_grads(b, w, sink);
+            if b.split != NO_SPLIT {
+                prog.walked_direction_grads(b, w, sink);
+            }
+        }
+    } else if !b.trainable {
+        block_transpose(lambda, m, map);
+    } else {
+        let (sm, sv) = block_backward_general(c, lambda, m, map);
+        prog.general_block_grads(b, &sm, &sv, sink);
+    }
+}
+
+/// A CPhase step backwards: `c` (the state before it) and `λ` (after it) are taken to the rotation's sides of its
+/// folded factors, its gradient `½(λᵀK_a c + λᵀK_b c − λᵀK_ab c)` read there, and `λ` taken through the rest.
+fn cphase_step_backward<T: Real, const D: usize, const CAP: usize>(
+    prog: &PauliProgram<T, CAP>,
+    two: &Two<T>,
+    op: u16,
+    c: &mut [[T; D]; D],
+    lambda: &mut [[T; D]; D],
+    sink: &mut GradSink<'_, T>,
+) {
+    let n = qubits_of(D);
+    let (ma, mb) = (bit(n, two.a as usize), bit(n, two.b as usize));
+    let (co, si) = prog.cs[op as usize];
+    scale2(c, ma, mb, two.pre[0], two.pre[1]);
+    scale_pair(lambda, ma | mb, two.post);
+    cphase(lambda, ma, mb, co, -si);
+    if !matches!(sink.ops[op as usize].angle, Angle::Fixed(_)) {
+        let half = T::of(0.5);
+        let g =
+            half * zrot_trace(c, lambda, ma) + half * zrot_trace(c, lambda, mb) - half * zrot_trace(c, lambda, ma | mb);
+        sink.add(op, g);
+    }
+    scale2(lambda, ma, mb, two.pre[0], two.pre[1]);
+}
+
+// The three gradient formulas of a block, given its correlations with the adjoint.
+impl<T: Real, const CAP: usize> PauliProgram<T, CAP> {
+    fn block_atoms(&self, b: &Block) -> &[Atom<T>] {
+        &self.atoms.as_flattened()[b.atoms.0 as usize..b.atoms.1 as usize]
+    }
+
+    /// A rotation block's gates from its last encoded rotation on: `∂L/∂θ_k = (Q_k e_k)·ω` with `ω` the block's
+    /// correlation at its output and the direction `Q_k e_k` (column `axis` of the rotations after gate k)
+    /// compiled.
+    fn compiled_direction_grads(&self, b: &Block, w: [T; 3], sink: &mut GradSink<'_, T>) {
+        for gr in &self.grads[b.grads.0 as usize..b.grads.1 as usize] {
+            let g = gr.v[0] * w[0] + gr.v[1] * w[1] + gr.v[2] * w[2];
+            sink.add(gr.op, g);
+        }
+    }
+
+    /// A rotation block's gates before its last encoded rotation: the same formula, each direction built for
+    /// the bound sample by walking back from the rotation after that encoded one (`tail`).
+    fn walked_direction_grads(&self, b: &Block, w: [T; 3], sink: &mut GradSink<'_, T>) {
+        let atoms = self.block_atoms(b);
+        let split = b.split as usize;
+        let mut cur = self.mats.as_flattened()[b.tail as usize].m;
+        if let Some((_, axis, c, s)) = self.atom_cs(&atoms[split]) {
+            ptm::rotate_columns(&mut cur, axis, c, s);
+        }
+        for atom in atoms[..split].iter().rev() {
+            match self.atom_cs(atom) {
+                None => {
+                    if let Atom::Static(mi) = *atom {
+                        cur = ptm::mul(&cur, &self.mats.as_flattened()[mi as usize].m);
                     }
                 }
-                Step::Two(ti) => {
-                    let two = &prog.twos[ti as usize];
-                    let (ma, mb) = (bit(n, two.a as usize), bit(n, two.b as usize));
-                    match two.kind {
-                        TwoKind::CPhase { op } => {
-                            let (co, si) = prog.cs[op as usize];
-                            if from_checkpoint {
-                                self.c = self.checkpoints[seg];
-                            }
-                            scale2(&mut self.c, ma, mb, two.pre[0], two.pre[1]);
-                            scale_pair(&mut self.lambda, ma | mb, two.post);
-                            cphase(&mut self.lambda, ma, mb, co, -si);
-                            if !matches!(ops[op as usize].angle, Angle::Fixed(_)) {
-                                let half = T::of(0.5);
-                                let g = half * zrot_trace(&self.c, &self.lambda, ma)
-                                    + half * zrot_trace(&self.c, &self.lambda, mb)
-                                    - half * zrot_trace(&self.c, &self.lambda, ma | mb);
-                                super::accumulate(&ops[op as usize], g, prog.dfac[op as usize], inputs, grad);
-                            }
-                            scale2(&mut self.lambda, ma, mb, two.pre[0], two.pre[1]);
-                        }
-                        _ => clifford(&mut self.lambda, ma, mb, two, true),
-                    }
+                Some((op, axis, c, s)) => {
+                    let g = cur[0][axis] * w[0] + cur[1][axis] * w[1] + cur[2][axis] * w[2];
+                    sink.add(op, g);
+                    ptm::rotate_columns(&mut cur, axis, c, s);
                 }
             }
         }
-        Ok(())
+    }
+
+    /// A block holding channels (not a rotation): for gate k with `P` the maps up to it and `Q` those after,
+    /// `∂L/∂θ_k = Σ_rj (Q K P)[r][j]·S[j][r] + Σ_r (Q K t_P)[r]·s[r]`, `K = [e_axis]×` and `S`, `s` the
+    /// block's correlations (`c` before, `λ` after).
+    fn general_block_grads(&self, b: &Block, sm: &Mat3<T>, sv: &[T; 3], sink: &mut GradSink<'_, T>) {
+        let atoms = self.block_atoms(b);
+        for (k, atom) in atoms.iter().enumerate() {
+            let Some((op, axis, _, _)) = self.atom_cs(atom) else { continue };
+            let mut p = Affine::identity();
+            for a in &atoms[..=k] {
+                p = self.atom_map(a).after(&p);
+            }
+            let mut q = ptm::identity::<T>();
+            for a in &atoms[k + 1..] {
+                q = ptm::mul(&self.atom_map(a).m, &q);
+            }
+            // K = [e_axis]×: (K M)[u] = −M[v], (K M)[v] = M[u].
+            let (u, v) = ptm::plane(axis);
+            let mut kp = [[T::zero(); 3]; 3];
+            let mut kt = [T::zero(); 3];
+            kp[u] = [-p.m[v][0], -p.m[v][1], -p.m[v][2]];
+            kp[v] = p.m[u];
+            kt[u] = -p.t[v];
+            kt[v] = p.t[u];
+            let mm = ptm::mul(&q, &kp);
+            let mv = ptm::apply(&q, kt);
+            let mut g = T::zero();
+            for r in 0..3 {
+                for j in 0..3 {
+                    g = g + mm[r][j] * sm[j][r];
+                }
+                g = g + mv[r] * sv[r];
+            }
+            sink.add(op, g);
+        }
+    }
+}
+
+impl<T: Real, const D: usize, const K: usize, const CAP: usize> CompiledEngine<T, CAP> for PauliTape<T, D, K> {
+    type Program = PauliProgram<T, CAP>;
+
+    fn handles(_: &NoiseModel<T>) -> bool {
+        // Every valid noise model compiles, unless one of its channels has no affine Pauli-basis map.
+        true
+    }
+    #[inline]
+    fn matches(program: &Self::Program, problem: &Problem<'_, T, CAP>) -> bool {
+        program.matches(problem.circuit, problem.params, &problem.noise)
+    }
+    fn compile(program: &mut Self::Program, problem: &Problem<'_, T, CAP>) -> Result<()> {
+        program.compile_into(problem.circuit, problem.params, &problem.noise)
+    }
+    #[inline]
+    fn bind(program: &mut Self::Program, problem: &Problem<'_, T, CAP>) -> Result<()> {
+        program.bind(problem.circuit, problem.params, problem.inputs)
+    }
+    #[inline]
+    fn forward(&mut self, program: &Self::Program, problem: &Problem<'_, T, CAP>, out: &mut [T]) -> Result<()> {
+        PauliTape::forward(self, program, problem.observables, out)
+    }
+    #[inline]
+    fn backward(
+        &mut self,
+        program: &Self::Program,
+        problem: &Problem<'_, T, CAP>,
+        weights: &[T],
+        grad: &mut [T],
+    ) -> Result<()> {
+        PauliTape::backward(self, program, problem, weights, grad)
     }
 }
 

@@ -1230,6 +1230,50 @@ impl<T: Real, const D: usize, const K: usize> FastStateTape<T, D, K> {
     }
 }
 
+impl<T: Real, const D: usize, const K: usize, const CAP: usize> super::CompiledEngine<T, CAP>
+    for FastStateTape<T, D, K>
+{
+    type Program = StateProgram<T, CAP>;
+
+    fn handles(noise: &NoiseModel<T>) -> bool {
+        applies(noise)
+    }
+    #[inline]
+    fn matches(program: &Self::Program, problem: &crate::sim::problem::Problem<'_, T, CAP>) -> bool {
+        applies(&problem.noise) && program.matches(problem.circuit, problem.params)
+    }
+    fn compile(program: &mut Self::Program, problem: &crate::sim::problem::Problem<'_, T, CAP>) -> Result<()> {
+        if !applies(&problem.noise) {
+            return Err(Error::UnsupportedChannel);
+        }
+        program.compile_into(problem.circuit, problem.params)
+    }
+    #[inline]
+    fn bind(program: &mut Self::Program, problem: &crate::sim::problem::Problem<'_, T, CAP>) -> Result<()> {
+        program.bind(problem.circuit, problem.params, problem.inputs)
+    }
+    #[inline]
+    fn forward(
+        &mut self,
+        program: &Self::Program,
+        problem: &crate::sim::problem::Problem<'_, T, CAP>,
+        out: &mut [T],
+    ) -> Result<()> {
+        FastStateTape::forward(self, program, problem.observables, out)
+    }
+    #[inline]
+    fn backward(
+        &mut self,
+        program: &Self::Program,
+        problem: &crate::sim::problem::Problem<'_, T, CAP>,
+        weights: &[T],
+        grad: &mut [T],
+    ) -> Result<()> {
+        let p = problem;
+        FastStateTape::backward(self, program, p.circuit, p.params, p.inputs, p.observables, weights, grad)
+    }
+}
+
 impl<T: Real, const D: usize, const K: usize> Default for FastStateTape<T, D, K> {
     fn default() -> Self {
         Self::new()

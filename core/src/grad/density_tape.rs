@@ -2,12 +2,12 @@
 
 use crate::error::{Error, Result};
 use crate::grad::{accumulate, check_observables, generator_trace, trainable};
-use crate::sim::circuit::{Circuit, Op};
+use crate::sim::circuit::Op;
 use crate::sim::complex::{zero, C};
 use crate::sim::density_matrix::DensityMatrix;
 use crate::sim::gate::Generator;
-use crate::sim::noise::NoiseModel;
 use crate::sim::pauli::PauliString;
+use crate::sim::problem::Problem;
 use crate::sim::state::{bit, QuantumState};
 use crate::Real;
 
@@ -45,16 +45,9 @@ impl<T: Real, const D: usize, const K: usize> DensityTape<T, D, K> {
         &mut self.rho
     }
 
-    /// Runs the circuit from |0…0⟩ under `noise`, keeping checkpoints, and writes `⟨O_k⟩` to `out`.
-    pub fn forward<const CAP: usize>(
-        &mut self,
-        circuit: &Circuit<T, CAP>,
-        params: &[T],
-        inputs: &[T],
-        noise: &NoiseModel<T>,
-        observables: &[PauliString],
-        out: &mut [T],
-    ) -> Result<()> {
+    /// Runs the circuit from |0…0⟩ under the problem's noise, keeping checkpoints, and writes `⟨O_k⟩` to `out`.
+    pub fn forward<const CAP: usize>(&mut self, problem: &Problem<'_, T, CAP>, out: &mut [T]) -> Result<()> {
+        let Problem { circuit, params, inputs, ref noise, observables } = *problem;
         circuit.check_run(DensityMatrix::<T, D>::QUBITS, params, inputs)?;
         noise.validate()?;
         check_observables(circuit.qubits(), observables, out)?;
@@ -84,21 +77,17 @@ impl<T: Real, const D: usize, const K: usize> DensityTape<T, D, K> {
         Ok(())
     }
 
-    /// Adds `∂/∂params Σ_k weights[k]·⟨O_k⟩` to `grad`, for the circuit, parameters and noise of the last
-    /// [`DensityTape::forward`] (pass the same ones).
-    #[allow(clippy::too_many_arguments)]
+    /// Adds `∂/∂params Σ_k weights[k]·⟨O_k⟩` to `grad`, for the problem of the last [`DensityTape::forward`]
+    /// (pass the same one).
     pub fn backward<const CAP: usize>(
         &mut self,
-        circuit: &Circuit<T, CAP>,
-        params: &[T],
-        inputs: &[T],
-        noise: &NoiseModel<T>,
-        observables: &[PauliString],
+        problem: &Problem<'_, T, CAP>,
         weights: &[T],
         grad: &mut [T],
     ) -> Result<()> {
-        self.check_reverse(circuit, params, inputs, observables, weights, grad)?;
-        self.sweep(circuit, params, inputs, noise, observables, weights, |op, gen, rho, lambda| {
+        self.check_reverse(problem, weights, grad)?;
+        let (params, inputs) = (problem.params, problem.inputs);
+        self.sweep(problem, weights, |op, gen, rho, lambda| {
             let g = generator_trace(lambda, rho, gen, op.qubit_pair()).im;
             accumulate(op, g, params, inputs, grad);
         });
@@ -108,17 +97,13 @@ impl<T: Real, const D: usize, const K: usize> DensityTape<T, D, K> {
     /// The reverse pass from the adjoint `Λ = Σ_k w_k O_k`: for each moment, last to first, rebuilds ρ right after
     /// its gates, takes Λ back through its noise, calls `visit(op, generator, ρ, Λ)` for each trainable gate of
     /// the moment, and takes Λ back through its gates. Checked by the callers: the circuit of the last forward.
-    #[allow(clippy::too_many_arguments)]
     pub(crate) fn sweep<const CAP: usize>(
         &mut self,
-        circuit: &Circuit<T, CAP>,
-        params: &[T],
-        inputs: &[T],
-        noise: &NoiseModel<T>,
-        observables: &[PauliString],
+        problem: &Problem<'_, T, CAP>,
         weights: &[T],
         mut visit: impl FnMut(&Op<T>, Generator, &DensityMatrix<T, D>, &DensityMatrix<T, D>),
     ) {
+        let Problem { circuit, params, inputs, ref noise, observables } = *problem;
         self.lambda.set_weighted_paulis(observables, weights);
         let noisy = !noise.is_noiseless();
         let mut m = self.moments;
@@ -162,13 +147,11 @@ impl<T: Real, const D: usize, const K: usize> DensityTape<T, D, K> {
     /// Checks a reverse pass's arguments against the last forward.
     pub(crate) fn check_reverse<const CAP: usize>(
         &self,
-        circuit: &Circuit<T, CAP>,
-        params: &[T],
-        inputs: &[T],
-        observables: &[PauliString],
+        problem: &Problem<'_, T, CAP>,
         weights: &[T],
         grad: &[T],
     ) -> Result<()> {
+        let Problem { circuit, params, inputs, observables, .. } = *problem;
         circuit.check_run(DensityMatrix::<T, D>::QUBITS, params, inputs)?;
         check_observables(circuit.qubits(), observables, weights)?;
         if grad.len() < circuit.param_len() {
@@ -203,29 +186,41 @@ impl<T: Real, const D: usize, const K: usize> Default for DensityTape<T, D, K> {
 // distribution gate-by-gate parameter shift gives them.
 
 impl<T: Real, const D: usize, const K: usize> DensityTape<T, D, K> {
-    /// Adds the parameter-shift gradient of `weight·⟨observable⟩` to `grad` for the circuit, parameters and noise
-    /// of the last [`DensityTape::forward`] (pass the same ones). Each gate's two shifted expectations pass
-    /// through `estimate` — the identity gives the exact gradient, a shot draw the hardware-faithful one — and
-    /// `½·weight·(est₊ − est₋)` joins that gate's parameter, as in
-    /// [`crate::grad::parameter_shift_density`]. Costs one reverse pass instead of two runs per gate.
-    #[allow(clippy::too_many_arguments)]
+    /// Adds the parameter-shift gradient of `Σ_k weights[k]·⟨O_k⟩` to `grad` for the problem of the last
+    /// [`DensityTape::forward`] (pass the same one; its observables may be any of those). Each gate's two
+    /// shifted expectations of `O_k` pass through `estimate(O_k, value)` — the identity gives the exact gradient,
+    /// a shot draw the hardware-faithful one — and `½·weights[k]·(est₊ − est₋)` joins that gate's parameter, as
+    /// in [`crate::grad::parameter_shift_density`]. Costs one reverse pass per observable (in their order)
+    /// instead of two runs per gate.
     pub fn shift_gradient<const CAP: usize>(
         &mut self,
-        circuit: &Circuit<T, CAP>,
-        params: &[T],
-        inputs: &[T],
-        noise: &NoiseModel<T>,
-        observable: &PauliString,
+        problem: &Problem<'_, T, CAP>,
+        weights: &[T],
+        grad: &mut [T],
+        mut estimate: impl FnMut(&PauliString, T) -> T,
+    ) -> Result<()> {
+        check_observables(problem.circuit.qubits(), problem.observables, weights)?;
+        for (observable, &weight) in problem.observables.iter().zip(weights) {
+            let one = problem.with_observables(core::slice::from_ref(observable));
+            self.shift_gradient_of(&one, weight, grad, |x| estimate(observable, x))?;
+        }
+        Ok(())
+    }
+
+    /// [`DensityTape::shift_gradient`] of one observable, the problem's only one.
+    fn shift_gradient_of<const CAP: usize>(
+        &mut self,
+        problem: &Problem<'_, T, CAP>,
         weight: T,
         grad: &mut [T],
         mut estimate: impl FnMut(T) -> T,
     ) -> Result<()> {
-        let observables = core::slice::from_ref(observable);
         let one = [T::one()];
-        self.check_reverse(circuit, params, inputs, observables, &one, grad)?;
+        self.check_reverse(problem, &one, grad)?;
+        let (params, inputs) = (problem.params, problem.inputs);
         // ⟨O⟩ = Tr Λρ at every cut of the circuit: read it at the first gate visited.
         let mut value = None;
-        self.sweep(circuit, params, inputs, noise, observables, &one, |op, gen, rho, lambda| {
+        self.sweep(problem, &one, |op, gen, rho, lambda| {
             let e = *value.get_or_insert_with(|| lambda.trace_product(rho).re);
             let q = op.qubit_pair();
             let (plus, minus) = match gen {

@@ -2,10 +2,8 @@
 
 use crate::error::{Error, Result};
 use crate::grad::{accumulate, check_observables, generator_overlap, trainable};
-use crate::sim::circuit::Circuit;
 use crate::sim::gate::Gate;
-use crate::sim::noise::NoiseModel;
-use crate::sim::pauli::PauliString;
+use crate::sim::problem::Problem;
 use crate::sim::state::QuantumState;
 use crate::sim::statevector::StateVector;
 use crate::Real;
@@ -42,15 +40,13 @@ impl<T: Real, const D: usize, const M: usize> StateTape<T, D, M> {
         &self.psi
     }
 
-    /// Noiseless forward pass; writes `⟨O_k⟩`.
-    pub fn forward<const CAP: usize>(
-        &mut self,
-        circuit: &Circuit<T, CAP>,
-        params: &[T],
-        inputs: &[T],
-        observables: &[PauliString],
-        out: &mut [T],
-    ) -> Result<()> {
+    /// Noiseless forward pass; writes `⟨O_k⟩`. A problem with noise is refused ([`Error::UnsupportedChannel`]):
+    /// its trajectories are [`StateTape::forward_trajectory`]'s.
+    pub fn forward<const CAP: usize>(&mut self, problem: &Problem<'_, T, CAP>, out: &mut [T]) -> Result<()> {
+        let Problem { circuit, params, inputs, observables, .. } = *problem;
+        if !problem.noise.is_noiseless() {
+            return Err(Error::UnsupportedChannel);
+        }
         check_observables(circuit.qubits(), observables, out)?;
         self.psi.reset();
         self.ready = false;
@@ -66,17 +62,13 @@ impl<T: Real, const D: usize, const M: usize> StateTape<T, D, M> {
     /// One trajectory, recorded so that [`StateTape::backward`] replays it; writes that trajectory's `⟨O_k⟩`.
     /// Only Pauli noise is replayable: after a trajectory of amplitude or phase damping, `backward` fails with
     /// [`Error::UnsupportedChannel`].
-    #[allow(clippy::too_many_arguments)]
     pub fn forward_trajectory<const CAP: usize, R: rand_core::Rng + ?Sized>(
         &mut self,
-        circuit: &Circuit<T, CAP>,
-        params: &[T],
-        inputs: &[T],
-        noise: &NoiseModel<T>,
-        observables: &[PauliString],
+        problem: &Problem<'_, T, CAP>,
         rng: &mut R,
         out: &mut [T],
     ) -> Result<()> {
+        let Problem { circuit, params, inputs, ref noise, observables } = *problem;
         check_observables(circuit.qubits(), observables, out)?;
         // Quantum jumps (amplitude, phase damping) renormalise the state: not replayable, forward only.
         self.replayable = noise.is_pauli() && circuit.moments() <= M;
@@ -91,17 +83,16 @@ impl<T: Real, const D: usize, const M: usize> StateTape<T, D, M> {
         Ok(())
     }
 
-    /// Adds `∂/∂params Σ_k weights[k]·⟨O_k⟩` for the last forward pass to `grad`. Consumes the stored state
+    /// Adds `∂/∂params Σ_k weights[k]·⟨O_k⟩` for the last forward pass (of the same problem) to `grad`; a
+    /// trajectory's noise is replayed from its record, not read from the problem. Consumes the stored state
     /// (it is rewound to |0…0⟩): call forward again before another backward.
     pub fn backward<const CAP: usize>(
         &mut self,
-        circuit: &Circuit<T, CAP>,
-        params: &[T],
-        inputs: &[T],
-        observables: &[PauliString],
+        problem: &Problem<'_, T, CAP>,
         weights: &[T],
         grad: &mut [T],
     ) -> Result<()> {
+        let Problem { circuit, params, inputs, observables, .. } = *problem;
         circuit.check_run(StateVector::<T, D>::QUBITS, params, inputs)?;
         check_observables(circuit.qubits(), observables, weights)?;
         if grad.len() < circuit.param_len() {
@@ -120,7 +111,7 @@ impl<T: Real, const D: usize, const M: usize> StateTape<T, D, M> {
         for range in circuit.moment_ranges().rev() {
             m -= 1;
             let word = if self.recorded { self.record[m] } else { 0 };
-            adjoint_moment(circuit, range, word, None, &mut self.psi, &mut self.lambda, params, inputs, grad);
+            adjoint_moment(problem, range, word, None, &mut self.psi, &mut self.lambda, grad);
         }
         Ok(())
     }
@@ -129,18 +120,16 @@ impl<T: Real, const D: usize, const M: usize> StateTape<T, D, M> {
 /// One moment of the adjoint method, backwards: undoes the Paulis a trajectory drew after it (`word`, two bits
 /// per qubit), adds the gradients of its gates, and undoes them on `ψ` and `λ` — resolving each gate, or taking
 /// it from `gates` (indexed like the circuit's ops) when they were resolved before.
-#[allow(clippy::too_many_arguments)]
 pub(crate) fn adjoint_moment<T: Real, const D: usize, const CAP: usize>(
-    circuit: &Circuit<T, CAP>,
+    problem: &Problem<'_, T, CAP>,
     range: core::ops::Range<usize>,
     word: u32,
     gates: Option<&[Gate<T>]>,
     psi: &mut StateVector<T, D>,
     lambda: &mut StateVector<T, D>,
-    params: &[T],
-    inputs: &[T],
     grad: &mut [T],
 ) {
+    let Problem { circuit, params, inputs, .. } = *problem;
     if word != 0 {
         crate::sim::trajectory::apply_record_word(psi, circuit.qubits(), word);
         crate::sim::trajectory::apply_record_word(lambda, circuit.qubits(), word);

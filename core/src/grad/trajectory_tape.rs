@@ -17,8 +17,8 @@ use crate::grad::{adjoint_moment, check_observables};
 use crate::sim::circuit::Circuit;
 use crate::sim::gate::Gate;
 use crate::sim::noise::NoiseModel;
-use crate::sim::pauli::PauliString;
 use crate::sim::pauli::MAX_OBSERVABLES;
+use crate::sim::problem::Problem;
 use crate::sim::rng::{uniform01, Rng};
 use crate::sim::state::QuantumState;
 use crate::sim::statevector::StateVector;
@@ -62,20 +62,16 @@ impl<T: Real, const D: usize, const K: usize, const M: usize> TrajectoryTape<T, 
         }
     }
 
-    /// Writes the mean `⟨O_k⟩` of `count` trajectories drawn from `rng` to `out`.
-    #[allow(clippy::too_many_arguments)]
+    /// Writes the mean `⟨O_k⟩` of `count` trajectories of the problem drawn from `rng` to `out`.
     pub fn forward<const CAP: usize, R: Rng + ?Sized>(
         &mut self,
-        circuit: &Circuit<T, CAP>,
-        params: &[T],
-        inputs: &[T],
-        noise: &NoiseModel<T>,
-        observables: &[PauliString],
+        problem: &Problem<'_, T, CAP>,
         count: u32,
         rng: &mut R,
         out: &mut [T],
     ) -> Result<()> {
-        self.check(circuit, params, inputs, noise, observables, out, count)?;
+        self.check(problem, out, count)?;
+        let Problem { circuit, params, inputs, ref noise, observables } = *problem;
         self.clean_pass(circuit, params, inputs);
         out.iter_mut().for_each(|o| *o = T::zero());
         let mut clean = 0u32;
@@ -98,21 +94,17 @@ impl<T: Real, const D: usize, const K: usize, const M: usize> TrajectoryTape<T, 
     }
 
     /// Adds `∂/∂params Σ_k weights[k]·mean⟨O_k⟩` to `grad` for the `count` trajectories `rng` draws: pass a copy
-    /// of the generator as it was before the matching [`TrajectoryTape::forward`].
-    #[allow(clippy::too_many_arguments)]
+    /// of the generator as it was before the matching [`TrajectoryTape::forward`] (of the same problem).
     pub fn backward<const CAP: usize, R: Rng + ?Sized>(
         &mut self,
-        circuit: &Circuit<T, CAP>,
-        params: &[T],
-        inputs: &[T],
-        noise: &NoiseModel<T>,
-        observables: &[PauliString],
+        problem: &Problem<'_, T, CAP>,
         weights: &[T],
         count: u32,
         rng: &mut R,
         grad: &mut [T],
     ) -> Result<()> {
-        self.check(circuit, params, inputs, noise, observables, weights, count)?;
+        self.check(problem, weights, count)?;
+        let Problem { circuit, params, inputs, ref noise, observables } = *problem;
         if grad.len() < circuit.param_len() {
             return Err(Error::LengthMismatch { got: grad.len(), expected: circuit.param_len() });
         }
@@ -141,7 +133,7 @@ impl<T: Real, const D: usize, const K: usize, const M: usize> TrajectoryTape<T, 
                     break;
                 }
                 let (psi, lambda, gates) = (&mut self.psi, &mut self.lambda, Some(&self.gates[..]));
-                adjoint_moment(circuit, range, self.record[m], gates, psi, lambda, params, inputs, grad);
+                adjoint_moment(problem, range, self.record[m], gates, psi, lambda, grad);
             }
             self.bucket[first / self.segment].add(&self.lambda);
         }
@@ -156,7 +148,7 @@ impl<T: Real, const D: usize, const K: usize, const M: usize> TrajectoryTape<T, 
         for range in circuit.moment_ranges().rev() {
             m -= 1;
             let (psi, lambda, gates) = (&mut self.psi, &mut self.lambda, Some(&self.gates[..]));
-            adjoint_moment(circuit, range, 0, gates, psi, lambda, params, inputs, grad);
+            adjoint_moment(problem, range, 0, gates, psi, lambda, grad);
             if m % self.segment == 0 {
                 self.lambda.add(&self.bucket[m / self.segment]);
             }
@@ -164,17 +156,8 @@ impl<T: Real, const D: usize, const K: usize, const M: usize> TrajectoryTape<T, 
         Ok(())
     }
 
-    #[allow(clippy::too_many_arguments)]
-    fn check<const CAP: usize>(
-        &self,
-        circuit: &Circuit<T, CAP>,
-        params: &[T],
-        inputs: &[T],
-        noise: &NoiseModel<T>,
-        observables: &[PauliString],
-        outputs: &[T],
-        count: u32,
-    ) -> Result<()> {
+    fn check<const CAP: usize>(&self, problem: &Problem<'_, T, CAP>, outputs: &[T], count: u32) -> Result<()> {
+        let Problem { circuit, params, inputs, ref noise, observables } = *problem;
         circuit.check_run(StateVector::<T, D>::QUBITS, params, inputs)?;
         noise.validate()?;
         if !noise.is_pauli() {

@@ -3,7 +3,9 @@
 
 use crate::error::{Error, Result};
 #[cfg(feature = "fast")]
-use crate::fast::exact::LANES;
+use crate::fast::exact::{ExactEngine, Kind, LANES};
+#[cfg(feature = "fast")]
+use crate::grad::TrajectoryTape;
 use crate::grad::{DensityTape, StateTape};
 use crate::model::{check_observation, forward_each, forward_vjp_each, BatchLossGrad, Model, ParamGroup, MAX_OUTPUTS};
 use crate::sim::circuit::Circuit;
@@ -12,14 +14,10 @@ use crate::sim::measure::shot_estimate;
 use crate::sim::noise::NoiseModel;
 use crate::sim::pauli::PauliString;
 use crate::sim::pauli::MAX_OBSERVABLES;
+use crate::sim::problem::Problem;
 use crate::sim::reupload::Reupload;
 use crate::sim::rng::{uniform, DefaultRng};
 use crate::Real;
-
-#[cfg(feature = "fast")]
-use crate::fast::exact::ExactEngine;
-#[cfg(feature = "fast")]
-use crate::grad::trajectory_tape::TrajectoryTape;
 
 /// A VQC Q-function on `n = log2(D)` qubits with gate capacity `CAP` and `K` density-matrix checkpoints.
 ///
@@ -27,18 +25,19 @@ use crate::grad::trajectory_tape::TrajectoryTape;
 /// tutorial's three groups, in that order. The struct holds its simulation workspace (`(K + 3)·D²` complex
 /// numbers): keep big ones in a `Box` or a static.
 ///
-/// With the `fast` feature the exact expectations (of the exact and shot estimators) and exact gradients come
-/// from the compiled engines of [`crate::fast`] — the Pauli basis under noise, a fused statevector without —
-/// with programs cached for the last two parameter vectors (a DQN update alternates the target and online
-/// networks). They give the reference tapes' results (within 1e-12 in f64, `core/tests/fast_equivalence.rs`)
-/// several times faster, for about `2·600·CAP` bytes of programs and `(K + 2)·D²` reals more; a circuit whose
-/// program does not fit them runs on the reference tapes. Trajectories under Pauli noise run on a
-/// [`TrajectoryTape`](crate::grad::trajectory_tape::TrajectoryTape) (shared noiseless prefix and resolved gates; the
-/// same trajectories as one-by-one runs, summed in another order). Noiselessly, [`Model::forward_batch`] and
-/// [`Model::forward_vjp_batch`] evaluate [`crate::fast::exact::LANES`] samples side by side, with the same bits as
-/// one at a time. Shot gradients are parameter shift with every
-/// shifted value estimated from shots; the exact values come from one reverse sweep per observable
-/// ([`DensityTape::shift_gradient`]).
+/// Which engine evaluates it is decided when it is built and again whenever the noise, the estimator or
+/// [`Vqc::set_reference_engines`] changes, never per call. With the `fast` feature the exact expectations (of
+/// the exact and shot estimators) and exact gradients come from the compiled engines of [`crate::fast`] — the
+/// Pauli basis under noise, a fused statevector without — with programs cached for the last two parameter
+/// vectors (a DQN update alternates the target and online networks). They give the reference tapes' results
+/// (within 1e-12 in f64, `core/tests/fast_equivalence.rs`) several times faster, for about `2·600·CAP` bytes of
+/// programs and `(K + 2)·D²` reals more; a circuit whose program does not fit them runs on the reference tapes.
+/// Trajectories under Pauli noise run on a [`TrajectoryTape`](crate::grad::trajectory_tape::TrajectoryTape)
+/// (shared noiseless prefix and resolved gates; the same trajectories as one-by-one runs, summed in another
+/// order). Noiselessly, [`Model::forward_batch`] and [`Model::forward_vjp_batch`] evaluate
+/// [`crate::fast::exact::LANES`] samples side by side, with the same bits as one at a time. Shot gradients are
+/// parameter shift with every shifted value estimated from shots; the exact values come from one reverse sweep
+/// per observable ([`DensityTape::shift_gradient`]).
 pub struct Vqc<T, const D: usize, const K: usize, const CAP: usize> {
     shape: Reupload,
     circuit: Circuit<T, CAP>,
@@ -47,15 +46,217 @@ pub struct Vqc<T, const D: usize, const K: usize, const CAP: usize> {
     noise: NoiseModel<T>,
     estimator: Estimator,
     groups: [ParamGroup; 3],
+    /// Exact expectations on the reference tapes even with the compiled engines built in.
+    reference: bool,
+    /// The engine, as [`Engine::choose`] decided from `noise`, `estimator` and `reference`.
+    engine: Engine,
+    ws: Workspace<T, D, K, CAP>,
+}
+
+/// The tutorial's parameter groups, in their order in the parameter vector (and in `Vqc::groups`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Group {
+    /// Input scaling λ.
+    Lambda,
+    /// Rotation angles θ.
+    Theta,
+    /// Output weights w.
+    W,
+}
+
+impl Group {
+    const ALL: [Group; 3] = [Group::Lambda, Group::Theta, Group::W];
+}
+
+/// Where exact expectations (and their reverse-mode gradients) come from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum ExactBy {
+    /// The statevector tape: noiseless circuits.
+    Statevector,
+    /// The density-matrix tape.
+    DensityMatrix,
+    /// A compiled engine of [`crate::fast`]; the reference tape it is the twin of when its program does not fit.
+    #[cfg(feature = "fast")]
+    Compiled(Kind),
+}
+
+#[cfg(feature = "fast")]
+impl ExactBy {
+    /// The reference tape a compiled engine stands in for.
+    fn reference(kind: Kind) -> Self {
+        match kind {
+            Kind::Statevector => ExactBy::Statevector,
+            Kind::Pauli => ExactBy::DensityMatrix,
+        }
+    }
+}
+
+/// The engine that evaluates and differentiates a [`Vqc`]: one choice per noise model, estimator and reference
+/// flag, so the evaluation paths below are matches on it alone.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Engine {
+    /// Exact expectations and their reverse-mode gradients: the exact estimator, and trajectories without
+    /// noise (each of which is the noiseless run).
+    Exact(ExactBy),
+    /// Each expectation estimated from `count` shots of the exact one; gradients by parameter shift on the
+    /// density-matrix tape, every shifted value estimated from shots.
+    Shots { exact: ExactBy, count: u32, readout: f64 },
+    /// Pauli-noise trajectories sharing their noiseless prefix and resolved gates.
+    #[cfg(feature = "fast")]
+    SharedTrajectories { count: u32 },
+    /// Trajectories one at a time on the statevector tape: quantum jumps (renormalised, so forward only) and the
+    /// reference engines.
+    Trajectories { count: u32 },
+}
+
+impl Engine {
+    /// The engine for `estimator` under `noise`: compiled where the `fast` feature has one and `reference` is
+    /// not asked for.
+    fn choose<T: Real>(noise: &NoiseModel<T>, estimator: Estimator, reference: bool) -> Self {
+        let noiseless = noise.is_noiseless();
+        let tape = if noiseless { ExactBy::Statevector } else { ExactBy::DensityMatrix };
+        #[cfg(feature = "fast")]
+        let exact = if reference { tape } else { ExactBy::Compiled(Kind::for_noise(noise)) };
+        // Without the compiled engines the reference tapes are all there is.
+        #[cfg(not(feature = "fast"))]
+        let (exact, _) = (tape, reference);
+        match estimator {
+            Estimator::Exact => Engine::Exact(exact),
+            Estimator::Trajectories { .. } if noiseless => Engine::Exact(exact),
+            Estimator::Shots { count, readout } => Engine::Shots { exact, count, readout },
+            #[cfg(feature = "fast")]
+            Estimator::Trajectories { count } if !reference && noise.is_pauli() => Engine::SharedTrajectories { count },
+            Estimator::Trajectories { count } => Engine::Trajectories { count },
+        }
+    }
+
+    /// The compiled engine it runs, if any.
+    #[cfg(feature = "fast")]
+    fn compiled(self) -> Option<Kind> {
+        match self {
+            Engine::Exact(ExactBy::Compiled(kind)) | Engine::Shots { exact: ExactBy::Compiled(kind), .. } => Some(kind),
+            _ => None,
+        }
+    }
+}
+
+/// The simulation workspaces, apart from the model's description so that a [`Problem`] borrowing that runs on
+/// them.
+struct Workspace<T, const D: usize, const K: usize, const CAP: usize> {
     dm: DensityTape<T, D, K>,
     sv: StateTape<T, D>,
-    /// Trajectories sharing their noiseless prefix and resolved gates.
     #[cfg(feature = "fast")]
     traj: TrajectoryTape<T, D, K, CAP>,
     #[cfg(feature = "fast")]
     fast: ExactEngine<T, D, K, CAP>,
-    /// Exact expectations on the reference tapes even with the compiled engines built in.
-    reference: bool,
+}
+
+impl<T: Real, const D: usize, const K: usize, const CAP: usize> Workspace<T, D, K, CAP> {
+    /// `⟨O_k⟩` of one sample by `engine` (`out`: one per observable).
+    fn expectations(
+        &mut self,
+        engine: Engine,
+        p: &Problem<'_, T, CAP>,
+        out: &mut [T],
+        rng: &mut DefaultRng,
+    ) -> Result<()> {
+        match engine {
+            Engine::Exact(exact) => self.exact(exact, p, out),
+            Engine::Shots { exact, count, readout } => {
+                self.exact(exact, p, out)?;
+                for (o, obs) in out.iter_mut().zip(p.observables) {
+                    *o = shot_estimate(*o, (obs.x | obs.z).count_ones(), count, readout, rng)?;
+                }
+                Ok(())
+            }
+            #[cfg(feature = "fast")]
+            Engine::SharedTrajectories { count } => self.traj.forward(p, count, rng, out),
+            Engine::Trajectories { count } => {
+                let k = out.len();
+                let mut sum = [T::zero(); MAX_OUTPUTS];
+                let mut one = [T::zero(); MAX_OUTPUTS];
+                for _ in 0..count {
+                    self.sv.forward_trajectory(p, rng, &mut one[..k])?;
+                    for a in 0..k {
+                        sum[a] = sum[a] + one[a];
+                    }
+                }
+                for a in 0..k {
+                    out[a] = sum[a] / T::of(count as f64);
+                }
+                Ok(())
+            }
+        }
+    }
+
+    fn exact(&mut self, exact: ExactBy, p: &Problem<'_, T, CAP>, out: &mut [T]) -> Result<()> {
+        match exact {
+            ExactBy::Statevector => self.sv.forward(p, out),
+            ExactBy::DensityMatrix => self.dm.forward(p, out),
+            #[cfg(feature = "fast")]
+            ExactBy::Compiled(kind) => match self.fast.forward(p, out)? {
+                true => Ok(()),
+                false => self.exact(ExactBy::reference(kind), p, out),
+            },
+        }
+    }
+
+    /// Adds `∂/∂params Σ_k weights[k]·⟨O_k⟩` for the last [`Workspace::expectations`] (same engine and problem;
+    /// `rng_start`: the generator as it was before it, for trajectories to replay; `rng`: for shots).
+    fn vjp(
+        &mut self,
+        engine: Engine,
+        p: &Problem<'_, T, CAP>,
+        weights: &mut [T],
+        rng_start: DefaultRng,
+        rng: &mut DefaultRng,
+        grad: &mut [T],
+    ) -> Result<()> {
+        match engine {
+            Engine::Exact(exact) => self.exact_vjp(exact, p, weights, grad),
+            Engine::Shots { count, readout, .. } => {
+                // Parameter shift as hardware does it, each shifted expectation estimated from `count` shots; the
+                // exact shifted values come from one reverse sweep per observable.
+                let mut exact = [T::zero(); MAX_OUTPUTS];
+                self.dm.forward(p, &mut exact[..weights.len()])?;
+                self.dm.shift_gradient(p, weights, grad, |o, x| {
+                    // A failed draw cannot happen: count ≥ 1 and readout were validated at construction.
+                    shot_estimate(x, (o.x | o.z).count_ones(), count, readout, rng).unwrap_or(x)
+                })
+            }
+            #[cfg(feature = "fast")]
+            Engine::SharedTrajectories { count } => {
+                let mut replay = rng_start;
+                self.traj.backward(p, weights, count, &mut replay, grad)
+            }
+            Engine::Trajectories { count } => {
+                let mut replay = rng_start;
+                let scale = T::one() / T::of(count as f64);
+                for w in weights.iter_mut() {
+                    *w = *w * scale;
+                }
+                let mut one = [T::zero(); MAX_OUTPUTS];
+                for _ in 0..count {
+                    self.sv.forward_trajectory(p, &mut replay, &mut one[..weights.len()])?;
+                    self.sv.backward(p, weights, grad)?;
+                }
+                Ok(())
+            }
+        }
+    }
+
+    fn exact_vjp(&mut self, exact: ExactBy, p: &Problem<'_, T, CAP>, weights: &[T], grad: &mut [T]) -> Result<()> {
+        match exact {
+            ExactBy::Statevector => self.sv.backward(p, weights, grad),
+            ExactBy::DensityMatrix => self.dm.backward(p, weights, grad),
+            // The compiled engines differentiate the exact forward pass they ran.
+            #[cfg(feature = "fast")]
+            ExactBy::Compiled(kind) => match self.fast.backward(p, weights, grad)? {
+                true => Ok(()),
+                false => self.exact_vjp(ExactBy::reference(kind), p, weights, grad),
+            },
+        }
+    }
 }
 
 impl<T: Real, const D: usize, const K: usize, const CAP: usize> Vqc<T, D, K, CAP> {
@@ -88,6 +289,7 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> Vqc<T, D, K, CAP
         let mut obs = [PauliString::IDENTITY; MAX_OBSERVABLES];
         obs[..observables.len()].copy_from_slice(observables);
         let (l, t) = (shape.lambda_len(), shape.theta_len());
+        let reference = false;
         Ok(Vqc {
             shape,
             circuit,
@@ -100,13 +302,16 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> Vqc<T, D, K, CAP
                 ParamGroup { name: "theta", start: l, end: l + t },
                 ParamGroup { name: "w", start: l + t, end: l + t + observables.len() },
             ],
-            dm: DensityTape::new(),
-            sv: StateTape::new(),
-            #[cfg(feature = "fast")]
-            traj: TrajectoryTape::new(),
-            #[cfg(feature = "fast")]
-            fast: ExactEngine::new(),
-            reference: false,
+            reference,
+            engine: Engine::choose(&noise, estimator, reference),
+            ws: Workspace {
+                dm: DensityTape::new(),
+                sv: StateTape::new(),
+                #[cfg(feature = "fast")]
+                traj: TrajectoryTape::new(),
+                #[cfg(feature = "fast")]
+                fast: ExactEngine::new(Kind::for_noise(&noise)),
+            },
         })
     }
 
@@ -134,6 +339,7 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> Vqc<T, D, K, CAP
     pub fn set_noise(&mut self, noise: NoiseModel<T>) -> Result<()> {
         noise.validate()?;
         self.noise = noise;
+        self.choose();
         Ok(())
     }
     /// Runs the exact estimator on the reference tapes (`true`) or, with the `fast` feature, on the compiled
@@ -142,6 +348,7 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> Vqc<T, D, K, CAP
     /// Adam. Without the feature the reference tapes are all there is.
     pub fn set_reference_engines(&mut self, reference: bool) {
         self.reference = reference;
+        self.choose();
     }
     /// Whether the exact estimator runs on the reference tapes (see [`Vqc::set_reference_engines`]).
     pub fn reference_engines(&self) -> bool {
@@ -153,74 +360,42 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> Vqc<T, D, K, CAP
             return Err(Error::ZeroCount);
         }
         self.estimator = estimator;
+        self.choose();
         Ok(())
+    }
+
+    /// Decides the engine again: the one place it is decided, after anything it depends on changed.
+    fn choose(&mut self) {
+        self.engine = Engine::choose(&self.noise, self.estimator, self.reference);
+        #[cfg(feature = "fast")]
+        if let Some(kind) = self.engine.compiled() {
+            self.ws.fast.select(kind);
+        }
+    }
+
+    /// The problem of one sample (`params`: the model's, of which the circuit reads its own) beside the
+    /// workspace that evaluates it.
+    fn split<'a>(
+        &'a mut self,
+        params: &'a [T],
+        inputs: &'a [T],
+    ) -> (Problem<'a, T, CAP>, &'a mut Workspace<T, D, K, CAP>) {
+        let problem = Problem {
+            circuit: &self.circuit,
+            params: &params[..self.circuit.param_len()],
+            inputs,
+            noise: self.noise,
+            observables: &self.observables[..self.outputs],
+        };
+        (problem, &mut self.ws)
     }
 
     /// The expectations `⟨O_a⟩` for one observation under the model's noise and estimator.
     pub fn expectations(&mut self, params: &[T], obs: &[T], out: &mut [T], rng: &mut DefaultRng) -> Result<()> {
         self.check(params, obs, out)?;
-        let cp = &params[..self.circuit.param_len()];
-        let k = self.outputs;
-        let noiseless = self.noise.is_noiseless();
-        // The compiled engines give the exact expectations (which shots then sample) when they handle the circuit.
-        #[cfg(feature = "fast")]
-        let done = !self.reference
-            && (noiseless || !matches!(self.estimator, Estimator::Trajectories { .. }))
-            && self.fast.forward(&self.circuit, cp, obs, &self.noise, &self.observables[..k], &mut out[..k])?;
-        #[cfg(not(feature = "fast"))]
-        let done = false;
-        match self.estimator {
-            _ if done => {}
-            Estimator::Exact | Estimator::Shots { .. } if noiseless => {
-                self.sv.forward(&self.circuit, cp, obs, &self.observables[..k], &mut out[..k])?
-            }
-            Estimator::Exact | Estimator::Shots { .. } => {
-                self.dm.forward(&self.circuit, cp, obs, &self.noise, &self.observables[..k], &mut out[..k])?
-            }
-            Estimator::Trajectories { .. } if noiseless => {
-                self.sv.forward(&self.circuit, cp, obs, &self.observables[..k], &mut out[..k])?
-            }
-            #[cfg(feature = "fast")]
-            Estimator::Trajectories { count } if !self.reference && self.noise.is_pauli() => self.traj.forward(
-                &self.circuit,
-                cp,
-                obs,
-                &self.noise,
-                &self.observables[..k],
-                count,
-                rng,
-                &mut out[..k],
-            )?,
-            Estimator::Trajectories { count } => {
-                // Quantum jumps (renormalised, so forward only) and the reference engines: one trajectory at a time.
-                let mut sum = [T::zero(); MAX_OUTPUTS];
-                let mut one = [T::zero(); MAX_OUTPUTS];
-                for _ in 0..count {
-                    self.sv.forward_trajectory(
-                        &self.circuit,
-                        cp,
-                        obs,
-                        &self.noise,
-                        &self.observables[..k],
-                        rng,
-                        &mut one[..k],
-                    )?;
-                    for a in 0..k {
-                        sum[a] = sum[a] + one[a];
-                    }
-                }
-                for a in 0..k {
-                    out[a] = sum[a] / T::of(count as f64);
-                }
-            }
-        }
-        if let Estimator::Shots { count, readout } = self.estimator {
-            for a in 0..k {
-                let p = self.observables[a];
-                out[a] = shot_estimate(out[a], (p.x | p.z).count_ones(), count, readout, rng)?;
-            }
-        }
-        Ok(())
+        let (engine, k) = (self.engine, self.outputs);
+        let (problem, ws) = self.split(params, obs);
+        ws.expectations(engine, &problem, &mut out[..k], rng)
     }
 
     fn check(&self, params: &[T], obs: &[T], out: &[T]) -> Result<()> {
@@ -233,8 +408,12 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> Vqc<T, D, K, CAP
         check_observation(obs, self.shape.qubits)
     }
 
+    fn group(&self, g: Group) -> &ParamGroup {
+        &self.groups[g as usize]
+    }
+
     fn w(&self, params: &[T], a: usize) -> T {
-        params[self.groups[2].start + a]
+        params[self.group(Group::W).start + a]
     }
 
     /// `Q_a = (⟨O_a⟩ + 1)/2 · w_a`.
@@ -247,7 +426,7 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> Vqc<T, D, K, CAP
     /// `dQ_a/dw_a = (⟨O_a⟩+1)/2` to the w group and writes the observables' weights `dQ_a/d⟨O_a⟩ = w_a/2`.
     #[inline]
     fn chain(&self, params: &[T], e: &[T], dout: &[T], grad: &mut [T], weights: &mut [T]) {
-        let ws = self.groups[2].start;
+        let ws = self.group(Group::W).start;
         for a in 0..self.outputs {
             grad[ws + a] = grad[ws + a] + dout[a] * (e[a] + T::one()) * T::of(0.5);
             weights[a] = dout[a] * self.w(params, a) * T::of(0.5);
@@ -258,9 +437,7 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> Vqc<T, D, K, CAP
     /// would take its compiled path both ways and use no random numbers.
     #[cfg(feature = "fast")]
     fn batches(&self) -> bool {
-        !self.reference
-            && self.noise.is_noiseless()
-            && matches!(self.estimator, Estimator::Exact | Estimator::Trajectories { .. })
+        self.engine == Engine::Exact(ExactBy::Compiled(Kind::Statevector))
     }
 
     /// Checks a batch's lengths and observations (as `forward` checks each) before anything is evaluated.
@@ -283,9 +460,9 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> Vqc<T, D, K, CAP
     /// `Ok(false)` when the compiled engine does not take them (then nothing was written).
     #[cfg(feature = "fast")]
     fn expectations_batch(&mut self, params: &[T], obs: &[T], count: usize, e: &mut [T], keep: bool) -> Result<bool> {
-        let (d, k) = (self.shape.qubits, self.outputs);
-        let cp = &params[..self.circuit.param_len()];
-        self.fast.forward_batch(&self.circuit, cp, obs, d, count, &self.noise, &self.observables[..k], e, keep)
+        let d = self.shape.qubits;
+        let (problem, ws) = self.split(params, obs);
+        ws.fast.forward_batch(&problem, d, count, e, keep)
     }
 }
 
@@ -297,7 +474,7 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> Model<T> for Vqc
         self.outputs
     }
     fn param_len(&self) -> usize {
-        self.groups[2].end
+        self.group(Group::W).end
     }
     fn groups(&self) -> &[ParamGroup] {
         &self.groups
@@ -307,9 +484,10 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> Model<T> for Vqc
         if params.len() != self.param_len() {
             return Err(Error::LengthMismatch { got: params.len(), expected: self.param_len() });
         }
-        for (g, range) in self.groups.iter().map(|g| (g.name, g.start..g.end)) {
+        for g in Group::ALL {
+            let range = self.group(g).start..self.group(g).end;
             for p in &mut params[range] {
-                *p = if g == "theta" { uniform(rng, 0.0, core::f64::consts::PI) } else { T::one() };
+                *p = if g == Group::Theta { uniform(rng, 0.0, core::f64::consts::PI) } else { T::one() };
             }
         }
         Ok(())
@@ -347,66 +525,9 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> Model<T> for Vqc
         loss_grad(&out[..k], &mut dout[..k]);
         let mut weights = [T::zero(); MAX_OUTPUTS];
         self.chain(params, &e[..k], &dout[..k], grad, &mut weights[..k]);
-        let np = self.circuit.param_len();
-        let (cp, cg) = (&params[..np], &mut grad[..np]);
-        let obs_k = &self.observables[..k];
-        let noiseless = self.noise.is_noiseless();
-        // The compiled engines differentiate the exact forward pass they ran.
-        #[cfg(feature = "fast")]
-        if !self.reference
-            && (self.estimator == Estimator::Exact
-                || (noiseless && matches!(self.estimator, Estimator::Trajectories { .. })))
-            && self.fast.backward(&self.circuit, cp, obs, obs_k, &weights[..k], cg)?
-        {
-            return Ok(());
-        }
-        match self.estimator {
-            Estimator::Exact if noiseless => self.sv.backward(&self.circuit, cp, obs, obs_k, &weights[..k], cg),
-            Estimator::Trajectories { .. } if noiseless => {
-                self.sv.backward(&self.circuit, cp, obs, obs_k, &weights[..k], cg)
-            }
-            Estimator::Exact => self.dm.backward(&self.circuit, cp, obs, &self.noise, obs_k, &weights[..k], cg),
-            #[cfg(feature = "fast")]
-            Estimator::Trajectories { count } if !self.reference && self.noise.is_pauli() => {
-                let mut replay = rng_start;
-                self.traj.backward(&self.circuit, cp, obs, &self.noise, obs_k, &weights[..k], count, &mut replay, cg)
-            }
-            Estimator::Trajectories { count } => {
-                let mut replay = rng_start;
-                let scale = T::one() / T::of(count as f64);
-                for a in 0..k {
-                    weights[a] = weights[a] * scale;
-                }
-                let mut one = [T::zero(); MAX_OUTPUTS];
-                for _ in 0..count {
-                    self.sv.forward_trajectory(
-                        &self.circuit,
-                        cp,
-                        obs,
-                        &self.noise,
-                        obs_k,
-                        &mut replay,
-                        &mut one[..k],
-                    )?;
-                    self.sv.backward(&self.circuit, cp, obs, obs_k, &weights[..k], cg)?;
-                }
-                Ok(())
-            }
-            Estimator::Shots { count, readout } => {
-                // Parameter shift as hardware does it, each shifted expectation estimated from `count` shots; the
-                // exact shifted values come from one reverse sweep per observable.
-                let mut exact = [T::zero(); MAX_OUTPUTS];
-                self.dm.forward(&self.circuit, cp, obs, &self.noise, obs_k, &mut exact[..k])?;
-                for (p, &w) in obs_k.iter().zip(&weights[..k]) {
-                    let support = (p.x | p.z).count_ones();
-                    self.dm.shift_gradient(&self.circuit, cp, obs, &self.noise, p, w, cg, |x| {
-                        // A failed draw cannot happen: count ≥ 1 and readout were validated at construction.
-                        shot_estimate(x, support, count, readout, rng).unwrap_or(x)
-                    })?;
-                }
-                Ok(())
-            }
-        }
+        let (engine, np) = (self.engine, self.circuit.param_len());
+        let (problem, ws) = self.split(params, obs);
+        ws.vjp(engine, &problem, &mut weights[..k], rng_start, rng, &mut grad[..np])
     }
 
     fn forward_batch(
@@ -478,8 +599,8 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> Model<T> for Vqc
                     loss_grad(c0 + s, row, &mut dout[..k]);
                     self.chain(params, e, &dout[..k], grad, &mut weights[s * k..(s + 1) * k]);
                 }
-                let obs_k = &self.observables[..k];
-                if !self.fast.backward_batch(&self.circuit, o, d, obs_k, &weights[..m * k], &mut grad[..np])? {
+                let (problem, ws) = self.split(params, o);
+                if !ws.fast.backward_batch(&problem, d, &weights[..m * k], &mut grad[..np])? {
                     return Err(Error::NoForwardPass);
                 }
             }

@@ -11,6 +11,7 @@ pub mod gate;
 pub mod measure;
 pub mod noise;
 pub mod pauli;
+pub mod problem;
 pub mod real;
 pub mod reupload;
 pub mod rng;
