@@ -17,7 +17,10 @@
 //! from one correlation pass: for a block of rotations, `∂L/∂θ_k = (P_{k−1}ᵀ e_k) · Σ_g c_g × λ_g`, with `c`
 //! and `λ` taken before the block and `P_{k−1}` the block's rotations before gate `k`. States before each
 //! step come from `K` checkpoints (recomputed between them when the program has more steps), as in
-//! [`crate::grad::DensityTape`].
+//! [`crate::grad::DensityTape`]. The reverse pass walks the steps back: a block step takes `λ` through its
+//! transposed map and applies one of three gradient formulas (directions compiled for the gates after the last
+//! encoded rotation, directions walked per sample for those before it, the general correlation of a block
+//! with channels); a CPhase step reads its three Z-rotation traces between its folded factors.
 
 use super::ptm::{self, Affine, Clifford2, Mat3};
 use super::{axis_of, same, source, CompiledEngine, Grad, Source, NO_SPLIT};
