@@ -32,7 +32,7 @@ use crate::Real;
 /// vectors (a DQN update alternates the target and online networks). They give the reference tapes' results
 /// (within 1e-12 in f64, `core/tests/fast_equivalence.rs`) several times faster, for about `2·600·CAP` bytes of
 /// programs and `(K + 2)·D²` reals more; a circuit whose program does not fit them runs on the reference tapes.
-/// Trajectories under Pauli noise run on a [`TrajectoryTape`](crate::grad::trajectory_tape::TrajectoryTape)
+/// Trajectories under Pauli noise run on a [trajectory tape](crate::grad::trajectory_tape::TrajectoryTape)
 /// (shared noiseless prefix and resolved gates; the same trajectories as one-by-one runs, summed in another
 /// order). Noiselessly, [`Model::forward_batch`] and [`Model::forward_vjp_batch`] evaluate
 /// [`crate::fast::exact::LANES`] samples side by side, with the same bits as one at a time. Shot gradients are
