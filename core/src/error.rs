@@ -57,8 +57,8 @@ pub enum Error {
     /// A gate kind a method cannot build from its kind and angle alone: a general unitary (`U`) passed to
     /// [`Circuit::append`](crate::Circuit::append), which has no matrix to give it.
     UnsupportedGate {
-        /// The gate kind passed.
-        gate: crate::sim::gate::GateKind,
+        /// The gate kind passed, by name (`"U"`).
+        gate: &'static str,
     },
     /// A hyperparameter outside the values that make sense, e.g. Adam's ε ≤ 0 or a negative learning rate.
     InvalidHyperparameter {
@@ -116,7 +116,7 @@ impl core::fmt::Display for Error {
             Error::UnsupportedChannel => write!(f, "channel not supported here"),
             Error::UnsupportedGate { gate } => write!(
                 f,
-                "gate {gate:?} cannot be appended by kind: append takes Rx, Ry, Rz, H, X, Y, Z, S, Cz, Cnot or \
+                "gate {gate} cannot be appended by kind: append takes Rx, Ry, Rz, H, X, Y, Z, S, Cz, Cnot or \
                  CPhase; a general unitary goes through append_unitary with its matrix"
             ),
             Error::InvalidHyperparameter { name, value, allowed } => {

@@ -2,9 +2,6 @@
 //! decompositions (for trajectories).
 
 use crate::error::{check_probability, Error, Result};
-use crate::sim::complex::C;
-use crate::sim::density_matrix::DensityMatrix;
-use crate::sim::state::bit;
 use crate::Real;
 
 /// A noise channel. Build it with the validating constructors ([`Channel::depolarize`], …) so its
@@ -200,72 +197,6 @@ impl<T: Real> BlockMap<T> {
             r
         };
         BlockMap { pop: mul(self.pop, first.pop), coh: mul(self.coh, first.coh) }
-    }
-
-    /// Applies the map to qubit `q < n` of a density matrix (or adjoint operator).
-    pub(crate) fn apply_raw<const D: usize>(&self, rho: &mut DensityMatrix<T, D>, q: usize) {
-        let mask = bit(DensityMatrix::<T, D>::QUBITS, q);
-        let [[paa, pad], [pda, pdd]] = self.pop;
-        let [[cbb, cbc], [ccb, ccc]] = self.coh;
-        // Depolarizing-like maps have symmetric coherence blocks with no mixing; skip the dead products.
-        let coh_diagonal = cbc == T::zero() && ccb == T::zero();
-        for rb in (0..D).step_by(2 * mask) {
-            for i in rb..rb + mask {
-                let (ri, rj) = rho.row_pair(i, i | mask);
-                for cb in (0..D).step_by(2 * mask) {
-                    for c in cb..cb + mask {
-                        let c2 = c | mask;
-                        let (a, b, cc, d) = (ri[c], ri[c2], rj[c], rj[c2]);
-                        ri[c] = a * paa + d * pad;
-                        rj[c2] = a * pda + d * pdd;
-                        if coh_diagonal {
-                            ri[c2] = b * cbb;
-                            rj[c] = cc * ccc;
-                        } else {
-                            ri[c2] = b * cbb + cc * cbc;
-                            rj[c] = b * ccb + cc * ccc;
-                        }
-                    }
-                }
-            }
-        }
-    }
-}
-
-/// Two-qubit depolarizing on qubits `a ≠ b`: `ρ → (1 − 16p/15)ρ + (4p/15)·Tr_ab(ρ) ⊗ I_ab`.
-///
-/// The sum over all 16 Pauli pairs `Σ PρP = 4·Tr_ab(ρ)⊗I`, so the 15 non-identity terms need no products.
-/// The map is self-adjoint (a Pauli mixture), so the same call carries adjoints backwards.
-pub(crate) fn depolarize2_raw<T: Real, const D: usize>(rho: &mut DensityMatrix<T, D>, a: usize, b: usize, p: T) {
-    let n = DensityMatrix::<T, D>::QUBITS;
-    let (ma, mb) = (bit(n, a), bit(n, b));
-    let m = ma | mb;
-    let keep = T::one() - T::of(16.0 / 15.0) * p;
-    let mix = T::of(4.0 / 15.0) * p;
-    let offs = [0, mb, ma, m];
-    for r in 0..D {
-        if r & m != 0 {
-            continue;
-        }
-        for c in 0..D {
-            if c & m != 0 {
-                continue;
-            }
-            // The 4×4 block of rows r|o and columns c|o': its diagonal (o = o') mixes through the partial trace.
-            let mut tr: C<T> = crate::sim::complex::zero();
-            for &o in &offs {
-                tr = tr + rho.m[r | o][c | o];
-            }
-            for &o in &offs {
-                for &o2 in &offs {
-                    let e = &mut rho.m[r | o][c | o2];
-                    *e = *e * keep;
-                    if o == o2 {
-                        *e = *e + tr * mix;
-                    }
-                }
-            }
-        }
     }
 }
 

@@ -145,7 +145,7 @@ impl<T: Real, const CAP: usize> Circuit<T, CAP> {
     /// last [`Circuit::new_moment`]).
     pub fn append(&mut self, kind: GateKind, qubits: &[usize], angle: Angle<T>) -> Result<()> {
         if kind == GateKind::U {
-            return Err(Error::UnsupportedGate { gate: kind });
+            return Err(Error::UnsupportedGate { gate: "U" });
         }
         self.push(kind, qubits, angle, 0)
     }
@@ -471,7 +471,7 @@ mod tests {
     fn appending_a_unitary_by_kind_names_the_gate_and_the_way_to_append_it() {
         let mut circuit = Circuit::<f64, 4>::new(1).unwrap();
         let e = circuit.append(GateKind::U, &[0], Angle::Fixed(0.0)).unwrap_err();
-        assert_eq!(e, Error::UnsupportedGate { gate: GateKind::U });
+        assert_eq!(e, Error::UnsupportedGate { gate: "U" });
         let mut buf = [0u8; 192];
         let msg = crate::error::display(&mut buf, &e);
         assert!(msg.starts_with("gate U cannot be appended by kind"), "{msg}");

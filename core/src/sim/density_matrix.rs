@@ -1,7 +1,7 @@
 //! Mixed states: `DensityMatrix<T, D>`, the exact representation of noisy circuits.
 
 use crate::error::{Error, Result};
-use crate::sim::channel::{depolarize2_raw, Channel};
+use crate::sim::channel::{BlockMap, Channel};
 use crate::sim::complex::{zero, Mat2, C};
 use crate::sim::pauli::{i_power, PauliString};
 use crate::sim::state::{bit, pauli_phase, qubits_of, QuantumState};
@@ -170,10 +170,10 @@ impl<T: Real, const D: usize> DensityMatrix<T, D> {
     #[inline]
     pub(crate) fn channel_raw(&mut self, channel: &Channel<T>, q: [usize; 2]) {
         match channel.block_map() {
-            Some(map) => map.apply_raw(self, q[0]),
+            Some(map) => self.block_map_raw(&map, q[0]),
             None => {
                 if let Channel::Depolarize2 { p } = *channel {
-                    depolarize2_raw(self, q[0], q[1], p)
+                    self.depolarize2_raw(q[0], q[1], p)
                 }
             }
         }
@@ -183,10 +183,76 @@ impl<T: Real, const D: usize> DensityMatrix<T, D> {
     #[inline]
     pub(crate) fn channel_adjoint_raw(&mut self, channel: &Channel<T>, q: [usize; 2]) {
         match channel.block_map() {
-            Some(map) => map.adjoint().apply_raw(self, q[0]),
+            Some(map) => self.block_map_raw(&map.adjoint(), q[0]),
             None => {
                 if let Channel::Depolarize2 { p } = *channel {
-                    depolarize2_raw(self, q[0], q[1], p)
+                    self.depolarize2_raw(q[0], q[1], p)
+                }
+            }
+        }
+    }
+
+    /// Applies a single-qubit channel's block map to qubit `q` (of a state, or of an adjoint operator).
+    pub(crate) fn block_map_raw(&mut self, map: &BlockMap<T>, q: usize) {
+        let mask = bit(Self::QUBITS, q);
+        let [[paa, pad], [pda, pdd]] = map.pop;
+        let [[cbb, cbc], [ccb, ccc]] = map.coh;
+        // Depolarizing-like maps have symmetric coherence blocks with no mixing; skip the dead products.
+        let coh_diagonal = cbc == T::zero() && ccb == T::zero();
+        for rb in (0..D).step_by(2 * mask) {
+            for i in rb..rb + mask {
+                let (ri, rj) = self.row_pair(i, i | mask);
+                for cb in (0..D).step_by(2 * mask) {
+                    for c in cb..cb + mask {
+                        let c2 = c | mask;
+                        let (a, b, cc, d) = (ri[c], ri[c2], rj[c], rj[c2]);
+                        ri[c] = a * paa + d * pad;
+                        rj[c2] = a * pda + d * pdd;
+                        if coh_diagonal {
+                            ri[c2] = b * cbb;
+                            rj[c] = cc * ccc;
+                        } else {
+                            ri[c2] = b * cbb + cc * cbc;
+                            rj[c] = b * ccb + cc * ccc;
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// Two-qubit depolarizing on qubits `a ≠ b`: `ρ → (1 − 16p/15)ρ + (4p/15)·Tr_ab(ρ) ⊗ I_ab`.
+    ///
+    /// The sum over all 16 Pauli pairs `Σ PρP = 4·Tr_ab(ρ)⊗I`, so the 15 non-identity terms need no products.
+    /// The map is self-adjoint (a Pauli mixture), so the same call carries adjoints backwards.
+    pub(crate) fn depolarize2_raw(&mut self, a: usize, b: usize, p: T) {
+        let n = Self::QUBITS;
+        let (ma, mb) = (bit(n, a), bit(n, b));
+        let m = ma | mb;
+        let keep = T::one() - T::of(16.0 / 15.0) * p;
+        let mix = T::of(4.0 / 15.0) * p;
+        let offs = [0, mb, ma, m];
+        for r in 0..D {
+            if r & m != 0 {
+                continue;
+            }
+            for c in 0..D {
+                if c & m != 0 {
+                    continue;
+                }
+                // The 4×4 block of rows r|o and columns c|o': its diagonal (o = o') mixes through the partial trace.
+                let mut tr: C<T> = crate::sim::complex::zero();
+                for &o in &offs {
+                    tr = tr + self.m[r | o][c | o];
+                }
+                for &o in &offs {
+                    for &o2 in &offs {
+                        let e = &mut self.m[r | o][c | o2];
+                        *e = *e * keep;
+                        if o == o2 {
+                            *e = *e + tr * mix;
+                        }
+                    }
                 }
             }
         }
