@@ -9,17 +9,22 @@
 //! travels back, and one correlation per block gives all its gates' gradients:
 //! `∂L/∂θ_k = (R_{k−1}ᵀ e_k) · ω` with `ω_j = Im Σ_g ⟨λ_g|σ_j|ψ_g⟩` before the block and `R_{k−1}` the
 //! Bloch rotation of the block's gates before gate `k`.
+//!
+//! One sample and a batch run the same code: the binding, the stepping loop (which steps run, states kept or
+//! undone) and every kernel are written once over `Lanes<T, L>`, one value per sample with element-wise
+//! arithmetic. [`FastStateTape`] is that engine with one lane, [`BatchStateTape`] with `L`; every lane
+//! evaluates exactly the scalar expressions, so a batch gives the bits of its samples run one at a time.
 
 use super::ptm::{self, Mat3};
 use super::{axis_of, same, source, Grad, Source, NO_SPLIT};
 use crate::error::{Error, Result};
-use crate::sim::circuit::{Angle, Circuit, MAX_QUBITS};
+use crate::sim::circuit::{Angle, Circuit, Op, MAX_QUBITS};
 use crate::sim::complex::{mat2_mul, Mat2, C};
 use crate::sim::gate::GateKind;
-use crate::sim::noise::NoiseModel;
 use crate::sim::pauli::{i_power, PauliString};
 use crate::sim::state::{bit, qubits_of};
 use crate::Real;
+use core::ops::{Add, Mul, Neg, Sub};
 
 mod batch;
 pub use batch::BatchStateTape;
@@ -39,10 +44,10 @@ struct Block {
     trainable: bool,
     /// No later step touches the qubit: skipped when no observable reads it.
     last: bool,
-    /// Index of its matrix (for the bound sample) in `mats`.
+    /// Index of its matrix in `mats` when it has no encoded rotations, else `NO_SPLIT`.
     map: u16,
-    /// Its index in `dynamic_blocks` when it has encoded rotations (its matrix differs per sample), else
-    /// `NO_SPLIT`.
+    /// Its index in `dynamic_blocks` (and in a [`Binding`]'s matrices) when it has encoded rotations (its
+    /// matrix differs per sample), else `NO_SPLIT`.
     dynamic: u16,
     atoms: (u16, u16),
     parts: (u16, u16),
@@ -67,9 +72,8 @@ enum Part {
     Dynamic { op: u16, axis: u8 },
 }
 
-/// A block with encoded rotations: its matrix slot, its parts, and `(op, axis, static matrix)` when it is
-/// `S·R(op)`.
-type DynamicBlock = (u16, (u16, u16), Option<(u16, u8, u16)>);
+/// A block with encoded rotations: its parts, and `(op, axis, static matrix)` when it is `S·R(op)`.
+type DynamicBlock = ((u16, u16), Option<(u16, u8, u16)>);
 
 /// One diagonal two-qubit gate of a merged run: CZ (`op = None`) or a CPhase.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -79,9 +83,9 @@ struct DiagGate {
     cphase: Option<u16>,
 }
 
-/// A noiseless circuit compiled for one parameter vector; bind a sample with [`StateProgram::bind`].
+/// The compiled steps of a noiseless circuit for one parameter vector: what every sample shares.
 #[derive(Clone, Debug)]
-pub struct StateProgram<T, const CAP: usize> {
+struct Plan<T, const CAP: usize> {
     n: usize,
     n_ops: usize,
     steps: [[Step; 2]; CAP],
@@ -109,20 +113,23 @@ pub struct StateProgram<T, const CAP: usize> {
     /// The angle source of each dynamic op and whether it is a CPhase (which takes the full angle).
     dynamic_angle: [(Angle<T>, bool); CAP],
     n_dynamic: usize,
-    /// Blocks with encoded rotations: matrix slot, parts, and the common form `S·R(op)` when it applies.
+    /// Blocks with encoded rotations: parts, and the common form `S·R(op)` when it applies.
     dynamic_blocks: [DynamicBlock; CAP],
     n_dynamic_blocks: usize,
-    /// Per op: `(cos θ/2, sin θ/2)` of an encoded rotation, `(cos θ, sin θ)` of a CPhase (set by `bind`).
-    cs: [(T, T); CAP],
-    /// Per op: the encoding's derivative (set by `bind`).
-    dfac: [T; CAP],
     /// Per op: the parameter a trainable gate read; or (`key_params`) the parameter vector itself.
     key: [T; CAP],
     key_params: Option<usize>,
     valid: bool,
-    bound: bool,
 }
 
+/// A noiseless circuit compiled for one parameter vector; bind a sample with [`StateProgram::bind`].
+#[derive(Clone, Debug)]
+pub struct StateProgram<T, const CAP: usize> {
+    plan: Plan<T, CAP>,
+    /// The sample of the last [`StateProgram::bind`] (a [`BatchStateTape`] keeps its own).
+    sample: Binding<T, CAP, 1>,
+    bound: bool,
+}
 #[derive(Clone, Copy)]
 struct Open<T> {
     atoms: [Atom<T>; SCRATCH],
@@ -185,10 +192,8 @@ fn rotate_right<T: Real>(u: &Mat2<T>, axis: usize, c: T, s: T) -> Mat2<T> {
 fn cap_err<const CAP: usize>(what: usize) -> Error {
     Error::CapacityExceeded { capacity: what * CAP }
 }
-
-impl<T: Real, const CAP: usize> StateProgram<T, CAP> {
-    /// An empty (invalid) program, to compile into.
-    pub fn new() -> Self {
+impl<T: Real, const CAP: usize> Plan<T, CAP> {
+    fn new() -> Self {
         let z = crate::sim::complex::zero();
         let block = Block {
             q: 0,
@@ -202,7 +207,7 @@ impl<T: Real, const CAP: usize> StateProgram<T, CAP> {
             split: NO_SPLIT,
             tail: 0,
         };
-        StateProgram {
+        Plan {
             n: 0,
             n_ops: 0,
             steps: [[Step::Block(0); 2]; CAP],
@@ -227,31 +232,16 @@ impl<T: Real, const CAP: usize> StateProgram<T, CAP> {
             dynamic: [0; CAP],
             dynamic_angle: [(Angle::Fixed(T::zero()), false); CAP],
             n_dynamic: 0,
-            dynamic_blocks: [(0, (0, 0), None); CAP],
+            dynamic_blocks: [((0, 0), None); CAP],
             n_dynamic_blocks: 0,
-            cs: [(T::one(), T::zero()); CAP],
-            dfac: [T::zero(); CAP],
             key: [T::zero(); CAP],
             key_params: None,
             valid: false,
-            bound: false,
         }
     }
 
-    /// Compiles a noiseless `circuit` for `params`.
-    pub fn compile(circuit: &Circuit<T, CAP>, params: &[T]) -> Result<Self> {
-        let mut p = Self::new();
-        p.compile_into(circuit, params)?;
-        Ok(p)
-    }
-
-    /// Number of passes over the state a forward run makes (at most).
-    pub fn steps(&self) -> usize {
-        self.n_steps
-    }
-
     /// Whether this program was compiled from `circuit` (same number of ops) and `params` (bit for bit).
-    pub fn matches(&self, circuit: &Circuit<T, CAP>, params: &[T]) -> bool {
+    fn matches(&self, circuit: &Circuit<T, CAP>, params: &[T]) -> bool {
         if !self.valid || self.n_ops != circuit.ops().len() {
             return false;
         }
@@ -265,10 +255,8 @@ impl<T: Real, const CAP: usize> StateProgram<T, CAP> {
         })
     }
 
-    /// Compiles in place.
-    pub fn compile_into(&mut self, circuit: &Circuit<T, CAP>, params: &[T]) -> Result<()> {
+    fn compile_into(&mut self, circuit: &Circuit<T, CAP>, params: &[T]) -> Result<()> {
         self.valid = false;
-        self.bound = false;
         if params.len() < circuit.param_len() {
             return Err(Error::LengthMismatch { got: params.len(), expected: circuit.param_len() });
         }
@@ -530,14 +518,15 @@ impl<T: Real, const CAP: usize> StateProgram<T, CAP> {
             }
         }
         let dynamic = self.n_parts > p0;
+        // A block with encoded rotations has its matrix in the binding (per sample), not in `mats`.
         let map = match acc {
             Some(a) if !dynamic => self.push_mat(a)?,
             Some(a) => {
                 let mi = self.push_mat(a)?;
                 self.push_part(Part::Static(mi))?;
-                self.push_mat(id2())?
+                NO_SPLIT
             }
-            None => self.push_mat(id2())?,
+            None => NO_SPLIT,
         };
         if self.n_blocks >= 2 * CAP || (dynamic && self.n_dynamic_blocks >= CAP) {
             return Err(cap_err::<CAP>(2));
@@ -549,7 +538,7 @@ impl<T: Real, const CAP: usize> StateProgram<T, CAP> {
                 [Part::Dynamic { op, axis }, Part::Static(mi)] => Some((op, axis, mi)),
                 _ => None,
             };
-            self.dynamic_blocks[self.n_dynamic_blocks] = (map, (p0 as u16, self.n_parts as u16), simple);
+            self.dynamic_blocks[self.n_dynamic_blocks] = ((p0 as u16, self.n_parts as u16), simple);
             self.n_dynamic_blocks += 1;
         }
         // Gradient directions Q_k e_k from the block's end back to its last encoded rotation.
@@ -597,53 +586,6 @@ impl<T: Real, const CAP: usize> StateProgram<T, CAP> {
         Ok(())
     }
 
-    /// Resolves the encoded rotations and CPhase angles for one sample.
-    pub fn bind(&mut self, circuit: &Circuit<T, CAP>, params: &[T], inputs: &[T]) -> Result<()> {
-        self.bound = false;
-        super::check_sample(circuit, params, inputs)?;
-        if !self.valid || self.n_ops != circuit.ops().len() {
-            return Err(Error::LengthMismatch { got: circuit.ops().len(), expected: self.n_ops });
-        }
-        // All angles first (kept in `cs` for a moment), then all sines and cosines: independent ops overlap
-        // instead of each op's `tanh` → polynomial → matrix chain running to its end before the next starts.
-        let mut finite = true;
-        for (&i, &(angle, _)) in self.dynamic[..self.n_dynamic].iter().zip(&self.dynamic_angle) {
-            let (angle, d) = super::encoded_angle(&angle, params, inputs);
-            finite &= angle.is_finite();
-            self.cs[i as usize].0 = angle;
-            self.dfac[i as usize] = d;
-        }
-        for (&i, &(_, cphase)) in self.dynamic[..self.n_dynamic].iter().zip(&self.dynamic_angle) {
-            let angle = self.cs[i as usize].0;
-            let (s, c) = if cphase { angle.sin_cos() } else { super::sin_cos(angle * T::of(0.5)) };
-            self.cs[i as usize] = (c, s);
-        }
-        if !finite {
-            return Err(Error::NonFinite);
-        }
-        for k in 0..self.n_dynamic_blocks {
-            let (map, parts, simple) = self.dynamic_blocks[k];
-            match simple {
-                // The common block: an encoded rotation, then static gates; written entry by entry into its slot
-                // (a whole matrix built on the stack and copied is stored in pieces and reloaded whole, which
-                // stalls store forwarding: a fifth of `bind` in a profile).
-                Some((op, axis, mi)) => {
-                    let (c, s) = self.cs[op as usize];
-                    let m = self.mats.as_flattened()[mi as usize];
-                    let u = rotate_right(&m, axis as usize, c, s);
-                    let dst = &mut self.mats.as_flattened_mut()[map as usize];
-                    for (d, x) in dst.as_flattened_mut().iter_mut().zip(u.as_flattened()) {
-                        d.re = x.re;
-                        d.im = x.im;
-                    }
-                }
-                None => self.mats.as_flattened_mut()[map as usize] = self.parts_matrix(parts),
-            }
-        }
-        self.bound = true;
-        Ok(())
-    }
-
     fn block(&self, i: u16) -> &Block {
         &self.blocks.as_flattened()[i as usize]
     }
@@ -653,7 +595,8 @@ impl<T: Real, const CAP: usize> StateProgram<T, CAP> {
         &self.mats.as_flattened()[b.map as usize]
     }
 
-    fn parts_matrix(&self, parts: (u16, u16)) -> Mat2<T> {
+    /// The product of a dynamic block's parts, with `cs(op)` the `(cos, sin)` of each encoded rotation.
+    fn parts_matrix(&self, parts: (u16, u16), cs: impl Fn(u16) -> (T, T)) -> Mat2<T> {
         let mut acc: Option<Mat2<T>> = None;
         // A rotation not yet multiplied in: the product so far is `rot · acc`.
         let mut rot: Option<(usize, T, T)> = None;
@@ -675,7 +618,7 @@ impl<T: Real, const CAP: usize> StateProgram<T, CAP> {
                             Some(x) => rotate(&x, a, c, s),
                         });
                     }
-                    let (c, s) = self.cs[op as usize];
+                    let (c, s) = cs(op);
                     rot = Some((axis as usize, c, s));
                 }
             }
@@ -689,6 +632,68 @@ impl<T: Real, const CAP: usize> StateProgram<T, CAP> {
     }
 }
 
+impl<T: Real, const CAP: usize> Plan<T, CAP> {
+    /// The binding's precondition: a valid plan of this circuit.
+    fn check_circuit(&self, circuit: &Circuit<T, CAP>) -> Result<()> {
+        if !self.valid || self.n_ops != circuit.ops().len() {
+            return Err(Error::LengthMismatch { got: circuit.ops().len(), expected: self.n_ops });
+        }
+        Ok(())
+    }
+
+    /// Whether a step runs (final blocks on qubits no observable reads do not).
+    #[inline]
+    fn runs(&self, step: Step, observed: u32) -> bool {
+        match step {
+            Step::Block(bi) => {
+                let b = self.block(bi);
+                !(b.last && observed >> b.q & 1 == 0)
+            }
+            _ => true,
+        }
+    }
+}
+
+impl<T: Real, const CAP: usize> StateProgram<T, CAP> {
+    /// An empty (invalid) program, to compile into.
+    pub fn new() -> Self {
+        StateProgram { plan: Plan::new(), sample: Binding::new(), bound: false }
+    }
+
+    /// Compiles a noiseless `circuit` for `params`.
+    pub fn compile(circuit: &Circuit<T, CAP>, params: &[T]) -> Result<Self> {
+        let mut p = Self::new();
+        p.compile_into(circuit, params)?;
+        Ok(p)
+    }
+
+    /// Number of passes over the state a forward run makes (at most).
+    pub fn steps(&self) -> usize {
+        self.plan.n_steps
+    }
+
+    /// Whether this program was compiled from `circuit` (same number of ops) and `params` (bit for bit).
+    pub fn matches(&self, circuit: &Circuit<T, CAP>, params: &[T]) -> bool {
+        self.plan.matches(circuit, params)
+    }
+
+    /// Compiles in place.
+    pub fn compile_into(&mut self, circuit: &Circuit<T, CAP>, params: &[T]) -> Result<()> {
+        self.bound = false;
+        self.plan.compile_into(circuit, params)
+    }
+
+    /// Resolves the encoded rotations and CPhase angles for one sample.
+    pub fn bind(&mut self, circuit: &Circuit<T, CAP>, params: &[T], inputs: &[T]) -> Result<()> {
+        self.bound = false;
+        super::check_sample(circuit, params, inputs)?;
+        self.plan.check_circuit(circuit)?;
+        self.sample.bind(&self.plan, params, |_| inputs)?;
+        self.bound = true;
+        Ok(())
+    }
+}
+
 impl<T: Real, const CAP: usize> Default for StateProgram<T, CAP> {
     fn default() -> Self {
         Self::new()
@@ -696,38 +701,199 @@ impl<T: Real, const CAP: usize> Default for StateProgram<T, CAP> {
 }
 
 // ---------------------------------------------------------------------------------------------------------
-// Kernels on split real and imaginary parts.
+// Lanes: one value per sample.
+
+/// One value per sample, the engine's scalar. Arithmetic is element-wise, so each lane evaluates exactly the
+/// expression written (the single-sample engine is `L = 1`), in loops LLVM packs; no `mul_add` anywhere, so
+/// no lane count changes a rounding.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Lanes<T, const L: usize>([T; L]);
+
+impl<T: Real, const L: usize> Lanes<T, L> {
+    #[inline(always)]
+    fn splat(x: T) -> Self {
+        Lanes([x; L])
+    }
+}
+
+macro_rules! lanewise {
+    ($tr:ident, $f:ident, $op:tt) => {
+        impl<T: Real, const L: usize> $tr for Lanes<T, L> {
+            type Output = Self;
+            #[inline(always)]
+            fn $f(mut self, o: Self) -> Self {
+                for (x, y) in self.0.iter_mut().zip(o.0) {
+                    *x = *x $op y;
+                }
+                self
+            }
+        }
+    };
+}
+lanewise!(Add, add, +);
+lanewise!(Sub, sub, -);
+lanewise!(Mul, mul, *);
+
+impl<T: Real, const L: usize> Neg for Lanes<T, L> {
+    type Output = Self;
+    #[inline(always)]
+    fn neg(self) -> Self {
+        Lanes(self.0.map(|x| -x))
+    }
+}
+
+/// A state per lane: `[re/im][amplitude]`, the lanes of an amplitude adjacent.
+type State<T, const D: usize, const L: usize> = [[Lanes<T, L>; D]; 2];
+/// A 2×2 complex matrix per lane: entries `u00, u01, u10, u11`, each `[re, im]`.
+type LaneMat<T, const L: usize> = [[Lanes<T, L>; 2]; 4];
+
+/// What binding resolves for `L` samples of one program: per dynamic block its matrix, per op `(cos, sin)`
+/// (of half the angle of an encoded rotation, of the full angle of a CPhase) and the encoding's derivative.
+/// A [`StateProgram`] holds one lane of it, a [`BatchStateTape`] `L`.
+#[derive(Clone, Debug)]
+struct Binding<T, const CAP: usize, const L: usize> {
+    mats: [LaneMat<T, L>; CAP],
+    cs: [[Lanes<T, L>; 2]; CAP],
+    dfac: [Lanes<T, L>; CAP],
+}
+
+impl<T: Real, const CAP: usize, const L: usize> Binding<T, CAP, L> {
+    fn new() -> Self {
+        let (z, o) = (Lanes::splat(T::zero()), Lanes::splat(T::one()));
+        Binding { mats: [[[z; 2]; 4]; CAP], cs: [[o, z]; CAP], dfac: [z; CAP] }
+    }
+
+    /// Binds lane `l` to the sample `inputs(l)` (checked by the caller). All angles first (kept in the
+    /// cosines' place for a moment), then all sines and cosines, then the block matrices, each over all lanes:
+    /// independent ops and lanes overlap instead of one op's `tanh` → polynomial → matrix chain running to its
+    /// end before the next starts.
+    fn bind<'a>(&mut self, plan: &Plan<T, CAP>, params: &[T], inputs: impl Fn(usize) -> &'a [T]) -> Result<()>
+    where
+        T: 'a,
+    {
+        let dynamic = plan.dynamic[..plan.n_dynamic].iter().zip(&plan.dynamic_angle);
+        let mut finite = true;
+        for (&i, (angle, _)) in dynamic.clone() {
+            let i = i as usize;
+            for l in 0..L {
+                let (a, d) = super::encoded_angle(angle, params, inputs(l));
+                finite &= a.is_finite();
+                (self.cs[i][0].0[l], self.dfac[i].0[l]) = (a, d);
+            }
+        }
+        for (&i, &(_, cphase)) in dynamic {
+            let i = i as usize;
+            let a = self.cs[i][0];
+            let (mut c, mut s) = (a, a);
+            if cphase {
+                for l in 0..L {
+                    (s.0[l], c.0[l]) = a.0[l].sin_cos();
+                }
+            } else {
+                let half = a * Lanes::splat(T::of(0.5));
+                // `sin_cos`'s fast path for every lane when all take it (the usual case): a loop LLVM packs.
+                if half.0.iter().all(|x| x.abs() <= T::FRAC_PI_4()) {
+                    for l in 0..L {
+                        (s.0[l], c.0[l]) = super::sin_cos_kernels(half.0[l]);
+                    }
+                } else {
+                    for l in 0..L {
+                        (s.0[l], c.0[l]) = super::sin_cos(half.0[l]);
+                    }
+                }
+            }
+            self.cs[i] = [c, s];
+        }
+        if !finite {
+            return Err(Error::NonFinite);
+        }
+        for (k, &(parts, simple)) in plan.dynamic_blocks[..plan.n_dynamic_blocks].iter().enumerate() {
+            let dst = &mut self.mats[k];
+            match simple {
+                // The common block: an encoded rotation, then static gates (the axis matched once, outside the
+                // lanes).
+                Some((op, axis, mi)) => {
+                    let m = &plan.mats.as_flattened()[mi as usize];
+                    let [c, s] = self.cs[op as usize];
+                    match axis {
+                        0 => (0..L).for_each(|l| set_lane(dst, l, &rotate_right(m, 0, c.0[l], s.0[l]))),
+                        1 => (0..L).for_each(|l| set_lane(dst, l, &rotate_right(m, 1, c.0[l], s.0[l]))),
+                        _ => (0..L).for_each(|l| set_lane(dst, l, &rotate_right(m, 2, c.0[l], s.0[l]))),
+                    }
+                }
+                None => {
+                    for l in 0..L {
+                        let cs = &self.cs;
+                        let u = plan.parts_matrix(parts, |op| (cs[op as usize][0].0[l], cs[op as usize][1].0[l]));
+                        set_lane(dst, l, &u);
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// A block's matrix per lane: its bound matrices, or its static matrix repeated.
+    #[inline(always)]
+    fn matrix(&self, plan: &Plan<T, CAP>, b: &Block) -> LaneMat<T, L> {
+        if b.dynamic != NO_SPLIT {
+            return self.mats[b.dynamic as usize];
+        }
+        let u = plan.block_matrix(b);
+        let splat = |x: C<T>| [Lanes::splat(x.re), Lanes::splat(x.im)];
+        [splat(u[0][0]), splat(u[0][1]), splat(u[1][0]), splat(u[1][1])]
+    }
+}
+
+/// Writes `u` into lane `l` of `dst`, entry by entry (a whole matrix built on the stack and copied is stored
+/// in pieces and reloaded whole, which stalls store forwarding: a fifth of `bind` in a profile).
+#[inline(always)]
+fn set_lane<T: Real, const L: usize>(dst: &mut LaneMat<T, L>, l: usize, u: &Mat2<T>) {
+    for (e, x) in dst.iter_mut().zip(u.as_flattened()) {
+        (e[0].0[l], e[1].0[l]) = (x.re, x.im);
+    }
+}
+
+// ---------------------------------------------------------------------------------------------------------
+// Kernels on split real and imaginary parts, every lane at once.
 
 #[inline(always)]
-fn cmul<T: Real>(u: C<T>, r: T, i: T) -> (T, T) {
-    (u.re * r - u.im * i, u.re * i + u.im * r)
+fn cmul<T: Real, const L: usize>([ur, ui]: [Lanes<T, L>; 2], r: Lanes<T, L>, i: Lanes<T, L>) -> [Lanes<T, L>; 2] {
+    [ur * r - ui * i, ur * i + ui * r]
 }
 
-/// `ω_j = Im Σ_pairs ⟨λ|σ_j|ψ⟩` at the block's output, then `λ ← U†λ` (`want`: whether ω is needed).
-fn block_backward<T: Real, const D: usize>(
-    psi: &[[T; D]; 2],
-    lambda: &mut [[T; D]; 2],
-    m: usize,
-    u: &Mat2<T>,
-    want: bool,
-) -> [T; 3] {
-    by_mask!(m, M, block_backward_m::<T, D, M>(psi, lambda, m, u, want))
+/// `U† = [[conj u00, conj u10], [conj u01, conj u11]]` (the values of `crate::sim::complex::mat2_dagger`).
+#[inline(always)]
+fn dagger<T: Real, const L: usize>(u: &LaneMat<T, L>) -> LaneMat<T, L> {
+    let conj = |[re, im]: [Lanes<T, L>; 2]| [re, -im];
+    [conj(u[0]), conj(u[2]), conj(u[1]), conj(u[3])]
 }
 
-fn block_backward_m<T: Real, const D: usize, const M: usize>(
-    psi: &[[T; D]; 2],
-    lambda: &mut [[T; D]; 2],
+/// `ω_j = Im Σ_pairs ⟨λ|σ_j|ψ⟩` at the block's output, then `λ ← v·λ` with `v = U†` (`want`: whether ω is
+/// needed).
+fn block_backward<T: Real, const D: usize, const L: usize>(
+    psi: &State<T, D, L>,
+    lambda: &mut State<T, D, L>,
     m: usize,
-    u: &Mat2<T>,
+    v: &LaneMat<T, L>,
     want: bool,
-) -> [T; 3] {
+) -> [Lanes<T, L>; 3] {
+    by_mask!(m, M, block_backward_m::<T, D, L, M>(psi, lambda, m, v, want))
+}
+
+fn block_backward_m<T: Real, const D: usize, const L: usize, const M: usize>(
+    psi: &State<T, D, L>,
+    lambda: &mut State<T, D, L>,
+    m: usize,
+    v: &LaneMat<T, L>,
+    want: bool,
+) -> [Lanes<T, L>; 3] {
     let m = if M == 0 { m } else { M };
-    // U† = [[conj u00, conj u10], [conj u01, conj u11]].
-    let [[u00, u01], [u10, u11]] = *u;
-    let (v00, v01, v10, v11) = (u00.conj(), u10.conj(), u01.conj(), u11.conj());
-    // Two lanes of partial sums (alternating pairs), so the reduction does not serialise the loop.
-    let (mut wx, mut wy, mut wz) = ([T::zero(); 2], [T::zero(); 2], [T::zero(); 2]);
-    let mut lane = 0;
+    let [[v00r, v00i], [v01r, v01i], [v10r, v10i], [v11r, v11i]] = *v;
+    // Two partial sums (alternating pairs), so the reduction does not serialise the loop.
+    let z = Lanes::splat(T::zero());
+    let (mut wx, mut wy, mut wz) = ([z; 2], [z; 2], [z; 2]);
+    let mut alt = 0;
     let [pr, pi] = psi;
     let [lr, li] = lambda;
     let chunks = pr
@@ -754,33 +920,38 @@ fn block_backward_m<T: Real, const D: usize, const M: usize>(
                 let (s10r, s10i) = (br * cr + bi * ci, bi * cr - br * ci);
                 let s00i = ai * cr - ar * ci;
                 let s11i = bi * dr - br * di;
-                wx[lane] = wx[lane] + (s01i + s10i);
-                wy[lane] = wy[lane] + (s01r - s10r);
-                wz[lane] = wz[lane] + (s00i - s11i);
-                lane ^= 1;
+                wx[alt] = wx[alt] + (s01i + s10i);
+                wy[alt] = wy[alt] + (s01r - s10r);
+                wz[alt] = wz[alt] + (s00i - s11i);
+                alt ^= 1;
             }
-            *c_r = v00.re * cr - v00.im * ci + v01.re * dr - v01.im * di;
-            *c_i = v00.re * ci + v00.im * cr + v01.re * di + v01.im * dr;
-            *d_r = v10.re * cr - v10.im * ci + v11.re * dr - v11.im * di;
-            *d_i = v10.re * ci + v10.im * cr + v11.re * di + v11.im * dr;
+            *c_r = v00r * cr - v00i * ci + v01r * dr - v01i * di;
+            *c_i = v00r * ci + v00i * cr + v01r * di + v01i * dr;
+            *d_r = v10r * cr - v10i * ci + v11r * dr - v11i * di;
+            *d_i = v10r * ci + v10i * cr + v11r * di + v11i * dr;
         }
     }
     [wx[0] + wx[1], wy[0] + wy[1], wz[0] + wz[1]]
 }
 
 /// `dst ← U·src` on qubit bit `m`.
-fn block_apply<T: Real, const D: usize>(src: &[[T; D]; 2], dst: &mut [[T; D]; 2], m: usize, u: &Mat2<T>) {
-    by_mask!(m, M, block_apply_m::<T, D, M>(src, dst, m, u))
+fn block_apply<T: Real, const D: usize, const L: usize>(
+    src: &State<T, D, L>,
+    dst: &mut State<T, D, L>,
+    m: usize,
+    u: &LaneMat<T, L>,
+) {
+    by_mask!(m, M, block_apply_m::<T, D, L, M>(src, dst, m, u))
 }
 
-fn block_apply_m<T: Real, const D: usize, const M: usize>(
-    src: &[[T; D]; 2],
-    dst: &mut [[T; D]; 2],
+fn block_apply_m<T: Real, const D: usize, const L: usize, const M: usize>(
+    src: &State<T, D, L>,
+    dst: &mut State<T, D, L>,
     m: usize,
-    u: &Mat2<T>,
+    u: &LaneMat<T, L>,
 ) {
     let m = if M == 0 { m } else { M };
-    let [[u00, u01], [u10, u11]] = *u;
+    let [[u00r, u00i], [u01r, u01i], [u10r, u10i], [u11r, u11i]] = *u;
     let [sr, si] = src;
     let [dr, di] = dst;
     let chunks = sr
@@ -800,75 +971,55 @@ fn block_apply_m<T: Real, const D: usize, const M: usize>(
             .zip(b_i.iter())
             .zip(x_r.iter_mut().zip(x_i.iter_mut()).zip(y_r.iter_mut()).zip(y_i.iter_mut()));
         for ((((&ar, &ai), &br), &bi), (((xr, xi), yr), yi)) in it {
-            *xr = u00.re * ar - u00.im * ai + u01.re * br - u01.im * bi;
-            *xi = u00.re * ai + u00.im * ar + u01.re * bi + u01.im * br;
-            *yr = u10.re * ar - u10.im * ai + u11.re * br - u11.im * bi;
-            *yi = u10.re * ai + u10.im * ar + u11.re * bi + u11.im * br;
+            *xr = u00r * ar - u00i * ai + u01r * br - u01i * bi;
+            *xi = u00r * ai + u00i * ar + u01r * bi + u01i * br;
+            *yr = u10r * ar - u10i * ai + u11r * br - u11i * bi;
+            *yi = u10r * ai + u10i * ar + u11r * bi + u11i * br;
         }
     }
 }
 
-/// The CPhase gates of a run (the CZ signs applied apart).
-fn diagonal_phases<T: Real, const D: usize, const CAP: usize>(
-    prog: &StateProgram<T, CAP>,
-    re: &mut [T; D],
-    im: &mut [T; D],
+/// Applies a run of diagonal gates (`inverse`: their inverse); `signed`: the CZ signs are already applied
+/// (a forward step does that while copying).
+fn diagonal<T: Real, const D: usize, const CAP: usize, const L: usize>(
+    plan: &Plan<T, CAP>,
+    values: &Binding<T, CAP, L>,
+    [re, im]: &mut State<T, D, L>,
     run: (u16, u16, u64),
     inverse: bool,
+    signed: bool,
 ) {
     let n = D.trailing_zeros() as usize;
-    for g in &prog.diags[run.0 as usize..run.1 as usize] {
-        let Some(op) = g.cphase else { continue };
-        let (c, s) = prog.cs[op as usize];
-        let ph = C::new(c, if inverse { -s } else { s });
-        let m = bit(n, g.a as usize) | bit(n, g.b as usize);
-        for (j, (r, i)) in re.iter_mut().zip(im.iter_mut()).enumerate() {
-            if j & m == m {
-                (*r, *i) = cmul(ph, *r, *i);
-            }
-        }
-    }
-}
-
-/// Applies a run of diagonal gates (`inverse`: their inverse).
-fn diagonal<T: Real, const D: usize, const CAP: usize>(
-    prog: &StateProgram<T, CAP>,
-    re: &mut [T; D],
-    im: &mut [T; D],
-    run: (u16, u16, u64),
-    inverse: bool,
-) {
-    let n = D.trailing_zeros() as usize;
-    let gates = &prog.diags[run.0 as usize..run.1 as usize];
     let masked = D <= 64;
-    if masked {
+    if masked && !signed {
         let mask = run.2;
         for (j, (r, i)) in re.iter_mut().zip(im.iter_mut()).enumerate() {
             // A select of ±1 and a product: no data-dependent branch.
-            let f = if mask >> j & 1 == 1 { -T::one() } else { T::one() };
+            let f = Lanes::splat(if mask >> j & 1 == 1 { -T::one() } else { T::one() });
             *r = *r * f;
             *i = *i * f;
         }
     }
-    for g in gates {
+    for g in &plan.diags[run.0 as usize..run.1 as usize] {
         let ph = match g.cphase {
             Some(op) => {
-                let (c, s) = prog.cs[op as usize];
-                C::new(c, if inverse { -s } else { s })
+                let [c, s] = values.cs[op as usize];
+                [c, if inverse { -s } else { s }]
             }
             None if masked => continue,
-            None => C::new(-T::one(), T::zero()),
+            None => [Lanes::splat(-T::one()), Lanes::splat(T::zero())],
         };
         let m = bit(n, g.a as usize) | bit(n, g.b as usize);
         for (j, (r, i)) in re.iter_mut().zip(im.iter_mut()).enumerate() {
             if j & m == m {
-                (*r, *i) = cmul(ph, *r, *i);
+                [*r, *i] = cmul(ph, *r, *i);
             }
         }
     }
 }
 
-fn cnot<T: Copy, const D: usize>(v: &mut [T; D], cm: usize, tm: usize) {
+/// CNOT: amplitudes (all their lanes) swap.
+fn cnot<E: Copy, const D: usize>(v: &mut [E; D], cm: usize, tm: usize) {
     for j in 0..D {
         if j & cm != 0 && j & tm == 0 {
             v.swap(j, j | tm);
@@ -876,128 +1027,431 @@ fn cnot<T: Copy, const D: usize>(v: &mut [T; D], cm: usize, tm: usize) {
     }
 }
 
-/// Workspace of the fast statevector engine: `K` state slots (the forward pass writes each step's state into
+/// `⟨ψ|P|ψ⟩ = Σ_j conj(ψ_{j⊕x}) c(j) ψ_j` (only the real part survives).
+fn expectation<T: Real, const D: usize, const L: usize>(psi: &State<T, D, L>, p: &PauliString) -> Lanes<T, L> {
+    let [re, im] = psi;
+    let (xm, zm) = p.basis_masks(D.trailing_zeros() as usize);
+    let (br, bi) = i_power(p.y_count());
+    let sign = super::parity_signs::<T, D>(zm);
+    let z = Lanes::splat(T::zero());
+    let (mut ar, mut ai) = (z, z);
+    for j in 0..D {
+        let k = j ^ xm;
+        let sj = Lanes::splat(sign[j]);
+        // conj(ψ_k)·ψ_j·sign_j
+        ar = ar + (re[k] * re[j] + im[k] * im[j]) * sj;
+        ai = ai + (re[k] * im[j] - im[k] * re[j]) * sj;
+    }
+    // Re((ar + i·ai)·i^{#Y})
+    Lanes::splat(T::of(br as f64)) * ar - Lanes::splat(T::of(bi as f64)) * ai
+}
+
+/// The observables' support, after checking that they and `len` values (outputs or weights) fit a run of
+/// `plan` on `D` amplitudes.
+fn check_shape<T: Real, const D: usize, const CAP: usize>(
+    plan: &Plan<T, CAP>,
+    observables: &[PauliString],
+    len: usize,
+) -> Result<u32> {
+    let qubits = qubits_of(D);
+    if plan.n != qubits {
+        return Err(Error::LengthMismatch { got: qubits, expected: plan.n });
+    }
+    if len != observables.len() {
+        return Err(Error::LengthMismatch { got: len, expected: observables.len() });
+    }
+    let mut support = 0u32;
+    for o in observables {
+        if o.min_qubits() > plan.n {
+            return Err(Error::QubitOutOfRange { qubit: o.min_qubits() - 1, qubits: plan.n });
+        }
+        support |= o.x | o.z;
+    }
+    Ok(support)
+}
+
+// ---------------------------------------------------------------------------------------------------------
+// The stepping loop.
+
+/// Where a backward pass's gradient contributions go, in the order one sample's pass makes them: the op and
+/// its value per lane.
+trait Sink<T, const L: usize> {
+    fn add(&mut self, op: u16, g: Lanes<T, L>) -> Result<()>;
+}
+
+/// One sample's contributions, added to its gradient at once.
+struct Accumulate<'a, T, const CAP: usize> {
+    ops: &'a [Op<T>],
+    dfac: &'a [Lanes<T, 1>; CAP],
+    inputs: &'a [T],
+    grad: &'a mut [T],
+}
+
+impl<T: Real, const CAP: usize> Sink<T, 1> for Accumulate<'_, T, CAP> {
+    #[inline(always)]
+    fn add(&mut self, op: u16, g: Lanes<T, 1>) -> Result<()> {
+        let op = op as usize;
+        super::accumulate(&self.ops[op], g.0[0], self.dfac[op].0[0], self.inputs, self.grad);
+        Ok(())
+    }
+}
+
+/// The engine for `L` samples of one program: `K` state slots (the forward pass writes each step's state into
 /// the next, so the adjoint pass reads them instead of undoing gates; with fewer slots than steps it undoes
 /// them), the adjoint and a working state.
-pub struct FastStateTape<T, const D: usize, const K: usize> {
-    slots: [[[T; D]; 2]; K],
-    psi: [[T; D]; 2],
-    lambda: [[T; D]; 2],
+struct Tape<T, const D: usize, const K: usize, const L: usize> {
+    slots: [State<T, D, L>; K],
+    psi: State<T, D, L>,
+    lambda: State<T, D, L>,
     /// Support of the observables of the last forward (final blocks elsewhere were skipped).
     observed: u32,
     executed: usize,
     stored: bool,
+    /// Whether a forward pass that kept nothing ended in `psi` (else in `lambda`).
+    in_psi: bool,
     ready: bool,
 }
 
+impl<T: Real, const D: usize, const K: usize, const L: usize> Tape<T, D, K, L> {
+    const VALID: () = assert!(K >= 1 && L >= 1, "a statevector tape needs at least one slot and one lane");
+
+    fn new() -> Self {
+        let () = Self::VALID;
+        let z = [[Lanes::splat(T::zero()); D]; 2];
+        Tape { slots: [z; K], psi: z, lambda: z, observed: 0, executed: 0, stored: false, in_psi: true, ready: false }
+    }
+
+    /// The final state of the last forward pass.
+    fn state(&self) -> &State<T, D, L> {
+        match (self.stored, self.in_psi) {
+            (true, _) => &self.slots[self.executed],
+            (false, true) => &self.psi,
+            (false, false) => &self.lambda,
+        }
+    }
+
+    /// Runs the bound lanes from |0…0⟩ and writes `⟨O_a⟩` of lane `l < count` to `out[l·k + a]`.
+    /// `keep`: keep the states for [`Tape::backward`]; without, the pass works in two buffers (same values),
+    /// so it touches 2 states instead of one per step.
+    #[allow(clippy::too_many_arguments)]
+    fn forward<const CAP: usize>(
+        &mut self,
+        plan: &Plan<T, CAP>,
+        values: &Binding<T, CAP, L>,
+        observables: &[PauliString],
+        observed: u32,
+        out: &mut [T],
+        count: usize,
+        keep: bool,
+    ) {
+        self.observed = observed;
+        let n = qubits_of(D);
+        let steps = &plan.steps.as_flattened()[..plan.n_steps];
+        let rest = &steps[plan.initial..];
+        self.executed = rest.iter().filter(|s| plan.runs(**s, observed)).count();
+        self.stored = keep && self.executed < K;
+        // The product state of the leading blocks: amplitude j is Π_q column 0 of U_q at bit q of j.
+        let (o, z) = (Lanes::splat(T::one()), Lanes::splat(T::zero()));
+        let mut cols = [[[o, z], [z, z]]; MAX_QUBITS];
+        for s in &steps[..plan.initial] {
+            if let Step::Block(bi) = *s {
+                let b = plan.block(bi);
+                let u = values.matrix(plan, b);
+                cols[b.q as usize] = [u[0], u[2]];
+            }
+        }
+        let start = if self.stored { &mut self.slots[0] } else { &mut self.psi };
+        let [re, im] = start;
+        *re = [z; D];
+        *im = [z; D];
+        re[0] = o;
+        let mut len = 1;
+        for col in cols.iter().take(n) {
+            // Append a less significant bit: new[2j + b] = old[j]·col[b], from the top down.
+            for j in (0..len).rev() {
+                let (r, i) = (re[j], im[j]);
+                [re[2 * j + 1], im[2 * j + 1]] = cmul(col[1], r, i);
+                [re[2 * j], im[2 * j]] = cmul(col[0], r, i);
+            }
+            len *= 2;
+        }
+        let mut j = 0;
+        // Without `keep`, the state moves between `psi` and `lambda` (free until a backward pass).
+        self.in_psi = true;
+        for &s in rest {
+            if !plan.runs(s, observed) {
+                continue;
+            }
+            if self.stored {
+                let (done, next) = self.slots.split_at_mut(j + 1);
+                apply_step(plan, values, s, &done[j], &mut next[0]);
+            } else if !keep {
+                if self.in_psi {
+                    apply_step(plan, values, s, &self.psi, &mut self.lambda);
+                } else {
+                    apply_step(plan, values, s, &self.lambda, &mut self.psi);
+                }
+                self.in_psi = !self.in_psi;
+            } else {
+                let src = self.psi;
+                apply_step(plan, values, s, &src, &mut self.psi);
+            }
+            j += 1;
+        }
+        self.ready = keep;
+        let k = observables.len();
+        for (a, p) in observables.iter().enumerate() {
+            let e = expectation(self.state(), p);
+            for l in 0..count {
+                out[l * k + a] = e.0[l];
+            }
+        }
+    }
+
+    /// Sends `∂/∂θ Σ_a weights[l·k + a]·⟨O_a⟩` of lanes `l < count` to `sink`, for the last forward pass
+    /// (which kept its states; the caller checked). Consumes them.
+    #[allow(clippy::too_many_arguments)]
+    fn backward<const CAP: usize>(
+        &mut self,
+        plan: &Plan<T, CAP>,
+        values: &Binding<T, CAP, L>,
+        observables: &[PauliString],
+        weights: &[T],
+        count: usize,
+        ops: &[Op<T>],
+        sink: &mut impl Sink<T, L>,
+    ) -> Result<()> {
+        self.ready = false;
+        let n = qubits_of(D);
+        // λ = Σ_a w_a P_a ψ, lane by lane: a zero weight is skipped (adding its zeros could turn a −0 into +0).
+        let z = Lanes::splat(T::zero());
+        self.lambda = [[z; D]; 2];
+        {
+            let [pr, pi] = if self.stored { &self.slots[self.executed] } else { &self.psi };
+            let [lr, li] = &mut self.lambda;
+            let k = observables.len();
+            for (a, p) in observables.iter().enumerate() {
+                let (xm, zm) = p.basis_masks(n);
+                let (br, bi) = i_power(p.y_count());
+                let sign = super::parity_signs::<T, D>(zm);
+                for l in 0..count {
+                    let w = weights[l * k + a];
+                    if w == T::zero() {
+                        continue;
+                    }
+                    let base = C::new(T::of(br as f64) * w, T::of(bi as f64) * w);
+                    for j in 0..D {
+                        let f = base * sign[j];
+                        let (r, i) = (pr[j].0[l], pi[j].0[l]);
+                        lr[j ^ xm].0[l] = lr[j ^ xm].0[l] + (f.re * r - f.im * i);
+                        li[j ^ xm].0[l] = li[j ^ xm].0[l] + (f.re * i + f.im * r);
+                    }
+                }
+            }
+        }
+        let (steps, observed) = (&plan.steps.as_flattened()[..plan.n_steps], self.observed);
+        let mut j = self.executed;
+        for &s in steps[plan.initial..].iter().rev() {
+            if !plan.runs(s, observed) {
+                continue;
+            }
+            if self.stored {
+                // ψ after this step is the slot it wrote.
+                back_step(plan, values, s, &self.slots[j], &mut self.lambda, ops, sink)?;
+            } else {
+                back_step(plan, values, s, &self.psi, &mut self.lambda, ops, sink)?;
+                undo(plan, values, s, &mut self.psi);
+            }
+            j -= 1;
+        }
+        // The leading blocks made the product state: undo them one by one from it.
+        if self.stored {
+            self.psi = self.slots[0];
+        }
+        for &s in steps[..plan.initial].iter().rev() {
+            back_step(plan, values, s, &self.psi, &mut self.lambda, ops, sink)?;
+            undo(plan, values, s, &mut self.psi);
+        }
+        Ok(())
+    }
+}
+
+/// `dst ← step(src)`.
+fn apply_step<T: Real, const D: usize, const CAP: usize, const L: usize>(
+    plan: &Plan<T, CAP>,
+    values: &Binding<T, CAP, L>,
+    step: Step,
+    src: &State<T, D, L>,
+    dst: &mut State<T, D, L>,
+) {
+    let n = D.trailing_zeros() as usize;
+    match step {
+        Step::Block(bi) => {
+            let b = plan.block(bi);
+            block_apply(src, dst, bit(n, b.q as usize), &values.matrix(plan, b));
+        }
+        Step::Diagonal(r) => {
+            let run = plan.runs[r as usize];
+            if D <= 64 {
+                // The CZ signs while copying.
+                for k in 0..2 {
+                    for (j, (d, s)) in dst[k].iter_mut().zip(src[k].iter()).enumerate() {
+                        let f = if run.2 >> j & 1 == 1 { -T::one() } else { T::one() };
+                        *d = *s * Lanes::splat(f);
+                    }
+                }
+                diagonal(plan, values, dst, run, false, true);
+            } else {
+                *dst = *src;
+                diagonal(plan, values, dst, run, false, false);
+            }
+        }
+        Step::Cnot(a, b) => {
+            *dst = *src;
+            let (cm, tm) = (bit(n, a as usize), bit(n, b as usize));
+            cnot(&mut dst[0], cm, tm);
+            cnot(&mut dst[1], cm, tm);
+        }
+    }
+}
+
+/// `ψ ← step⁻¹ ψ`.
+fn undo<T: Real, const D: usize, const CAP: usize, const L: usize>(
+    plan: &Plan<T, CAP>,
+    values: &Binding<T, CAP, L>,
+    step: Step,
+    psi: &mut State<T, D, L>,
+) {
+    let n = D.trailing_zeros() as usize;
+    match step {
+        Step::Block(bi) => {
+            let b = plan.block(bi);
+            let u = dagger(&values.matrix(plan, b));
+            let src = *psi;
+            block_apply(&src, psi, bit(n, b.q as usize), &u);
+        }
+        Step::Diagonal(r) => diagonal(plan, values, psi, plan.runs[r as usize], true, false),
+        Step::Cnot(a, b) => {
+            let (cm, tm) = (bit(n, a as usize), bit(n, b as usize));
+            cnot(&mut psi[0], cm, tm);
+            cnot(&mut psi[1], cm, tm);
+        }
+    }
+}
+
+/// The gradients of one step from ψ and λ after it, then `λ ← step† λ`.
+fn back_step<T: Real, const D: usize, const CAP: usize, const L: usize>(
+    plan: &Plan<T, CAP>,
+    values: &Binding<T, CAP, L>,
+    step: Step,
+    psi: &State<T, D, L>,
+    lambda: &mut State<T, D, L>,
+    ops: &[Op<T>],
+    sink: &mut impl Sink<T, L>,
+) -> Result<()> {
+    let n = D.trailing_zeros() as usize;
+    match step {
+        Step::Block(bi) => {
+            let b = plan.block(bi);
+            let v = dagger(&values.matrix(plan, b));
+            let w = block_backward(psi, lambda, bit(n, b.q as usize), &v, b.trainable);
+            if !b.trainable {
+                return Ok(());
+            }
+            // ∂L/∂θ_k = (Q_k e_k)·ω: column `axis` of the Bloch rotation of the gates after k.
+            for gr in &plan.grads[b.grads.0 as usize..b.grads.1 as usize] {
+                let [v0, v1, v2] = gr.v.map(Lanes::splat);
+                sink.add(gr.op, v0 * w[0] + v1 * w[1] + v2 * w[2])?;
+            }
+            if b.split == NO_SPLIT {
+                return Ok(());
+            }
+            // Before the block's last encoded rotation the walk turns by each lane's angles.
+            let atoms = &plan.atoms.as_flattened()[b.atoms.0 as usize..b.atoms.1 as usize];
+            let split = b.split as usize;
+            let mut cur = [plan.rots[b.tail as usize]; L];
+            for (t, atom) in atoms[..=split].iter().enumerate().rev() {
+                match *atom {
+                    Atom::Static(_, ri) => cur.iter_mut().for_each(|c| *c = ptm::mul(c, &plan.rots[ri as usize])),
+                    Atom::Gate { op, axis, dynamic, c, s } => {
+                        let [c, s] = if dynamic { values.cs[op as usize] } else { [c, s].map(Lanes::splat) };
+                        let a = axis as usize;
+                        if t != split {
+                            let g = core::array::from_fn(|l| {
+                                let q = &cur[l];
+                                q[0][a] * w[0].0[l] + q[1][a] * w[1].0[l] + q[2][a] * w[2].0[l]
+                            });
+                            sink.add(op, Lanes(g))?;
+                        }
+                        // The Bloch rotation turns by the full angle.
+                        for (l, q) in cur.iter_mut().enumerate() {
+                            let (c, s) = (c.0[l], s.0[l]);
+                            ptm::rotate_columns(q, a, c * c - s * s, T::of(2.0) * s * c);
+                        }
+                    }
+                }
+            }
+        }
+        Step::Diagonal(r) => {
+            let run = plan.runs[r as usize];
+            let [pr, pi] = psi;
+            // The gates of a run commute: each CPhase's gradient is taken after the whole run.
+            for g in &plan.diags[run.0 as usize..run.1 as usize] {
+                let Some(op) = g.cphase else { continue };
+                if matches!(ops[op as usize].angle, Angle::Fixed(_)) {
+                    continue;
+                }
+                let mm = bit(n, g.a as usize) | bit(n, g.b as usize);
+                // Im⟨λ|G|ψ⟩ with G = −2|11⟩⟨11|.
+                let mut acc = Lanes::splat(T::zero());
+                for j in 0..D {
+                    if j & mm == mm {
+                        acc = acc + (lambda[0][j] * pi[j] - lambda[1][j] * pr[j]);
+                    }
+                }
+                sink.add(op, Lanes::splat(T::of(-2.0)) * acc)?;
+            }
+            diagonal(plan, values, lambda, run, true, false);
+        }
+        Step::Cnot(a, b) => {
+            let (cm, tm) = (bit(n, a as usize), bit(n, b as usize));
+            cnot(&mut lambda[0], cm, tm);
+            cnot(&mut lambda[1], cm, tm);
+        }
+    }
+    Ok(())
+}
+
+// ---------------------------------------------------------------------------------------------------------
+// One sample.
+
+/// Workspace of the fast statevector engine for one sample: `K` state slots (the forward pass writes each
+/// step's state into the next, so the adjoint pass reads them instead of undoing gates; with fewer slots than
+/// steps it undoes them), the adjoint and a working state.
+pub struct FastStateTape<T, const D: usize, const K: usize> {
+    tape: Tape<T, D, K, 1>,
+}
+
 impl<T: Real, const D: usize, const K: usize> FastStateTape<T, D, K> {
-    const VALID: () = assert!(K >= 1, "a statevector tape needs at least one slot");
     /// Number of qubits.
     pub const QUBITS: usize = qubits_of(D);
 
     /// An empty tape.
     pub fn new() -> Self {
-        let () = Self::VALID;
-        FastStateTape {
-            slots: [[[T::zero(); D]; 2]; K],
-            psi: [[T::zero(); D]; 2],
-            lambda: [[T::zero(); D]; 2],
-            observed: 0,
-            executed: 0,
-            stored: false,
-            ready: false,
-        }
+        FastStateTape { tape: Tape::new() }
     }
 
     /// The final state of the last forward pass (final blocks on unobserved qubits left out).
     pub fn amplitudes(&self) -> impl Iterator<Item = C<T>> + '_ {
-        let [re, im] = self.state();
-        re.iter().zip(im.iter()).map(|(r, i)| C::new(*r, *i))
+        let [re, im] = self.tape.state();
+        re.iter().zip(im.iter()).map(|(r, i)| C::new(r.0[0], i.0[0]))
     }
 
-    fn state(&self) -> &[[T; D]; 2] {
-        if self.stored {
-            &self.slots[self.executed]
-        } else {
-            &self.psi
-        }
-    }
-
-    fn check<const CAP: usize>(prog: &StateProgram<T, CAP>, observables: &[PauliString], out: &[T]) -> Result<u32> {
+    fn check<const CAP: usize>(prog: &StateProgram<T, CAP>, observables: &[PauliString], len: usize) -> Result<u32> {
         if !prog.bound {
-            return Err(Error::LengthMismatch { got: 0, expected: prog.n_ops });
+            return Err(Error::LengthMismatch { got: 0, expected: prog.plan.n_ops });
         }
-        Self::check_shape(prog, observables, out)
-    }
-
-    /// [`FastStateTape::check`] but for the binding (a batch binds its own copies).
-    fn check_shape<const CAP: usize>(
-        prog: &StateProgram<T, CAP>,
-        observables: &[PauliString],
-        out: &[T],
-    ) -> Result<u32> {
-        if prog.n != Self::QUBITS {
-            return Err(Error::LengthMismatch { got: Self::QUBITS, expected: prog.n });
-        }
-        if out.len() != observables.len() {
-            return Err(Error::LengthMismatch { got: out.len(), expected: observables.len() });
-        }
-        let mut support = 0u32;
-        for o in observables {
-            if o.min_qubits() > prog.n {
-                return Err(Error::QubitOutOfRange { qubit: o.min_qubits() - 1, qubits: prog.n });
-            }
-            support |= o.x | o.z;
-        }
-        Ok(support)
-    }
-
-    /// Whether a step runs (final blocks on qubits no observable reads do not).
-    #[inline]
-    fn runs<const CAP: usize>(prog: &StateProgram<T, CAP>, step: Step, observed: u32) -> bool {
-        match step {
-            Step::Block(bi) => {
-                let b = prog.block(bi);
-                !(b.last && observed >> b.q & 1 == 0)
-            }
-            _ => true,
-        }
-    }
-
-    /// `dst ← step(src)`.
-    fn apply_step<const CAP: usize>(prog: &StateProgram<T, CAP>, step: Step, src: &[[T; D]; 2], dst: &mut [[T; D]; 2]) {
-        let n = Self::QUBITS;
-        match step {
-            Step::Block(bi) => {
-                let b = prog.block(bi);
-                block_apply(src, dst, bit(n, b.q as usize), prog.block_matrix(b));
-            }
-            Step::Diagonal(r) => {
-                let run = prog.runs[r as usize];
-                if D <= 64 {
-                    // The CZ signs while copying.
-                    let mask = run.2;
-                    for k in 0..2 {
-                        for (j, (d, s)) in dst[k].iter_mut().zip(src[k].iter()).enumerate() {
-                            let f = if mask >> j & 1 == 1 { -T::one() } else { T::one() };
-                            *d = *s * f;
-                        }
-                    }
-                    let [re, im] = dst;
-                    diagonal_phases(prog, re, im, run, false);
-                } else {
-                    *dst = *src;
-                    let [re, im] = dst;
-                    diagonal(prog, re, im, run, false);
-                }
-            }
-            Step::Cnot(a, b) => {
-                *dst = *src;
-                let (cm, tm) = (bit(n, a as usize), bit(n, b as usize));
-                cnot(&mut dst[0], cm, tm);
-                cnot(&mut dst[1], cm, tm);
-            }
-        }
+        check_shape::<T, D, CAP>(&prog.plan, observables, len)
     }
 
     /// Runs a bound program from |0…0⟩ and writes `⟨O_k⟩` to `out`.
@@ -1007,55 +1461,8 @@ impl<T: Real, const D: usize, const K: usize> FastStateTape<T, D, K> {
         observables: &[PauliString],
         out: &mut [T],
     ) -> Result<()> {
-        let observed = Self::check(prog, observables, out)?;
-        self.observed = observed;
-        let n = Self::QUBITS;
-        let steps = &prog.steps.as_flattened()[..prog.n_steps];
-        let rest = &steps[prog.initial..];
-        self.executed = rest.iter().filter(|s| Self::runs(prog, **s, observed)).count();
-        self.stored = self.executed < K;
-        // The product state of the leading blocks: amplitude j is Π_q column 0 of U_q at bit q of j.
-        let mut cols = [[C::new(T::one(), T::zero()), C::new(T::zero(), T::zero())]; MAX_QUBITS];
-        for s in &steps[..prog.initial] {
-            if let Step::Block(bi) = *s {
-                let b = prog.block(bi);
-                let u = prog.block_matrix(b);
-                cols[b.q as usize] = [u[0][0], u[1][0]];
-            }
-        }
-        let start = if self.stored { &mut self.slots[0] } else { &mut self.psi };
-        let [re, im] = start;
-        *re = [T::zero(); D];
-        *im = [T::zero(); D];
-        re[0] = T::one();
-        let mut len = 1;
-        for col in cols.iter().take(n) {
-            // Append a less significant bit: new[2j + b] = old[j]·col[b], from the top down.
-            for j in (0..len).rev() {
-                let (r, i) = (re[j], im[j]);
-                (re[2 * j + 1], im[2 * j + 1]) = cmul(col[1], r, i);
-                (re[2 * j], im[2 * j]) = cmul(col[0], r, i);
-            }
-            len *= 2;
-        }
-        let mut j = 0;
-        for &s in rest {
-            if !Self::runs(prog, s, observed) {
-                continue;
-            }
-            if self.stored {
-                let (done, next) = self.slots.split_at_mut(j + 1);
-                Self::apply_step(prog, s, &done[j], &mut next[0]);
-            } else {
-                let src = self.psi;
-                Self::apply_step(prog, s, &src, &mut self.psi);
-            }
-            j += 1;
-        }
-        self.ready = true;
-        for (o, p) in out.iter_mut().zip(observables) {
-            *o = expectation(self.state(), p);
-        }
+        let observed = Self::check(prog, observables, out.len())?;
+        self.tape.forward(&prog.plan, &prog.sample, observables, observed, out, 1, true);
         Ok(())
     }
 
@@ -1072,7 +1479,7 @@ impl<T: Real, const D: usize, const K: usize> FastStateTape<T, D, K> {
         weights: &[T],
         grad: &mut [T],
     ) -> Result<()> {
-        let observed = Self::check(prog, observables, weights)?;
+        let observed = Self::check(prog, observables, weights.len())?;
         // `bind` checked the values; the gradient only indexes them.
         if params.len() < circuit.param_len() || inputs.len() < circuit.input_len() {
             return Err(Error::LengthMismatch { got: params.len(), expected: circuit.param_len() });
@@ -1080,153 +1487,13 @@ impl<T: Real, const D: usize, const K: usize> FastStateTape<T, D, K> {
         if grad.len() < circuit.param_len() {
             return Err(Error::LengthMismatch { got: grad.len(), expected: circuit.param_len() });
         }
-        if !self.ready || observed != self.observed || circuit.ops().len() != prog.n_ops {
-            return Err(Error::LengthMismatch { got: observed as usize, expected: self.observed as usize });
+        let tape = &mut self.tape;
+        if !tape.ready || observed != tape.observed || circuit.ops().len() != prog.plan.n_ops {
+            return Err(Error::LengthMismatch { got: observed as usize, expected: tape.observed as usize });
         }
-        self.ready = false;
-        let n = Self::QUBITS;
-        // λ = Σ_k w_k P_k ψ.
-        let mut lambda = [[T::zero(); D]; 2];
-        {
-            let [pr, pi] = self.state();
-            let [lr, li] = &mut lambda;
-            for (p, &w) in observables.iter().zip(weights) {
-                if w == T::zero() {
-                    continue;
-                }
-                let (xm, zm) = p.basis_masks(n);
-                let (br, bi) = i_power(p.y_count());
-                let base = C::new(T::of(br as f64) * w, T::of(bi as f64) * w);
-                let sign = super::parity_signs::<T, D>(zm);
-                for j in 0..D {
-                    let f = base * sign[j];
-                    let (r, i) = cmul(f, pr[j], pi[j]);
-                    lr[j ^ xm] = lr[j ^ xm] + r;
-                    li[j ^ xm] = li[j ^ xm] + i;
-                }
-            }
-        }
-        self.lambda = lambda;
         let ops = circuit.ops();
-        let steps = &prog.steps.as_flattened()[..prog.n_steps];
-        let mut j = self.executed;
-        for &s in steps[prog.initial..].iter().rev() {
-            if !Self::runs(prog, s, observed) {
-                continue;
-            }
-            if self.stored {
-                // ψ after this step is the slot it wrote.
-                Self::back_step(prog, s, &self.slots[j], &mut self.lambda, ops, inputs, grad);
-            } else {
-                Self::back_step(prog, s, &self.psi, &mut self.lambda, ops, inputs, grad);
-                Self::undo(prog, s, &mut self.psi);
-            }
-            j -= 1;
-        }
-        // The leading blocks made the product state: undo them one by one from it.
-        if self.stored {
-            self.psi = self.slots[0];
-        }
-        for &s in steps[..prog.initial].iter().rev() {
-            Self::back_step(prog, s, &self.psi, &mut self.lambda, ops, inputs, grad);
-            Self::undo(prog, s, &mut self.psi);
-        }
-        Ok(())
-    }
-
-    /// `ψ ← step⁻¹ ψ`.
-    fn undo<const CAP: usize>(prog: &StateProgram<T, CAP>, step: Step, psi: &mut [[T; D]; 2]) {
-        let n = Self::QUBITS;
-        match step {
-            Step::Block(bi) => {
-                let b = prog.block(bi);
-                let u = crate::sim::complex::mat2_dagger(prog.block_matrix(b));
-                let src = *psi;
-                block_apply(&src, psi, bit(n, b.q as usize), &u);
-            }
-            Step::Diagonal(r) => {
-                let [re, im] = psi;
-                diagonal(prog, re, im, prog.runs[r as usize], true);
-            }
-            Step::Cnot(a, b) => {
-                let (cm, tm) = (bit(n, a as usize), bit(n, b as usize));
-                cnot(&mut psi[0], cm, tm);
-                cnot(&mut psi[1], cm, tm);
-            }
-        }
-    }
-
-    /// The gradients of one step from ψ and λ after it, then `λ ← step† λ`.
-    fn back_step<const CAP: usize>(
-        prog: &StateProgram<T, CAP>,
-        step: Step,
-        psi: &[[T; D]; 2],
-        lambda: &mut [[T; D]; 2],
-        ops: &[crate::sim::circuit::Op<T>],
-        inputs: &[T],
-        grad: &mut [T],
-    ) {
-        let n = Self::QUBITS;
-        match step {
-            Step::Block(bi) => {
-                let b = prog.block(bi);
-                let w = block_backward(psi, lambda, bit(n, b.q as usize), prog.block_matrix(b), b.trainable);
-                if b.trainable {
-                    // ∂L/∂θ_k = (Q_k e_k)·ω: column `axis` of the Bloch rotation of the gates after k.
-                    for gr in &prog.grads[b.grads.0 as usize..b.grads.1 as usize] {
-                        let g = gr.v[0] * w[0] + gr.v[1] * w[1] + gr.v[2] * w[2];
-                        super::accumulate(&ops[gr.op as usize], g, prog.dfac[gr.op as usize], inputs, grad);
-                    }
-                    if b.split != NO_SPLIT {
-                        let atoms = &prog.atoms.as_flattened()[b.atoms.0 as usize..b.atoms.1 as usize];
-                        let split = b.split as usize;
-                        let mut cur = prog.rots[b.tail as usize];
-                        for atom in atoms[..=split].iter().rev() {
-                            match *atom {
-                                Atom::Static(_, ri) => cur = ptm::mul(&cur, &prog.rots[ri as usize]),
-                                Atom::Gate { op, axis, dynamic, c, s } => {
-                                    let (c, s) = if dynamic { prog.cs[op as usize] } else { (c, s) };
-                                    let a = axis as usize;
-                                    if !core::ptr::eq(atom, &atoms[split]) {
-                                        let g = cur[0][a] * w[0] + cur[1][a] * w[1] + cur[2][a] * w[2];
-                                        super::accumulate(&ops[op as usize], g, prog.dfac[op as usize], inputs, grad);
-                                    }
-                                    // The Bloch rotation turns by the full angle.
-                                    ptm::rotate_columns(&mut cur, a, c * c - s * s, T::of(2.0) * s * c);
-                                }
-                            }
-                        }
-                    }
-                }
-            }
-            Step::Diagonal(r) => {
-                let run = prog.runs[r as usize];
-                let [pr, pi] = psi;
-                // The gates of a run commute: each CPhase's gradient is taken after the whole run.
-                for g in &prog.diags[run.0 as usize..run.1 as usize] {
-                    let Some(op) = g.cphase else { continue };
-                    if matches!(ops[op as usize].angle, Angle::Fixed(_)) {
-                        continue;
-                    }
-                    let mm = bit(n, g.a as usize) | bit(n, g.b as usize);
-                    // Im⟨λ|G|ψ⟩ with G = −2|11⟩⟨11|.
-                    let mut acc = T::zero();
-                    for j in 0..D {
-                        if j & mm == mm {
-                            acc = acc + (lambda[0][j] * pi[j] - lambda[1][j] * pr[j]);
-                        }
-                    }
-                    super::accumulate(&ops[op as usize], T::of(-2.0) * acc, prog.dfac[op as usize], inputs, grad);
-                }
-                let [lr, li] = lambda;
-                diagonal(prog, lr, li, run, true);
-            }
-            Step::Cnot(a, b) => {
-                let (cm, tm) = (bit(n, a as usize), bit(n, b as usize));
-                cnot(&mut lambda[0], cm, tm);
-                cnot(&mut lambda[1], cm, tm);
-            }
-        }
+        let mut sink = Accumulate { ops, dfac: &prog.sample.dfac, inputs, grad };
+        tape.backward(&prog.plan, &prog.sample, observables, weights, 1, ops, &mut sink)
     }
 }
 
@@ -1234,26 +1501,4 @@ impl<T: Real, const D: usize, const K: usize> Default for FastStateTape<T, D, K>
     fn default() -> Self {
         Self::new()
     }
-}
-
-/// `⟨ψ|P|ψ⟩ = Σ_j conj(ψ_{j⊕x}) c(j) ψ_j` (only the real part survives).
-fn expectation<T: Real, const D: usize>(psi: &[[T; D]; 2], p: &PauliString) -> T {
-    let [re, im] = psi;
-    let (xm, zm) = p.basis_masks(D.trailing_zeros() as usize);
-    let (br, bi) = i_power(p.y_count());
-    let sign = super::parity_signs::<T, D>(zm);
-    let (mut ar, mut ai) = (T::zero(), T::zero());
-    for j in 0..D {
-        let k = j ^ xm;
-        // conj(ψ_k)·ψ_j·sign_j
-        ar = ar + (re[k] * re[j] + im[k] * im[j]) * sign[j];
-        ai = ai + (re[k] * im[j] - im[k] * re[j]) * sign[j];
-    }
-    // Re((ar + i·ai)·i^{#Y})
-    T::of(br as f64) * ar - T::of(bi as f64) * ai
-}
-
-/// Whether the statevector engine applies: no noise.
-pub fn applies<T: Real>(noise: &NoiseModel<T>) -> bool {
-    noise.is_noiseless()
 }
