@@ -833,15 +833,37 @@ impl<T: Real, const CAP: usize, const L: usize> Binding<T, CAP, L> {
         Ok(())
     }
 
-    /// A block's matrix per lane: its bound matrices, or its static matrix repeated.
+    /// A block's matrix: its bound matrices, or its static matrix for every lane.
     #[inline(always)]
-    fn matrix(&self, plan: &Plan<T, CAP>, b: &Block) -> LaneMat<T, L> {
+    fn matrix<'a>(&'a self, plan: &'a Plan<T, CAP>, b: &Block) -> Matrix<'a, T, L> {
         if b.dynamic != NO_SPLIT {
-            return self.mats[b.dynamic as usize];
+            Matrix::Lanes(&self.mats[b.dynamic as usize])
+        } else {
+            Matrix::Shared(plan.block_matrix(b))
         }
-        let u = plan.block_matrix(b);
-        let splat = |x: C<T>| [Lanes::splat(x.re), Lanes::splat(x.im)];
-        [splat(u[0][0]), splat(u[0][1]), splat(u[1][0]), splat(u[1][1])]
+    }
+}
+
+/// A block's matrix where it is stored, read into registers by the kernel that uses it (a copy per step into a
+/// temporary cost the single-sample forward pass a tenth).
+#[derive(Clone, Copy)]
+enum Matrix<'a, T, const L: usize> {
+    /// One matrix for every lane (a static block).
+    Shared(&'a Mat2<T>),
+    /// A matrix per lane (a bound block).
+    Lanes(&'a LaneMat<T, L>),
+}
+
+impl<T: Real, const L: usize> Matrix<'_, T, L> {
+    #[inline(always)]
+    fn lanes(self) -> LaneMat<T, L> {
+        match self {
+            Matrix::Lanes(u) => *u,
+            Matrix::Shared(u) => {
+                let splat = |x: C<T>| [Lanes::splat(x.re), Lanes::splat(x.im)];
+                [splat(u[0][0]), splat(u[0][1]), splat(u[1][0]), splat(u[1][1])]
+            }
+        }
     }
 }
 
@@ -869,27 +891,26 @@ fn dagger<T: Real, const L: usize>(u: &LaneMat<T, L>) -> LaneMat<T, L> {
     [conj(u[0]), conj(u[2]), conj(u[1]), conj(u[3])]
 }
 
-/// `ω_j = Im Σ_pairs ⟨λ|σ_j|ψ⟩` at the block's output, then `λ ← v·λ` with `v = U†` (`want`: whether ω is
-/// needed).
+/// `ω_j = Im Σ_pairs ⟨λ|σ_j|ψ⟩` at the block's output, then `λ ← U†λ` (`want`: whether ω is needed).
 fn block_backward<T: Real, const D: usize, const L: usize>(
     psi: &State<T, D, L>,
     lambda: &mut State<T, D, L>,
     m: usize,
-    v: &LaneMat<T, L>,
+    u: Matrix<'_, T, L>,
     want: bool,
 ) -> [Lanes<T, L>; 3] {
-    by_mask!(m, M, block_backward_m::<T, D, L, M>(psi, lambda, m, v, want))
+    by_mask!(m, M, block_backward_m::<T, D, L, M>(psi, lambda, m, u, want))
 }
 
 fn block_backward_m<T: Real, const D: usize, const L: usize, const M: usize>(
     psi: &State<T, D, L>,
     lambda: &mut State<T, D, L>,
     m: usize,
-    v: &LaneMat<T, L>,
+    u: Matrix<'_, T, L>,
     want: bool,
 ) -> [Lanes<T, L>; 3] {
     let m = if M == 0 { m } else { M };
-    let [[v00r, v00i], [v01r, v01i], [v10r, v10i], [v11r, v11i]] = *v;
+    let [[v00r, v00i], [v01r, v01i], [v10r, v10i], [v11r, v11i]] = dagger(&u.lanes());
     // Two partial sums (alternating pairs), so the reduction does not serialise the loop.
     let z = Lanes::splat(T::zero());
     let (mut wx, mut wy, mut wz) = ([z; 2], [z; 2], [z; 2]);
@@ -939,7 +960,7 @@ fn block_apply<T: Real, const D: usize, const L: usize>(
     src: &State<T, D, L>,
     dst: &mut State<T, D, L>,
     m: usize,
-    u: &LaneMat<T, L>,
+    u: Matrix<'_, T, L>,
 ) {
     by_mask!(m, M, block_apply_m::<T, D, L, M>(src, dst, m, u))
 }
@@ -948,10 +969,10 @@ fn block_apply_m<T: Real, const D: usize, const L: usize, const M: usize>(
     src: &State<T, D, L>,
     dst: &mut State<T, D, L>,
     m: usize,
-    u: &LaneMat<T, L>,
+    u: Matrix<'_, T, L>,
 ) {
     let m = if M == 0 { m } else { M };
-    let [[u00r, u00i], [u01r, u01i], [u10r, u10i], [u11r, u11i]] = *u;
+    let [[u00r, u00i], [u01r, u01i], [u10r, u10i], [u11r, u11i]] = u.lanes();
     let [sr, si] = src;
     let [dr, di] = dst;
     let chunks = sr
@@ -1156,7 +1177,7 @@ impl<T: Real, const D: usize, const K: usize, const L: usize> Tape<T, D, K, L> {
         for s in &steps[..plan.initial] {
             if let Step::Block(bi) = *s {
                 let b = plan.block(bi);
-                let u = values.matrix(plan, b);
+                let u = values.matrix(plan, b).lanes();
                 cols[b.q as usize] = [u[0], u[2]];
             }
         }
@@ -1288,7 +1309,7 @@ fn apply_step<T: Real, const D: usize, const CAP: usize, const L: usize>(
     match step {
         Step::Block(bi) => {
             let b = plan.block(bi);
-            block_apply(src, dst, bit(n, b.q as usize), &values.matrix(plan, b));
+            block_apply(src, dst, bit(n, b.q as usize), values.matrix(plan, b));
         }
         Step::Diagonal(r) => {
             let run = plan.runs[r as usize];
@@ -1326,9 +1347,9 @@ fn undo<T: Real, const D: usize, const CAP: usize, const L: usize>(
     match step {
         Step::Block(bi) => {
             let b = plan.block(bi);
-            let u = dagger(&values.matrix(plan, b));
+            let u = dagger(&values.matrix(plan, b).lanes());
             let src = *psi;
-            block_apply(&src, psi, bit(n, b.q as usize), &u);
+            block_apply(&src, psi, bit(n, b.q as usize), Matrix::Lanes(&u));
         }
         Step::Diagonal(r) => diagonal(plan, values, psi, plan.runs[r as usize], true, false),
         Step::Cnot(a, b) => {
@@ -1353,8 +1374,7 @@ fn back_step<T: Real, const D: usize, const CAP: usize, const L: usize>(
     match step {
         Step::Block(bi) => {
             let b = plan.block(bi);
-            let v = dagger(&values.matrix(plan, b));
-            let w = block_backward(psi, lambda, bit(n, b.q as usize), &v, b.trainable);
+            let w = block_backward(psi, lambda, bit(n, b.q as usize), values.matrix(plan, b), b.trainable);
             if !b.trainable {
                 return Ok(());
             }
