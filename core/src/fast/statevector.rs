@@ -899,6 +899,14 @@ fn block_backward<T: Real, const D: usize, const L: usize>(
     u: Matrix<'_, T, L>,
     want: bool,
 ) -> [Lanes<T, L>; 3] {
+    let shared;
+    let u = match u {
+        Matrix::Lanes(u) => u,
+        Matrix::Shared(_) => {
+            shared = u.lanes();
+            &shared
+        }
+    };
     by_mask!(m, M, block_backward_m::<T, D, L, M>(psi, lambda, m, u, want))
 }
 
@@ -906,11 +914,11 @@ fn block_backward_m<T: Real, const D: usize, const L: usize, const M: usize>(
     psi: &State<T, D, L>,
     lambda: &mut State<T, D, L>,
     m: usize,
-    u: Matrix<'_, T, L>,
+    u: &LaneMat<T, L>,
     want: bool,
 ) -> [Lanes<T, L>; 3] {
     let m = if M == 0 { m } else { M };
-    let [[v00r, v00i], [v01r, v01i], [v10r, v10i], [v11r, v11i]] = dagger(&u.lanes());
+    let [[v00r, v00i], [v01r, v01i], [v10r, v10i], [v11r, v11i]] = dagger(u);
     // Two partial sums (alternating pairs), so the reduction does not serialise the loop.
     let z = Lanes::splat(T::zero());
     let (mut wx, mut wy, mut wz) = ([z; 2], [z; 2], [z; 2]);
@@ -962,6 +970,14 @@ fn block_apply<T: Real, const D: usize, const L: usize>(
     m: usize,
     u: Matrix<'_, T, L>,
 ) {
+    let shared;
+    let u = match u {
+        Matrix::Lanes(u) => u,
+        Matrix::Shared(_) => {
+            shared = u.lanes();
+            &shared
+        }
+    };
     by_mask!(m, M, block_apply_m::<T, D, L, M>(src, dst, m, u))
 }
 
@@ -969,10 +985,11 @@ fn block_apply_m<T: Real, const D: usize, const L: usize, const M: usize>(
     src: &State<T, D, L>,
     dst: &mut State<T, D, L>,
     m: usize,
-    u: Matrix<'_, T, L>,
+    u: &LaneMat<T, L>,
 ) {
     let m = if M == 0 { m } else { M };
-    let [[u00r, u00i], [u01r, u01i], [u10r, u10i], [u11r, u11i]] = u.lanes();
+    // Read through the reference: a whole copy of `L` lanes' matrix is a call to memcpy.
+    let [[u00r, u00i], [u01r, u01i], [u10r, u10i], [u11r, u11i]] = u;
     let [sr, si] = src;
     let [dr, di] = dst;
     let chunks = sr
@@ -992,10 +1009,10 @@ fn block_apply_m<T: Real, const D: usize, const L: usize, const M: usize>(
             .zip(b_i.iter())
             .zip(x_r.iter_mut().zip(x_i.iter_mut()).zip(y_r.iter_mut()).zip(y_i.iter_mut()));
         for ((((&ar, &ai), &br), &bi), (((xr, xi), yr), yi)) in it {
-            *xr = u00r * ar - u00i * ai + u01r * br - u01i * bi;
-            *xi = u00r * ai + u00i * ar + u01r * bi + u01i * br;
-            *yr = u10r * ar - u10i * ai + u11r * br - u11i * bi;
-            *yi = u10r * ai + u10i * ar + u11r * bi + u11i * br;
+            *xr = *u00r * ar - *u00i * ai + *u01r * br - *u01i * bi;
+            *xi = *u00r * ai + *u00i * ar + *u01r * bi + *u01i * br;
+            *yr = *u10r * ar - *u10i * ai + *u11r * br - *u11i * bi;
+            *yi = *u10r * ai + *u10i * ar + *u11r * bi + *u11i * br;
         }
     }
 }
