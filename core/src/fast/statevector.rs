@@ -844,8 +844,10 @@ impl<T: Real, const CAP: usize, const L: usize> Binding<T, CAP, L> {
     }
 }
 
-/// A block's matrix where it is stored, read into registers by the kernel that uses it (a copy per step into a
-/// temporary cost the single-sample forward pass a tenth).
+/// A block's matrix where it is stored, so that a step copies nothing it need not: a batch's kernel reads the
+/// lanes through the reference (a copy of them is a call to memcpy), a static block's one matrix is spread
+/// over the lanes in the kernel (returning every step's matrix by value cost the single-sample forward pass
+/// a tenth).
 #[derive(Clone, Copy)]
 enum Matrix<'a, T, const L: usize> {
     /// One matrix for every lane (a static block).
