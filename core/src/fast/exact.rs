@@ -25,7 +25,8 @@ pub enum Kind {
 impl Kind {
     /// The engine for circuits under `noise`.
     pub fn for_noise<T: Real>(noise: &NoiseModel<T>) -> Self {
-        if super::statevector::applies(noise) {
+        // What `FastStateTape::handles` says: the statevector engine takes noiseless circuits, the Pauli one the rest.
+        if noise.is_noiseless() {
             Kind::Statevector
         } else {
             Kind::Pauli

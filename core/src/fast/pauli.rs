@@ -1090,14 +1090,14 @@ fn scale_pair<T: Real, const D: usize>(c: &mut [[T; D]; D], m: usize, f: T) {
 fn zsign(g: usize, x: usize, z: usize) -> bool {
     let a = (g & x & !z).count_ones();
     let b = (g & x & z).count_ones();
-    ((a + 3 * b + 3) / 2) % 2 == 0
+    ((a + 3 * b + 3) / 2).is_multiple_of(2)
 }
 
 /// `exp(−iφG/2)` for the Z-type Pauli `G` of basis mask `g`, given `cos φ`, `sin φ`.
 fn zrot<T: Real, const D: usize>(c: &mut [[T; D]; D], g: usize, co: T, si: T) {
     let top = 1usize << (usize::BITS - 1 - g.leading_zeros());
     for (x, row) in c.iter_mut().enumerate() {
-        if (x & g).count_ones() % 2 == 0 {
+        if (x & g).count_ones().is_multiple_of(2) {
             continue;
         }
         for z in 0..D {
@@ -1117,7 +1117,7 @@ fn zrot_trace<T: Real, const D: usize>(c: &[[T; D]; D], l: &[[T; D]; D], g: usiz
     let top = 1usize << (usize::BITS - 1 - g.leading_zeros());
     let mut acc = T::zero();
     for (x, (crow, lrow)) in c.iter().zip(l.iter()).enumerate() {
-        if (x & g).count_ones() % 2 == 0 {
+        if (x & g).count_ones().is_multiple_of(2) {
             continue;
         }
         for z in 0..D {
@@ -1337,7 +1337,7 @@ impl<T: Real, const D: usize, const K: usize> PauliTape<T, D, K> {
         j: usize,
     ) -> (usize, bool) {
         let seg = j / self.segment;
-        let from_checkpoint = j % self.segment == 0;
+        let from_checkpoint = j.is_multiple_of(self.segment);
         if !from_checkpoint {
             self.c = self.checkpoints[seg];
             for &s in &steps[self.checkpoint_step[seg]..i] {

@@ -21,6 +21,7 @@ use crate::error::{Error, Result};
 use crate::sim::circuit::{Angle, Circuit, Op, MAX_QUBITS};
 use crate::sim::complex::{mat2_mul, Mat2, C};
 use crate::sim::gate::GateKind;
+use crate::sim::noise::NoiseModel;
 use crate::sim::pauli::{i_power, PauliString};
 use crate::sim::state::{bit, qubits_of};
 use crate::Real;
@@ -1541,15 +1542,16 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> super::CompiledE
 {
     type Program = StateProgram<T, CAP>;
 
+    /// The statevector engine runs noiseless circuits only.
     fn handles(noise: &NoiseModel<T>) -> bool {
-        applies(noise)
+        noise.is_noiseless()
     }
     #[inline]
     fn matches(program: &Self::Program, problem: &crate::sim::problem::Problem<'_, T, CAP>) -> bool {
-        applies(&problem.noise) && program.matches(problem.circuit, problem.params)
+        problem.noise.is_noiseless() && program.matches(problem.circuit, problem.params)
     }
     fn compile(program: &mut Self::Program, problem: &crate::sim::problem::Problem<'_, T, CAP>) -> Result<()> {
-        if !applies(&problem.noise) {
+        if !problem.noise.is_noiseless() {
             return Err(Error::UnsupportedChannel);
         }
         program.compile_into(problem.circuit, problem.params)

@@ -332,11 +332,11 @@ impl<T: Real, Q: Model<T>, const P: usize, const OBS: usize, const CAP: usize> D
         self.steps += 1;
         let mut loss = None;
         let starts = self.config.learning_starts.max(self.config.batch_size);
-        if self.steps % self.config.train_every == 0 && self.replay.len() >= starts {
+        if self.steps.is_multiple_of(self.config.train_every) && self.replay.len() >= starts {
             loss = Some(self.update()?);
         }
         if let TargetUpdate::Hard { every } = self.config.target {
-            if self.steps % every == 0 {
+            if self.steps.is_multiple_of(every) {
                 self.target = self.params;
             }
         }

@@ -122,7 +122,7 @@ impl ModelSpec {
             bail!("{actions} actions on {qubits} qubits: give the observables explicitly (one per action)");
         }
         let group = qubits / actions;
-        if qubits % actions == 0 && group > 1 {
+        if qubits.is_multiple_of(actions) && group > 1 {
             Ok((0..actions)
                 .map(|a| PauliString::z_product(&(a * group..(a + 1) * group).collect::<Vec<_>>()).unwrap_or_default())
                 .collect())
