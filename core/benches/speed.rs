@@ -124,7 +124,7 @@ fn statevector<T: Real>(c: &mut Criterion, name: &str) {
             b.iter(|| {
                 prog.bind(&s.circuit, &s.params, &s.inputs).unwrap();
                 tape.forward(&prog, &s.observables, &mut e).unwrap();
-                tape.backward(&prog, &s.circuit, &s.params, &s.inputs, &s.observables, &s.weights, &mut grad).unwrap();
+                tape.backward(&prog, &s.noiseless(), &s.weights, &mut grad).unwrap();
                 black_box(&grad);
             })
         });

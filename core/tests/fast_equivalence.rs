@@ -216,14 +216,14 @@ fn check_circuit<T: Real, const D: usize>(seed: u64, gates: usize, tol: f64) {
             fast.forward(&sp, &obs, &mut e).unwrap();
             close(&format!("{what} statevector expectations"), &e, &e_sv, tol);
             g.iter_mut().for_each(|x| *x = T::zero());
-            fast.backward(&sp, &c, &params, &inputs, &obs, &w, &mut g).unwrap();
+            fast.backward(&sp, &Problem::noiseless(&c, &params, &inputs, &obs), &w, &mut g).unwrap();
             close(&format!("{what} statevector gradient"), &g, &g_sv, tol);
             close(&format!("{what} statevector vs density"), &g, &g_ref, tol);
             let mut undoing = FastStateTape::<T, D, 1>::new();
             undoing.forward(&sp, &obs, &mut e).unwrap();
             close(&format!("{what} statevector expectations, undoing"), &e, &e_sv, tol);
             g.iter_mut().for_each(|x| *x = T::zero());
-            undoing.backward(&sp, &c, &params, &inputs, &obs, &w, &mut g).unwrap();
+            undoing.backward(&sp, &Problem::noiseless(&c, &params, &inputs, &obs), &w, &mut g).unwrap();
             close(&format!("{what} statevector gradient, undoing"), &g, &g_sv, tol);
             assert!(sp.matches(&c, &params));
             batch_is_one_at_a_time::<T, D, 64>(&what, &c, &params, &obs, &mut rng);
@@ -256,9 +256,8 @@ fn batch_is_one_at_a_time<T: Real, const D: usize, const K: usize>(
         for l in 0..count {
             prog.bind(c, params, &inputs[l * stride..l * stride + ni]).unwrap();
             single.forward(&prog, obs, &mut e1[l * k..(l + 1) * k]).unwrap();
-            single
-                .backward(&prog, c, params, &inputs[l * stride..], obs, &weights[l * k..(l + 1) * k], &mut g1)
-                .unwrap();
+            let problem = Problem::noiseless(c, params, &inputs[l * stride..], obs);
+            single.backward(&prog, &problem, &weights[l * k..(l + 1) * k], &mut g1).unwrap();
         }
         let (mut e2, mut g2) = (vec![T::zero(); count * k], vec![T::one(); params.len()]);
         batch.bind(&mut prog, c, params, &inputs, stride, count).unwrap();

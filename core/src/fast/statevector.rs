@@ -23,6 +23,7 @@ use crate::sim::complex::{mat2_mul, Mat2, C};
 use crate::sim::gate::GateKind;
 use crate::sim::noise::NoiseModel;
 use crate::sim::pauli::{i_power, PauliString};
+use crate::sim::problem::Problem;
 use crate::sim::state::{bit, qubits_of};
 use crate::Real;
 use core::ops::{Add, Mul, Neg, Sub};
@@ -1508,17 +1509,14 @@ impl<T: Real, const D: usize, const K: usize> FastStateTape<T, D, K> {
 
     /// Adds `∂/∂params Σ_k weights[k]·⟨O_k⟩` to `grad` for the last [`FastStateTape::forward`] of `prog`.
     /// Consumes the stored state: run forward again before another backward.
-    #[allow(clippy::too_many_arguments)]
     pub fn backward<const CAP: usize>(
         &mut self,
         prog: &StateProgram<T, CAP>,
-        circuit: &Circuit<T, CAP>,
-        params: &[T],
-        inputs: &[T],
-        observables: &[PauliString],
+        problem: &Problem<'_, T, CAP>,
         weights: &[T],
         grad: &mut [T],
     ) -> Result<()> {
+        let Problem { circuit, params, inputs, observables, .. } = *problem;
         let observed = Self::check(prog, observables, weights.len())?;
         // `bind` checked the values; the gradient only indexes them.
         if params.len() < circuit.param_len() || inputs.len() < circuit.input_len() {
@@ -1547,38 +1545,32 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> super::CompiledE
         noise.is_noiseless()
     }
     #[inline]
-    fn matches(program: &Self::Program, problem: &crate::sim::problem::Problem<'_, T, CAP>) -> bool {
+    fn matches(program: &Self::Program, problem: &Problem<'_, T, CAP>) -> bool {
         problem.noise.is_noiseless() && program.matches(problem.circuit, problem.params)
     }
-    fn compile(program: &mut Self::Program, problem: &crate::sim::problem::Problem<'_, T, CAP>) -> Result<()> {
+    fn compile(program: &mut Self::Program, problem: &Problem<'_, T, CAP>) -> Result<()> {
         if !problem.noise.is_noiseless() {
             return Err(Error::UnsupportedChannel);
         }
         program.compile_into(problem.circuit, problem.params)
     }
     #[inline]
-    fn bind(program: &mut Self::Program, problem: &crate::sim::problem::Problem<'_, T, CAP>) -> Result<()> {
+    fn bind(program: &mut Self::Program, problem: &Problem<'_, T, CAP>) -> Result<()> {
         program.bind(problem.circuit, problem.params, problem.inputs)
     }
     #[inline]
-    fn forward(
-        &mut self,
-        program: &Self::Program,
-        problem: &crate::sim::problem::Problem<'_, T, CAP>,
-        out: &mut [T],
-    ) -> Result<()> {
+    fn forward(&mut self, program: &Self::Program, problem: &Problem<'_, T, CAP>, out: &mut [T]) -> Result<()> {
         FastStateTape::forward(self, program, problem.observables, out)
     }
     #[inline]
     fn backward(
         &mut self,
         program: &Self::Program,
-        problem: &crate::sim::problem::Problem<'_, T, CAP>,
+        problem: &Problem<'_, T, CAP>,
         weights: &[T],
         grad: &mut [T],
     ) -> Result<()> {
-        let p = problem;
-        FastStateTape::backward(self, program, p.circuit, p.params, p.inputs, p.observables, weights, grad)
+        FastStateTape::backward(self, program, problem, weights, grad)
     }
 }
 
