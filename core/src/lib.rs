@@ -4,7 +4,7 @@
 // Numeric kernels index several arrays by one loop variable; iterator chains would hide that.
 #![allow(clippy::needless_range_loop)]
 //! decohere-core: noisy variational quantum circuits simulated exactly, differentiated exactly, and trained
-//! as deep-Q agents, without allocation.
+//! as deep-Q and policy-gradient (REINFORCE, A2C, PPO) agents, without allocation.
 //!
 //! Qubit 0 is the most significant bit of a basis index (Cirq's order); channels follow Cirq's conventions.
 
@@ -36,10 +36,21 @@ pub mod learn;
 pub use env::{EnvError, Environment, Step};
 pub use error::{Error, Result};
 pub use grad::TrajectoryTape;
+pub use learn::a2c::{A2c, A2cConfig};
 pub use learn::adam::{Adam, AdamConfig};
+pub use learn::categorical::Categorical;
 pub use learn::dqn::{Dqn, DqnConfig, EpisodeStats, Exploration, Loss, TargetUpdate};
+pub use learn::gaussian::Gaussian;
+pub use learn::head::{GaussianHead, PolicyHead};
+pub use learn::on_policy::{run_episode, OnPolicyAgent};
+pub use learn::ppo::{Horizon, Ppo, PpoConfig};
+pub use learn::reinforce::{Reinforce, ReinforceConfig};
 pub use learn::replay::{ReplayBuffer, Transition};
+pub use learn::rollout::{Rollout, RolloutStep};
+pub use model::dense_head::DenseHead;
 pub use model::mlp::{Activation, Mlp, MlpShape};
+pub use model::readout::Readout;
+pub use model::scaled_input::ScaledInput;
 pub use model::vqc::Vqc;
 pub use model::{Model, ParamGroup};
 pub use sim::channel::Channel;
@@ -48,6 +59,7 @@ pub use sim::density_matrix::DensityMatrix;
 pub use sim::encoding::Encoding;
 pub use sim::estimator::Estimator;
 pub use sim::gate::{Gate, GateKind};
+pub use sim::hqc::Hqc;
 pub use sim::noise::NoiseModel;
 pub use sim::pauli::PauliString;
 pub use sim::problem::Problem;
@@ -55,3 +67,4 @@ pub use sim::real::Real;
 pub use sim::reupload::Reupload;
 pub use sim::state::QuantumState;
 pub use sim::statevector::StateVector;
+pub use sim::vqc_shape::VqcShape;

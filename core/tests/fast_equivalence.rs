@@ -241,6 +241,27 @@ fn batch_is_one_at_a_time<T: Real, const D: usize, const K: usize>(
     obs: &[PauliString],
     rng: &mut DefaultRng,
 ) {
+    batch_is_one_at_a_time_generic::<T, D, K, CAP>(what, c, params, obs, rng)
+}
+
+/// [`batch_is_one_at_a_time`] in f64 for circuits of another capacity.
+fn batch_is_one_at_a_time_cap<const D: usize, const K: usize, const C: usize>(
+    what: &str,
+    c: &Circuit<f64, C>,
+    params: &[f64],
+    obs: &[PauliString],
+    rng: &mut DefaultRng,
+) {
+    batch_is_one_at_a_time_generic::<f64, D, K, C>(what, c, params, obs, rng)
+}
+
+fn batch_is_one_at_a_time_generic<T: Real, const D: usize, const K: usize, const CAP: usize>(
+    what: &str,
+    c: &Circuit<T, CAP>,
+    params: &[T],
+    obs: &[PauliString],
+    rng: &mut DefaultRng,
+) {
     const L: usize = 8;
     let (ni, k) = (c.input_len(), obs.len());
     let mut prog = Box::new(StateProgram::<T, CAP>::compile(c, params).unwrap());
@@ -438,5 +459,58 @@ fn reference_engines_reproduce_the_tapes_exactly() {
             dm.forward(&Problem::new(q.circuit(), &params[..np], &s, &noise, &obs), &mut r).unwrap();
         }
         assert_eq!(e.map(f64::to_bits), r.map(f64::to_bits));
+    }
+}
+
+/// Seed 002's hybrid circuit (trainable CPhase angles on every pair) compiles for both engines, and they give
+/// the reference tapes' expectations and gradients; the batch engine gives one-at-a-time's bits.
+#[test]
+fn compiled_engines_match_the_reference_on_the_hqc_circuit() {
+    const CAP2: usize = 256;
+    let c: Circuit<f64, CAP2> = decohere_core::Hqc::SEED_002.build().unwrap();
+    let mut rng = seeded(8);
+    let params: Vec<f64> = (0..c.param_len()).map(|_| uniform(&mut rng, 0.0, 3.0)).collect();
+    let inputs = [0.3, -0.8, 0.1, 1.2];
+    let obs = [
+        PauliString::z(0),
+        PauliString::z(1),
+        PauliString::z(2),
+        PauliString::z(3),
+        PauliString::parse("Z0Z1Z2Z3").unwrap(),
+    ];
+    let w = [0.7, -1.1, 0.4, 0.9, -0.5];
+    let noises = [
+        NoiseModel::Noiseless,
+        NoiseModel::per_moment_depolarize(0.01).unwrap(),
+        NoiseModel::PerMoment(Channel::amplitude_damp(0.02).unwrap()),
+        NoiseModel::per_gate(Channel::depolarize(0.01).unwrap(), Some(Channel::depolarize2(0.02).unwrap())).unwrap(),
+    ];
+    for noise in noises {
+        let problem = Problem::new(&c, &params, &inputs, &noise, &obs);
+        let mut reference = Box::new(DensityTape::<f64, 16, 64>::new());
+        let (mut e_ref, mut g_ref) = ([0.0; 5], vec![0.0; params.len()]);
+        reference.forward(&problem, &mut e_ref).unwrap();
+        reference.backward(&problem, &w, &mut g_ref).unwrap();
+
+        let mut prog = Box::new(PauliProgram::<f64, CAP2>::compile(&c, &params, &noise).unwrap());
+        prog.bind(&c, &params, &inputs).unwrap();
+        let mut tape = Box::new(PauliTape::<f64, 16, 16>::new());
+        let (mut e, mut g) = ([0.0; 5], vec![0.0; params.len()]);
+        tape.forward(&prog, &obs, &mut e).unwrap();
+        tape.backward(&prog, &problem, &w, &mut g).unwrap();
+        close(&format!("HQC {noise:?} pauli expectations"), &e, &e_ref, 1e-12);
+        close(&format!("HQC {noise:?} pauli gradient"), &g, &g_ref, 1e-12);
+
+        if noise.is_noiseless() {
+            let mut sp = Box::new(StateProgram::<f64, CAP2>::compile(&c, &params).unwrap());
+            sp.bind(&c, &params, &inputs).unwrap();
+            let mut fast = Box::new(FastStateTape::<f64, 16, 256>::new());
+            let (mut e, mut g) = ([0.0; 5], vec![0.0; params.len()]);
+            fast.forward(&sp, &obs, &mut e).unwrap();
+            fast.backward(&sp, &problem, &w, &mut g).unwrap();
+            close("HQC statevector expectations", &e, &e_ref, 1e-12);
+            close("HQC statevector gradient", &g, &g_ref, 1e-12);
+            batch_is_one_at_a_time_cap::<16, 64, CAP2>("HQC", &c, &params, &obs, &mut rng);
+        }
     }
 }

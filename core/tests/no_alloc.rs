@@ -15,8 +15,9 @@ use decohere_core::sim::reupload::Reupload;
 use decohere_core::sim::rng::{seeded, uniform};
 use decohere_core::Problem;
 use decohere_core::{
-    Activation, Angle, Channel, Circuit, DensityMatrix, Dqn, DqnConfig, Encoding, Estimator, GateKind, Mlp, MlpShape,
-    NoiseModel, PauliString, QuantumState, StateVector,
+    A2c, A2cConfig, Activation, Angle, Channel, Circuit, DensityMatrix, Dqn, DqnConfig, Encoding, Estimator, GateKind,
+    GaussianHead, Horizon, Mlp, MlpShape, NoiseModel, PauliString, Ppo, PpoConfig, QuantumState, Reinforce,
+    ReinforceConfig, StateVector,
 };
 
 // ---------------------------------------------------------------------------------------------------------
@@ -315,6 +316,52 @@ fn vqc_forward_and_vjp() {
     }
 }
 
+#[test]
+fn policy_models_do_not_allocate() {
+    on_big_stack(policy_models);
+}
+
+/// Seed 002's actor-critic (HQC, raw ⟨Z⟩, dense head) behind the state-bounds scaling: forward, VJP and
+/// batches, with the exact estimator and trajectories, noiseless and noisy.
+fn policy_models() {
+    use decohere_core::model::dense_head::DenseHead;
+    use decohere_core::model::scaled_input::{ScaledInput, CARTPOLE_BOUNDS};
+    use decohere_core::{Hqc, Readout};
+    type H = Vqc<f64, D, 16, 256>;
+    let zs = [PauliString::z(0), PauliString::z(1), PauliString::z(2), PauliString::z(3)];
+    let mut rng = seeded(6);
+    for noise in [NoiseModel::Noiseless, NoiseModel::per_moment_depolarize(0.003).unwrap()] {
+        for estimator in [Estimator::Exact, Estimator::Trajectories { count: 4 }] {
+            let what = format!("{noise:?}, {estimator:?}");
+            let hqc = Hqc { qubits: 4, layers: 3 }.into();
+            let mut q = Box::new(H::with_circuit(hqc, Readout::Raw, &zs, noise, estimator).unwrap());
+            let mut model = assert_no_alloc(&format!("building ({what})"), || {
+                let head = DenseHead::actor_critic(&mut *q, 2).unwrap();
+                ScaledInput::new(head, &CARTPOLE_BOUNDS).unwrap()
+            });
+            let mut params = vec![0.0; model.param_len()];
+            model.init(&mut params, &mut rng).unwrap();
+            let mut grad = vec![0.0; model.param_len()];
+            let obs = [0.1, -0.4, 0.05, 0.7, -0.2, 0.3, -0.1, 1.1, 0.0, 0.2, 0.02, -0.5];
+            let mut out = [0.0; 9];
+            assert_no_alloc(&format!("forward ({what})"), || {
+                model.forward(&params, &obs[..4], &mut out[..3], &mut rng).unwrap();
+            });
+            assert_no_alloc(&format!("forward_vjp ({what})"), || {
+                let mut loss = |o: &[f64], d: &mut [f64]| d.copy_from_slice(&[o[0], -o[1], 0.5 * o[2]]);
+                model.forward_vjp(&params, &obs[..4], &mut out[..3], &mut loss, &mut grad, &mut rng).unwrap();
+            });
+            assert_no_alloc(&format!("forward_batch ({what})"), || {
+                model.forward_batch(&params, &obs, 3, &mut out, &mut rng).unwrap();
+            });
+            assert_no_alloc(&format!("forward_vjp_batch ({what})"), || {
+                let mut loss = |i: usize, o: &[f64], d: &mut [f64]| d.copy_from_slice(&[o[0], -o[1], i as f64]);
+                model.forward_vjp_batch(&params, &obs, 3, &mut out, &mut loss, &mut grad, &mut rng).unwrap();
+            });
+        }
+    }
+}
+
 // ---------------------------------------------------------------------------------------------------------
 // DQN agents: act, observe, update (the training loop's hot paths)
 // ---------------------------------------------------------------------------------------------------------
@@ -377,4 +424,141 @@ fn dqn_act_observe_and_update() {
     let mut agent =
         Box::new(Dqn::<f64, Mlp<f64, 16>, 512, 4, 256>::new(Mlp::new(shape).unwrap(), dqn_config(), 1).unwrap());
     agent_hot_paths("MLP", &mut *agent);
+}
+
+// ---------------------------------------------------------------------------------------------------------
+// Policy-gradient agents: act, observe, end_episode, update
+// ---------------------------------------------------------------------------------------------------------
+
+/// Fills a policy-gradient agent's rollout with a few episodes (outside any measured region), then checks
+/// every per-step call, the update an `end_episode` or `observe` triggers, and an explicit update.
+macro_rules! pg_hot_paths {
+    ($what:expr, $agent:expr, $critic:expr) => {{
+        let what: &str = $what;
+        let agent = $agent;
+        let mut rng = seeded(8);
+        let mut obs = [0.0f64; 4];
+        let mut next = [0.0f64; 4];
+        for i in 0..12 {
+            for x in next.iter_mut() {
+                *x = uniform(&mut rng, -1.0, 1.0);
+            }
+            let a = agent.act(&obs).unwrap();
+            agent.observe(&obs, a, 0.5, &next, i % 5 == 4, false).unwrap();
+            if i % 5 == 4 {
+                agent.end_episode().unwrap();
+            }
+            obs = next;
+        }
+        let mut p = [0.0f64; 2];
+        let a = assert_no_alloc(&format!("act ({what})"), || agent.act(&obs).unwrap());
+        assert_no_alloc(&format!("greedy / probabilities / value ({what})"), || {
+            agent.probabilities(&obs, &mut p).unwrap();
+            assert_eq!(agent.value(&obs).unwrap().is_some(), $critic);
+            agent.greedy(&obs).unwrap()
+        });
+        assert_no_alloc(&format!("observe, truncated ({what})"), || {
+            agent.observe(&obs, a, -0.25, &next, false, true).unwrap()
+        });
+        assert_no_alloc(&format!("observe, not chosen by act ({what})"), || {
+            agent.observe(&next, 1, 1.0, &obs, false, false).unwrap()
+        });
+        assert_no_alloc(&format!("end_episode ({what})"), || agent.end_episode().unwrap());
+        agent.observe(&obs, 0, 1.0, &next, true, false).unwrap();
+        assert_no_alloc(&format!("update ({what})"), || agent.update().unwrap());
+        assert_no_alloc(&format!("act, bad input ({what})"), || assert!(agent.act(&[f64::NAN; 4]).is_err()));
+    }};
+}
+
+fn reinforce_config() -> ReinforceConfig {
+    let mut c = ReinforceConfig::TFQ;
+    // Updates inside end_episode are measured below, not while filling.
+    c.episodes_per_batch = 100;
+    c
+}
+
+fn a2c_config() -> A2cConfig {
+    let mut c = A2cConfig::SEED002_QUANTUM;
+    c.episodes_per_update = 100;
+    c
+}
+
+fn ppo_config() -> PpoConfig {
+    let mut c = PpoConfig::CLEANRL;
+    c.horizon = Horizon::Steps(200);
+    c
+}
+
+#[test]
+fn policy_gradient_agents_do_not_allocate() {
+    on_big_stack(policy_gradient_agents);
+}
+
+fn policy_gradient_agents() {
+    let noise = NoiseModel::per_moment_depolarize(0.003).unwrap();
+    let estimators =
+        [Estimator::Exact, Estimator::Trajectories { count: 4 }, Estimator::Shots { count: 32, readout: 0.01 }];
+    let cases = estimators.map(|e| (noise, e)).into_iter().chain([(NoiseModel::Noiseless, Estimator::Exact)]);
+    let [o0, o1] = observables();
+    let actor_critic = [o0, o1, PauliString::z(0)];
+    for (noise, estimator) in cases {
+        let what = format!("VQC, {noise:?}, {estimator:?}");
+        let q = Vqc4::new(SHAPE, &[o0, o1], noise, estimator).unwrap();
+        let mut r = Box::new(Reinforce::<f64, Vqc4, 128, 4, 256>::new(q, reinforce_config(), 1).unwrap());
+        pg_hot_paths!(&format!("Reinforce, {what}"), &mut *r, false);
+        let q = Vqc4::new(SHAPE, &actor_critic, noise, estimator).unwrap();
+        let mut a = Box::new(A2c::<f64, Vqc4, 128, 4, 256>::new(q, a2c_config(), 1).unwrap());
+        pg_hot_paths!(&format!("A2c, {what}"), &mut *a, true);
+        let q = Vqc4::new(SHAPE, &actor_critic, noise, estimator).unwrap();
+        let mut p = Box::new(Ppo::<f64, Vqc4, 128, 4, 256>::new(q, ppo_config(), 1).unwrap());
+        pg_hot_paths!(&format!("Ppo, {what}"), &mut *p, true);
+    }
+    let shape = |outputs| MlpShape { inputs: 4, hidden: [16, 16], outputs, activation: Activation::Tanh };
+    let mut r = Box::new(
+        Reinforce::<f64, Mlp<f64, 16>, 512, 4, 256>::new(Mlp::new(shape(2)).unwrap(), reinforce_config(), 1).unwrap(),
+    );
+    pg_hot_paths!("Reinforce, MLP", &mut *r, false);
+    let mut a =
+        Box::new(A2c::<f64, Mlp<f64, 16>, 512, 4, 256>::new(Mlp::new(shape(3)).unwrap(), a2c_config(), 1).unwrap());
+    pg_hot_paths!("A2c, MLP", &mut *a, true);
+    // PPO's update inside observe: a rollout of 8 steps.
+    let mut c = ppo_config();
+    c.horizon = Horizon::Steps(8);
+    c.minibatches = 2;
+    let mut p = Box::new(Ppo::<f64, Mlp<f64, 16>, 512, 4, 256>::new(Mlp::new(shape(3)).unwrap(), c, 1).unwrap());
+    let obs = [0.1, 0.2, -0.3, 0.4];
+    for _ in 0..7 {
+        let a = p.act(&obs).unwrap();
+        assert!(p.observe(&obs, a, 1.0, &obs, false, false).unwrap().is_none());
+    }
+    let a = p.act(&obs).unwrap();
+    let loss =
+        assert_no_alloc("Ppo::observe with its update (MLP)", || p.observe(&obs, a, 1.0, &obs, false, false).unwrap());
+    assert!(loss.is_some());
+    // A REINFORCE update inside end_episode.
+    let mut c = reinforce_config();
+    c.episodes_per_batch = 1;
+    let mut r = Box::new(Reinforce::<f64, Mlp<f64, 16>, 512, 4, 256>::new(Mlp::new(shape(2)).unwrap(), c, 1).unwrap());
+    let a = r.act(&obs).unwrap();
+    r.observe(&obs, a, 1.0, &obs, true, false).unwrap();
+    assert!(assert_no_alloc("Reinforce::end_episode with its update (MLP)", || r.end_episode().unwrap()).is_some());
+    // Continuous PPO: a Gaussian head over a noisy VQC's outputs (2 dimensions, then the value).
+    let mut c = ppo_config();
+    c.horizon = Horizon::Steps(6);
+    let q = Vqc4::new(SHAPE, &actor_critic, noise, Estimator::Exact).unwrap();
+    let head = GaussianHead::new(2, 0.0).unwrap();
+    let mut g = Box::new(Ppo::<f64, Vqc4, 128, 4, 256, GaussianHead>::with_head(q, head, c, 1).unwrap());
+    for _ in 0..5 {
+        let a = g.act(&obs).unwrap();
+        assert!(g.observe(&obs, a, 1.0, &obs, false, false).unwrap().is_none());
+    }
+    let a = assert_no_alloc("Gaussian Ppo::act (VQC)", || g.act(&obs).unwrap());
+    let loss = assert_no_alloc("Gaussian Ppo::observe with its update (VQC)", || {
+        g.observe(&obs, a, 1.0, &obs, false, false).unwrap()
+    });
+    assert!(loss.is_some());
+    assert_no_alloc("Gaussian Ppo::greedy / end_episode (VQC)", || {
+        g.greedy(&obs).unwrap();
+        g.end_episode().unwrap()
+    });
 }

@@ -7,7 +7,7 @@ use crate::sim::rng::DefaultRng;
 use crate::Real;
 
 /// The most outputs (actions) a model may have.
-pub const MAX_OUTPUTS: usize = 8;
+pub const MAX_OUTPUTS: usize = 16;
 
 /// The loss's gradient for a batch: `loss_grad(i, out_i, dout_i)` writes `dout_i` for sample `i`'s outputs.
 pub type BatchLossGrad<'a, T> = dyn FnMut(usize, &[T], &mut [T]) + 'a;

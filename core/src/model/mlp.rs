@@ -1,5 +1,8 @@
-//! The constrained classical baseline of seed 003: a small dense network with one or two hidden layers,
-//! exact backpropagation, and Keras's default initialisation (Glorot-uniform weights, zero biases).
+//! The constrained classical baseline of seed 003: a small dense network with one to three hidden layers
+//! (three for seed 004's 3 × 128 actor and critic), exact backpropagation, and Keras's default initialisation
+//! (Glorot-uniform weights, zero biases). The output layer is linear, so seed 002's 4-12(tanh)-2 policy (86
+//! parameters; its softmax is the algorithm's) and its shared 4-12(tanh) body with policy (2) and value (1)
+//! outputs, 4-12-3 (99 parameters), are both one hidden layer.
 
 use crate::error::{Error, Result};
 use crate::model::{check_observation, Model, ParamGroup};
@@ -77,13 +80,32 @@ impl MlpShape {
     }
 }
 
-/// A dense network whose every layer is at most `W` wide; parameters are `[W1, b1, W2, b2, (W3, b3)]`,
-/// weights row-major `[out][in]`.
+/// The most hidden layers an [`Mlp`] can have.
+pub const MAX_HIDDEN: usize = 3;
+
+/// The dense layers `(fan_in, fan_out)` of a network.
+fn layers_of(inputs: usize, hidden: &[usize], outputs: usize) -> Vec<(usize, usize), { MAX_HIDDEN + 1 }> {
+    let mut v = Vec::new();
+    let mut fan_in = inputs;
+    for &h in hidden.iter().take(MAX_HIDDEN) {
+        // At most MAX_HIDDEN + 1 layers go in, so neither push can fail.
+        let _ = v.push((fan_in, h));
+        fan_in = h;
+    }
+    let _ = v.push((fan_in, outputs));
+    v
+}
+
+/// A dense network whose every layer is at most `W` wide; parameters are `[W1, b1, W2, b2, …]`, weights
+/// row-major `[out][in]`.
 pub struct Mlp<T, const W: usize> {
     shape: MlpShape,
+    /// The hidden widths (those of `shape` for a network built by [`Mlp::new`]).
+    hidden: Vec<usize, MAX_HIDDEN>,
+    param_len: usize,
     groups: [ParamGroup; 1],
-    z: [[T; W]; 2],
-    a: [[T; W]; 2],
+    z: [[T; W]; MAX_HIDDEN],
+    a: [[T; W]; MAX_HIDDEN],
 }
 
 impl<T: Real, const W: usize> Mlp<T, W> {
@@ -103,21 +125,69 @@ impl<T: Real, const W: usize> Mlp<T, W> {
         if shape.outputs > crate::model::MAX_OUTPUTS {
             return Err(Error::CapacityExceeded { capacity: crate::model::MAX_OUTPUTS });
         }
+        let hidden = if shape.hidden[1] == 0 { &shape.hidden[..1] } else { &shape.hidden[..] };
+        Self::build(shape, hidden)
+    }
+
+    /// A network of `1..=3` hidden layers (`hidden`, each of 1..=W units), e.g. seed 004's
+    /// `Mlp::with_hidden(8, &[128, 128, 128], 4, Activation::Tanh)` in an `Mlp<T, 128>`. With one or two hidden
+    /// layers it is [`Mlp::new`] of that shape.
+    pub fn with_hidden(inputs: usize, hidden: &[usize], outputs: usize, activation: Activation) -> Result<Self> {
+        if hidden.is_empty() {
+            return Err(Error::ZeroCount);
+        }
+        if hidden.len() > MAX_HIDDEN {
+            return Err(Error::CapacityExceeded { capacity: MAX_HIDDEN });
+        }
+        let shape = MlpShape { inputs, hidden: [hidden[0], 0], outputs, activation };
+        if hidden.len() <= 2 {
+            return Self::new(MlpShape { hidden: [hidden[0], hidden.get(1).copied().unwrap_or(0)], ..shape });
+        }
+        for &w in [inputs, outputs].iter().chain(hidden) {
+            if w == 0 {
+                return Err(Error::ZeroCount);
+            }
+            if w > W {
+                return Err(Error::CapacityExceeded { capacity: W });
+            }
+        }
+        if outputs > crate::model::MAX_OUTPUTS {
+            return Err(Error::CapacityExceeded { capacity: crate::model::MAX_OUTPUTS });
+        }
+        Self::build(MlpShape { hidden: [hidden[0], hidden[1]], ..shape }, hidden)
+    }
+
+    fn build(shape: MlpShape, hidden: &[usize]) -> Result<Self> {
+        let hidden: Vec<usize, MAX_HIDDEN> =
+            Vec::from_slice(hidden).map_err(|_| Error::CapacityExceeded { capacity: MAX_HIDDEN })?;
+        let param_len = layers_of(shape.inputs, &hidden, shape.outputs).iter().map(|(i, o)| (i + 1) * o).sum();
         Ok(Mlp {
             shape,
-            groups: [ParamGroup { name: "weights", start: 0, end: shape.param_len() }],
-            z: [[T::zero(); W]; 2],
-            a: [[T::zero(); W]; 2],
+            hidden,
+            param_len,
+            groups: [ParamGroup { name: "weights", start: 0, end: param_len }],
+            z: [[T::zero(); W]; MAX_HIDDEN],
+            a: [[T::zero(); W]; MAX_HIDDEN],
         })
     }
 
-    /// The shape.
+    /// The shape. A network of three hidden layers ([`Mlp::with_hidden`]) reports its first two here; its
+    /// widths are [`Mlp::hidden`].
     pub fn shape(&self) -> &MlpShape {
         &self.shape
     }
 
+    /// The hidden widths.
+    pub fn hidden(&self) -> &[usize] {
+        &self.hidden
+    }
+
+    fn layers(&self) -> Vec<(usize, usize), { MAX_HIDDEN + 1 }> {
+        layers_of(self.shape.inputs, &self.hidden, self.shape.outputs)
+    }
+
     fn run(&mut self, params: &[T], obs: &[T], out: &mut [T]) {
-        let layers = self.shape.layers();
+        let layers = self.layers();
         let k = layers.len();
         let mut off = 0;
         for (li, &(fi, fo)) in layers.iter().enumerate() {
@@ -139,8 +209,8 @@ impl<T: Real, const W: usize> Mlp<T, W> {
     }
 
     fn check(&self, params: &[T], obs: &[T], out: &[T]) -> Result<()> {
-        if params.len() != self.shape.param_len() {
-            return Err(Error::LengthMismatch { got: params.len(), expected: self.shape.param_len() });
+        if params.len() != self.param_len {
+            return Err(Error::LengthMismatch { got: params.len(), expected: self.param_len });
         }
         if out.len() < self.shape.outputs {
             return Err(Error::LengthMismatch { got: out.len(), expected: self.shape.outputs });
@@ -157,7 +227,7 @@ impl<T: Real, const W: usize> Model<T> for Mlp<T, W> {
         self.shape.outputs
     }
     fn param_len(&self) -> usize {
-        self.shape.param_len()
+        self.param_len
     }
     fn groups(&self) -> &[ParamGroup] {
         &self.groups
@@ -168,7 +238,7 @@ impl<T: Real, const W: usize> Model<T> for Mlp<T, W> {
             return Err(Error::LengthMismatch { got: params.len(), expected: self.param_len() });
         }
         let mut off = 0;
-        for &(fi, fo) in &self.shape.layers() {
+        for &(fi, fo) in &self.layers() {
             let limit = libm::sqrt(6.0 / (fi + fo) as f64);
             for p in &mut params[off..off + fi * fo] {
                 *p = uniform(rng, -limit, limit);
@@ -201,12 +271,12 @@ impl<T: Real, const W: usize> Model<T> for Mlp<T, W> {
             return Err(Error::LengthMismatch { got: grad.len(), expected: self.param_len() });
         }
         self.run(params, obs, out);
-        let layers = self.shape.layers();
+        let layers = self.layers();
         let k = layers.len();
         // δ of the current layer's outputs; starts as dL/dout.
         let mut delta = [T::zero(); W];
         loss_grad(&out[..self.shape.outputs], &mut delta[..self.shape.outputs]);
-        let mut offs = [0usize; 3];
+        let mut offs = [0usize; MAX_HIDDEN + 1];
         for li in 1..k {
             offs[li] = offs[li - 1] + (layers[li - 1].0 + 1) * layers[li - 1].1;
         }
@@ -250,6 +320,54 @@ mod tests {
         assert_eq!(shape(7, [13, 0], 4).param_len(), 160);
         assert_eq!(shape(8, [13, 0], 4).param_len(), 173);
         assert_eq!(shape(4, [9, 4], 2).param_len(), 95);
+    }
+
+    #[test]
+    fn seed_002_and_004_parameter_counts() {
+        // Seed 002: 4-12(tanh)-2 = 86; the shared body with policy (2) and value (1) outputs 60 + 26 + 13 = 99
+        // (its text says 89, its breakdown sums to 99).
+        assert_eq!(shape(4, [12, 0], 2).param_len(), 86);
+        assert_eq!(shape(4, [12, 0], 3).param_len(), 99);
+        // Seed 004's LunarLander networks: 3 × 128 hidden, 4 actions (actor) and 1 value (critic).
+        let actor = Mlp::<f32, 128>::with_hidden(8, &[128, 128, 128], 4, Activation::Tanh).unwrap();
+        assert_eq!(actor.param_len(), 9 * 128 + 2 * 129 * 128 + 129 * 4);
+        assert_eq!(actor.hidden(), &[128, 128, 128]);
+        let two = Mlp::<f64, 16>::with_hidden(4, &[9, 4], 2, Activation::Tanh).unwrap();
+        assert_eq!((two.param_len(), *two.shape()), (95, shape(4, [9, 4], 2)));
+        assert!(Mlp::<f64, 16>::with_hidden(4, &[], 2, Activation::Tanh).is_err());
+        assert!(Mlp::<f64, 16>::with_hidden(4, &[4, 4, 4, 4], 2, Activation::Tanh).is_err());
+        assert!(Mlp::<f64, 16>::with_hidden(4, &[4, 17, 4], 2, Activation::Tanh).is_err());
+        assert!(Mlp::<f64, 16>::with_hidden(4, &[4, 0, 4], 2, Activation::Tanh).is_err());
+    }
+
+    #[test]
+    fn three_hidden_layers_backpropagate_exactly() {
+        let mut m = Mlp::<f64, 8>::with_hidden(3, &[5, 4, 6], 2, Activation::Tanh).unwrap();
+        let mut rng = crate::sim::rng::seeded(3);
+        let mut p = [0.0; 20 + 24 + 30 + 14];
+        assert_eq!(m.param_len(), p.len());
+        m.init(&mut p, &mut rng).unwrap();
+        for (i, x) in p.iter_mut().enumerate() {
+            *x += 0.05 * ((i * 7 % 5) as f64 - 2.0);
+        }
+        let obs = [0.3, -0.7, 1.1];
+        let c = [0.9, -0.4];
+        let mut out = [0.0; 2];
+        let mut grad = [0.0; 88];
+        m.forward_vjp(&p, &obs, &mut out, &mut |_o: &[f64], d: &mut [f64]| d.copy_from_slice(&c), &mut grad, &mut rng)
+            .unwrap();
+        let h = 1e-6;
+        for i in 0..p.len() {
+            let mut q = p;
+            q[i] += h;
+            m.forward(&q, &obs, &mut out, &mut rng).unwrap();
+            let fp = c[0] * out[0] + c[1] * out[1];
+            q[i] -= 2.0 * h;
+            m.forward(&q, &obs, &mut out, &mut rng).unwrap();
+            let fm = c[0] * out[0] + c[1] * out[1];
+            let fd = (fp - fm) / (2.0 * h);
+            assert!((grad[i] - fd).abs() <= 1e-7 * fd.abs().max(1.0), "d/dp{i}: {} vs {fd}", grad[i]);
+        }
     }
 
     #[test]

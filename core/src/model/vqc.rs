@@ -1,5 +1,6 @@
-//! The VQC Q-function of seed 003 and the TensorFlow Quantum tutorial: a re-uploading circuit,
-//! `Q_a = (⟨O_a⟩ + 1)/2 · w_a`, evaluated and differentiated under noise with any estimator.
+//! The VQC of seeds 003 and 002 and the TensorFlow Quantum tutorials: a re-uploading circuit (or seed 002's
+//! hybrid circuit) read out as Q-values `(⟨O_a⟩ + 1)/2 · w_a`, softmax-PQC preferences `w_a·⟨O_a⟩` or raw
+//! expectations, evaluated and differentiated under noise with any estimator.
 
 use crate::error::{Error, Result};
 #[cfg(feature = "fast")]
@@ -7,6 +8,7 @@ use crate::fast::exact::{ExactEngine, Kind, LANES};
 #[cfg(feature = "fast")]
 use crate::grad::TrajectoryTape;
 use crate::grad::{DensityTape, StateTape};
+use crate::model::readout::Readout;
 use crate::model::{check_observation, forward_each, forward_vjp_each, BatchLossGrad, Model, ParamGroup, MAX_OUTPUTS};
 use crate::sim::circuit::Circuit;
 use crate::sim::estimator::Estimator;
@@ -17,13 +19,24 @@ use crate::sim::pauli::MAX_OBSERVABLES;
 use crate::sim::problem::Problem;
 use crate::sim::reupload::Reupload;
 use crate::sim::rng::{uniform, DefaultRng};
+use crate::sim::vqc_shape::{VqcShape, MAX_CIRCUIT_BLOCKS};
 use crate::Real;
 
-/// A VQC Q-function on `n = log2(D)` qubits with gate capacity `CAP` and `K` density-matrix checkpoints.
+/// A VQC on `n = log2(D)` qubits with gate capacity `CAP` and `K` density-matrix checkpoints.
 ///
-/// Parameters: λ (`L·n`, init 1), θ (`(L+1)·n·3`, init U(0, π)), w (one per observable, init 1) — the
-/// tutorial's three groups, in that order. The struct holds its simulation workspace (`(K + 3)·D²` complex
-/// numbers): keep big ones in a `Box` or a static.
+/// Parameters, in this order: the circuit's blocks — λ (`L·n`, init 1) and θ (`(L+1)·n·3`, init U(0, π)) for
+/// the re-uploading circuit; λ (`L·n`, init 1), φ (`L·n(n−1)/2`, init U(0, π)) and θ (`L·n·3`, init U(0, π))
+/// for seed 002's [`Hqc`](crate::sim::hqc::Hqc) — then, unless the readout is [`Readout::Raw`], w (one per
+/// observable; init 1 for [`Readout::Rescaled`], +1, −1, … for [`Readout::Weighted`]). Each block is a
+/// parameter group of that name (`lambda`, `phi`, `theta`, `w`), at most four. Seed 002 does not say how it
+/// initialised its circuit; φ and θ follow the TensorFlow Quantum tutorial's U(0, π) for rotation angles (φ
+/// ∈ (0, π) is a CZ power in (0, 1)).
+///
+/// The same observable may be listed twice (the softmax-PQC's one `Z0Z1Z2Z3` shared by both actions with
+/// weights (+1, −1)): each listed observable is one output, and the gradient sums over them.
+///
+/// The struct holds its simulation workspace (`(K + 3)·D²` complex numbers): keep big ones in a `Box` or a
+/// static.
 ///
 /// Which engine evaluates it is decided when it is built and again whenever the noise, the estimator or
 /// [`Vqc::set_reference_engines`] changes, never per call. With the `fast` feature the exact expectations (of
@@ -39,33 +52,23 @@ use crate::Real;
 /// parameter shift with every shifted value estimated from shots; the exact values come from one reverse sweep
 /// per observable ([`DensityTape::shift_gradient`]).
 pub struct Vqc<T, const D: usize, const K: usize, const CAP: usize> {
-    shape: Reupload,
+    shape: VqcShape,
+    readout: Readout,
     circuit: Circuit<T, CAP>,
     observables: [PauliString; MAX_OBSERVABLES],
     outputs: usize,
     noise: NoiseModel<T>,
     estimator: Estimator,
-    groups: [ParamGroup; 3],
+    /// The circuit's blocks, then `w` if the readout has weights: `groups[..group_count]`.
+    groups: [ParamGroup; MAX_CIRCUIT_BLOCKS + 1],
+    group_count: usize,
+    /// Where w starts (= the circuit's parameter count) and ends (= the model's).
+    w: (usize, usize),
     /// Exact expectations on the reference tapes even with the compiled engines built in.
     reference: bool,
     /// The engine, as [`Engine::choose`] decided from `noise`, `estimator` and `reference`.
     engine: Engine,
     ws: Workspace<T, D, K, CAP>,
-}
-
-/// The tutorial's parameter groups, in their order in the parameter vector (and in `Vqc::groups`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Group {
-    /// Input scaling λ.
-    Lambda,
-    /// Rotation angles θ.
-    Theta,
-    /// Output weights w.
-    W,
-}
-
-impl Group {
-    const ALL: [Group; 3] = [Group::Lambda, Group::Theta, Group::W];
 }
 
 /// Where exact expectations (and their reverse-mode gradients) come from.
@@ -260,23 +263,35 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> Workspace<T, D, 
 }
 
 impl<T: Real, const D: usize, const K: usize, const CAP: usize> Vqc<T, D, K, CAP> {
-    /// A VQC with the given circuit shape (qubits must be `log2(D)`), one observable per action, noise and
-    /// estimator.
+    /// A VQC Q-function ([`Readout::Rescaled`]) on the re-uploading circuit `shape` (qubits must be `log2(D)`),
+    /// one observable per action, noise and estimator.
     pub fn new(
         shape: Reupload,
         observables: &[PauliString],
         noise: NoiseModel<T>,
         estimator: Estimator,
     ) -> Result<Self> {
-        if shape.qubits != crate::sim::state::qubits_of(D) {
-            return Err(Error::LengthMismatch { got: shape.qubits, expected: crate::sim::state::qubits_of(D) });
+        Self::with_circuit(shape.into(), Readout::Rescaled, observables, noise, estimator)
+    }
+
+    /// A VQC on any circuit family with any readout: one output per observable.
+    pub fn with_circuit(
+        shape: VqcShape,
+        readout: Readout,
+        observables: &[PauliString],
+        noise: NoiseModel<T>,
+        estimator: Estimator,
+    ) -> Result<Self> {
+        let qubits = shape.qubits();
+        if qubits != crate::sim::state::qubits_of(D) {
+            return Err(Error::LengthMismatch { got: qubits, expected: crate::sim::state::qubits_of(D) });
         }
         if observables.is_empty() || observables.len() > MAX_OBSERVABLES.min(MAX_OUTPUTS) {
             return Err(Error::CapacityExceeded { capacity: MAX_OBSERVABLES.min(MAX_OUTPUTS) });
         }
         for o in observables {
-            if o.min_qubits() > shape.qubits {
-                return Err(Error::QubitOutOfRange { qubit: o.min_qubits() - 1, qubits: shape.qubits });
+            if o.min_qubits() > qubits {
+                return Err(Error::QubitOutOfRange { qubit: o.min_qubits() - 1, qubits });
             }
         }
         noise.validate()?;
@@ -288,20 +303,31 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> Vqc<T, D, K, CAP
         let circuit = shape.build::<T, CAP>()?;
         let mut obs = [PauliString::IDENTITY; MAX_OBSERVABLES];
         obs[..observables.len()].copy_from_slice(observables);
-        let (l, t) = (shape.lambda_len(), shape.theta_len());
+        let mut groups = [ParamGroup { name: "", start: 0, end: 0 }; MAX_CIRCUIT_BLOCKS + 1];
+        let mut group_count = 0;
+        let mut end = 0;
+        for (name, len) in shape.blocks() {
+            groups[group_count] = ParamGroup { name, start: end, end: end + len };
+            group_count += 1;
+            end += len;
+        }
+        let nw = if readout.has_weights() { observables.len() } else { 0 };
+        if nw > 0 {
+            groups[group_count] = ParamGroup { name: "w", start: end, end: end + nw };
+            group_count += 1;
+        }
         let reference = false;
         Ok(Vqc {
             shape,
+            readout,
             circuit,
             observables: obs,
             outputs: observables.len(),
             noise,
             estimator,
-            groups: [
-                ParamGroup { name: "lambda", start: 0, end: l },
-                ParamGroup { name: "theta", start: l, end: l + t },
-                ParamGroup { name: "w", start: l + t, end: l + t + observables.len() },
-            ],
+            groups,
+            group_count,
+            w: (end, end + nw),
             reference,
             engine: Engine::choose(&noise, estimator, reference),
             ws: Workspace {
@@ -315,9 +341,13 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> Vqc<T, D, K, CAP
         })
     }
 
-    /// The circuit shape.
-    pub fn shape(&self) -> &Reupload {
+    /// The circuit family and shape.
+    pub fn shape(&self) -> &VqcShape {
         &self.shape
+    }
+    /// The readout.
+    pub fn readout(&self) -> Readout {
+        self.readout
     }
     /// The circuit.
     pub fn circuit(&self) -> &Circuit<T, CAP> {
@@ -405,31 +435,43 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> Vqc<T, D, K, CAP
         if out.len() < self.outputs {
             return Err(Error::LengthMismatch { got: out.len(), expected: self.outputs });
         }
-        check_observation(obs, self.shape.qubits)
-    }
-
-    fn group(&self, g: Group) -> &ParamGroup {
-        &self.groups[g as usize]
+        check_observation(obs, self.shape.qubits())
     }
 
     fn w(&self, params: &[T], a: usize) -> T {
-        params[self.group(Group::W).start + a]
+        params[self.w.0 + a]
     }
 
-    /// `Q_a = (⟨O_a⟩ + 1)/2 · w_a`.
+    /// Output `a` from its expectation `e`: `Q_a = (⟨O_a⟩ + 1)/2 · w_a`, `z_a = w_a·⟨O_a⟩` or `⟨O_a⟩`.
     #[inline]
     fn q_value(&self, params: &[T], a: usize, e: T) -> T {
-        (e + T::one()) * T::of(0.5) * self.w(params, a)
+        match self.readout {
+            Readout::Rescaled => (e + T::one()) * T::of(0.5) * self.w(params, a),
+            Readout::Weighted => self.w(params, a) * e,
+            Readout::Raw => e,
+        }
     }
 
-    /// The chain rule through `Q` for one sample with expectations `e` and output gradient `dout`: adds
-    /// `dQ_a/dw_a = (⟨O_a⟩+1)/2` to the w group and writes the observables' weights `dQ_a/d⟨O_a⟩ = w_a/2`.
+    /// The chain rule through the readout for one sample with expectations `e` and output gradient `dout`:
+    /// adds `∂out_a/∂w_a` to the w group and writes the observables' weights `∂out_a/∂⟨O_a⟩` (Rescaled:
+    /// `(⟨O_a⟩+1)/2` and `w_a/2`; Weighted: `⟨O_a⟩` and `w_a`; Raw: no w and 1).
     #[inline]
     fn chain(&self, params: &[T], e: &[T], dout: &[T], grad: &mut [T], weights: &mut [T]) {
-        let ws = self.group(Group::W).start;
-        for a in 0..self.outputs {
-            grad[ws + a] = grad[ws + a] + dout[a] * (e[a] + T::one()) * T::of(0.5);
-            weights[a] = dout[a] * self.w(params, a) * T::of(0.5);
+        let ws = self.w.0;
+        match self.readout {
+            Readout::Rescaled => {
+                for a in 0..self.outputs {
+                    grad[ws + a] = grad[ws + a] + dout[a] * (e[a] + T::one()) * T::of(0.5);
+                    weights[a] = dout[a] * self.w(params, a) * T::of(0.5);
+                }
+            }
+            Readout::Weighted => {
+                for a in 0..self.outputs {
+                    grad[ws + a] = grad[ws + a] + dout[a] * e[a];
+                    weights[a] = dout[a] * self.w(params, a);
+                }
+            }
+            Readout::Raw => weights[..self.outputs].copy_from_slice(&dout[..self.outputs]),
         }
     }
 
@@ -443,7 +485,7 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> Vqc<T, D, K, CAP
     /// Checks a batch's lengths and observations (as `forward` checks each) before anything is evaluated.
     #[cfg(feature = "fast")]
     fn check_batch(&self, params: &[T], obs: &[T], count: usize, out: &[T]) -> Result<()> {
-        let (d, k) = (self.shape.qubits, self.outputs);
+        let (d, k) = (self.shape.qubits(), self.outputs);
         if params.len() != self.param_len() {
             return Err(Error::LengthMismatch { got: params.len(), expected: self.param_len() });
         }
@@ -460,7 +502,7 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> Vqc<T, D, K, CAP
     /// `Ok(false)` when the compiled engine does not take them (then nothing was written).
     #[cfg(feature = "fast")]
     fn expectations_batch(&mut self, params: &[T], obs: &[T], count: usize, e: &mut [T], keep: bool) -> Result<bool> {
-        let d = self.shape.qubits;
+        let d = self.shape.qubits();
         let (problem, ws) = self.split(params, obs);
         ws.fast.forward_batch(&problem, d, count, e, keep)
     }
@@ -468,26 +510,30 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> Vqc<T, D, K, CAP
 
 impl<T: Real, const D: usize, const K: usize, const CAP: usize> Model<T> for Vqc<T, D, K, CAP> {
     fn input_len(&self) -> usize {
-        self.shape.qubits
+        self.shape.qubits()
     }
     fn output_len(&self) -> usize {
         self.outputs
     }
     fn param_len(&self) -> usize {
-        self.group(Group::W).end
+        self.w.1
     }
     fn groups(&self) -> &[ParamGroup] {
-        &self.groups
+        &self.groups[..self.group_count]
     }
 
     fn init(&self, params: &mut [T], rng: &mut DefaultRng) -> Result<()> {
         if params.len() != self.param_len() {
             return Err(Error::LengthMismatch { got: params.len(), expected: self.param_len() });
         }
-        for g in Group::ALL {
-            let range = self.group(g).start..self.group(g).end;
-            for p in &mut params[range] {
-                *p = if g == Group::Theta { uniform(rng, 0.0, core::f64::consts::PI) } else { T::one() };
+        // Group by group in parameter order, so the re-uploading Q-function draws exactly as it always has.
+        for g in self.groups() {
+            for (i, p) in params[g.start..g.end].iter_mut().enumerate() {
+                *p = match g.name {
+                    "theta" | "phi" => uniform(rng, 0.0, core::f64::consts::PI),
+                    "w" => T::of(self.readout.initial_weight(i)),
+                    _ => T::one(),
+                };
             }
         }
         Ok(())
@@ -541,7 +587,7 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> Model<T> for Vqc
         #[cfg(feature = "fast")]
         if self.batches() {
             self.check_batch(params, obs, count, out)?;
-            let (d, k) = (self.shape.qubits, self.outputs);
+            let (d, k) = (self.shape.qubits(), self.outputs);
             for c0 in (0..count).step_by(LANES) {
                 let m = LANES.min(count - c0);
                 let (o, q) = (&obs[c0 * d..(c0 + m) * d], &mut out[c0 * k..(c0 + m) * k]);
@@ -578,7 +624,7 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> Model<T> for Vqc
             if grad.len() != self.param_len() {
                 return Err(Error::LengthMismatch { got: grad.len(), expected: self.param_len() });
             }
-            let (d, k) = (self.shape.qubits, self.outputs);
+            let (d, k) = (self.shape.qubits(), self.outputs);
             let np = self.circuit.param_len();
             for c0 in (0..count).step_by(LANES) {
                 let m = LANES.min(count - c0);

@@ -5,7 +5,7 @@ use crate::error::{Error, Result};
 /// The most qubits a Pauli string (and a trajectory record) can name: masks are `u32`.
 pub const MAX_PAULI_QUBITS: usize = 32;
 /// The most observables one evaluation measures (a model's outputs read from a circuit).
-pub const MAX_OBSERVABLES: usize = 8;
+pub const MAX_OBSERVABLES: usize = 16;
 
 /// A tensor product of X, Y and Z on distinct qubits; identity elsewhere. Bit `q` of `x` / `z` is set where
 /// qubit `q` carries X (x only), Z (z only) or Y (both).
