@@ -15,82 +15,13 @@ use crate::agent::{Agent, AgentSpec, Algo, AlgoSpec, AlgoState};
 use crate::bail;
 use crate::config::TrainConfig;
 use crate::error::{CliError, Result};
-use crate::model::ModelSpec;
+use crate::model::{ModelRecord, ModelSpec, ParamsRecord};
 use crate::spec::{EstimatorSpec, NoiseSpec, Precision};
-use decohere_core::{Activation, Encoding, Reupload};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 /// The format tag this version writes and reads.
 pub const FORMAT: &str = "decohere-checkpoint/1";
-
-/// A model's shape as stored.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
-pub enum ModelRecord {
-    /// A re-uploading VQC.
-    Vqc {
-        /// Qubits (= observation length).
-        qubits: usize,
-        /// Re-uploading layers.
-        layers: usize,
-        /// Input squashing.
-        encoding: Encoding,
-        /// One Pauli string per action.
-        observables: Vec<String>,
-    },
-    /// A dense network.
-    Mlp {
-        /// Input length.
-        inputs: usize,
-        /// Hidden widths (one or two).
-        hidden: Vec<usize>,
-        /// Outputs (actions).
-        outputs: usize,
-        /// Hidden nonlinearity.
-        activation: Activation,
-    },
-}
-
-/// VQC parameters in the tutorial's shapes.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct VqcParams {
-    /// θ[layer][qubit] = [rx, ry, rz], L+1 layers.
-    pub theta: Vec<Vec<[f64; 3]>>,
-    /// λ[layer][qubit], L layers.
-    pub lambda: Vec<Vec<f64>>,
-    /// w[action].
-    pub w: Vec<f64>,
-}
-
-/// One dense layer: `y = weights · x + bias`.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct DenseLayer {
-    /// weights[out][in].
-    pub weights: Vec<Vec<f64>>,
-    /// bias[out].
-    pub bias: Vec<f64>,
-}
-
-/// MLP parameters, input layer first.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct MlpParams {
-    /// The dense layers.
-    pub layers: Vec<DenseLayer>,
-}
-
-/// Parameters of either model.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(untagged)]
-pub enum ParamsRecord {
-    /// VQC.
-    Vqc(VqcParams),
-    /// MLP.
-    Mlp(MlpParams),
-}
 
 /// A whole checkpoint file.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -132,21 +63,8 @@ impl Checkpoint {
     pub fn capture(agent: &dyn Agent, cfg: &TrainConfig, metrics: Option<serde_json::Value>) -> Result<Self> {
         let inputs = cfg.env.observation_len();
         let actions = cfg.env.action_count();
-        let flat = agent.params();
-        let (model, params) = match &cfg.model {
-            ModelSpec::Vqc { layers, encoding, .. } => {
-                let observables = cfg.model.observables(inputs, actions)?.iter().map(|p| p.to_string()).collect();
-                let shape = Reupload { qubits: inputs, layers: *layers, encoding: *encoding };
-                (
-                    ModelRecord::Vqc { qubits: inputs, layers: *layers, encoding: *encoding, observables },
-                    ParamsRecord::Vqc(vqc_params(&shape, actions, &flat)),
-                )
-            }
-            ModelSpec::Mlp { hidden, activation } => (
-                ModelRecord::Mlp { inputs, hidden: hidden.clone(), outputs: actions, activation: *activation },
-                ParamsRecord::Mlp(mlp_params(inputs, hidden, actions, &flat)),
-            ),
-        };
+        let outputs = cfg.algo_spec().outputs(actions);
+        let (model, params) = cfg.model.record(inputs, outputs, &agent.params())?;
         Ok(Checkpoint {
             format: FORMAT.into(),
             algo: agent.algo(),
@@ -190,66 +108,19 @@ impl Checkpoint {
 
     /// The model spec the record describes.
     pub fn model_spec(&self) -> ModelSpec {
-        match &self.model {
-            ModelRecord::Vqc { layers, encoding, observables, .. } => {
-                ModelSpec::Vqc { layers: *layers, encoding: *encoding, observables: observables.clone() }
-            }
-            ModelRecord::Mlp { hidden, activation, .. } => {
-                ModelSpec::Mlp { hidden: hidden.clone(), activation: *activation }
-            }
-        }
+        self.model.spec().0
     }
 
-    /// (inputs, actions) of the model.
+    /// (inputs, actions) of the model: its outputs less those the algorithm reads besides actions (a critic's
+    /// value).
     pub fn io_shape(&self) -> (usize, usize) {
-        match &self.model {
-            ModelRecord::Vqc { qubits, observables, .. } => (*qubits, observables.len()),
-            ModelRecord::Mlp { inputs, outputs, .. } => (*inputs, *outputs),
-        }
+        let (_, inputs, outputs) = self.model.spec();
+        (inputs, outputs.saturating_sub(AlgoSpec::default_for(self.algo).outputs(0)))
     }
 
     /// The parameters in the core's flat layout, after checking every array's shape against the model.
     pub fn flat_params(&self) -> Result<Vec<f64>> {
-        let mut flat: Vec<f64> = Vec::new();
-        match (&self.model, &self.params) {
-            (ModelRecord::Vqc { qubits, layers, observables, .. }, ParamsRecord::Vqc(p)) => {
-                let (n, l) = (*qubits, *layers);
-                if n == 0 || l == 0 {
-                    bail!("checkpoint model has qubits = {n}, layers = {l}: both must be at least 1");
-                }
-                if p.lambda.len() != l || p.lambda.iter().any(|r| r.len() != n) {
-                    bail!("checkpoint params.lambda must be {l} layers × {n} qubits");
-                }
-                if p.theta.len() != l + 1 || p.theta.iter().any(|r| r.len() != n) {
-                    bail!("checkpoint params.theta must be {} layers × {n} qubits × 3", l + 1);
-                }
-                if p.w.len() != observables.len() {
-                    bail!("checkpoint params.w has {} entries for {} observables", p.w.len(), observables.len());
-                }
-                flat.extend(p.lambda.iter().flatten());
-                flat.extend(p.theta.iter().flatten().flatten());
-                flat.extend(&p.w);
-            }
-            (ModelRecord::Mlp { inputs, hidden, outputs, .. }, ParamsRecord::Mlp(p)) => {
-                let mut sizes = vec![*inputs];
-                sizes.extend(hidden);
-                sizes.push(*outputs);
-                if p.layers.len() != sizes.len() - 1 {
-                    bail!("checkpoint params.layers has {} layers, the model has {}", p.layers.len(), sizes.len() - 1);
-                }
-                for (i, (layer, w)) in p.layers.iter().zip(sizes.windows(2)).enumerate() {
-                    if layer.weights.len() != w[1]
-                        || layer.weights.iter().any(|r| r.len() != w[0])
-                        || layer.bias.len() != w[1]
-                    {
-                        bail!("checkpoint params.layers[{i}] must have weights {} × {} and bias {}", w[1], w[0], w[1]);
-                    }
-                    flat.extend(layer.weights.iter().flatten());
-                    flat.extend(&layer.bias);
-                }
-            }
-            _ => bail!("checkpoint params do not match model kind"),
-        }
+        let flat = self.model.flatten(&self.params)?;
         if flat.iter().any(|x| !x.is_finite()) {
             bail!("checkpoint params contain a non-finite value");
         }
@@ -281,33 +152,4 @@ impl Checkpoint {
         agent.set_algo_state(&self.algo_state)?;
         Ok(agent)
     }
-}
-
-fn vqc_params(shape: &Reupload, actions: usize, flat: &[f64]) -> VqcParams {
-    let (n, l) = (shape.qubits, shape.layers);
-    VqcParams {
-        lambda: (0..l).map(|li| (0..n).map(|q| flat[shape.lambda_index(li, q)]).collect()).collect(),
-        theta: (0..=l)
-            .map(|li| (0..n).map(|q| [0, 1, 2].map(|k| flat[shape.theta_index(li, q, k)])).collect())
-            .collect(),
-        w: flat[shape.param_len()..shape.param_len() + actions].to_vec(),
-    }
-}
-
-fn mlp_params(inputs: usize, hidden: &[usize], outputs: usize, flat: &[f64]) -> MlpParams {
-    let mut sizes = vec![inputs];
-    sizes.extend(hidden);
-    sizes.push(outputs);
-    let mut off = 0;
-    let layers = sizes
-        .windows(2)
-        .map(|w| {
-            let (fi, fo) = (w[0], w[1]);
-            let weights = (0..fo).map(|o| flat[off + o * fi..off + (o + 1) * fi].to_vec()).collect();
-            let bias = flat[off + fi * fo..off + fi * fo + fo].to_vec();
-            off += (fi + 1) * fo;
-            DenseLayer { weights, bias }
-        })
-        .collect();
-    MlpParams { layers }
 }

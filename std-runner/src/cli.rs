@@ -1,15 +1,14 @@
 //! Command-line interface: `decohere train | eval | q-values | sweep | merge | bench`.
 
-use crate::agent::{with_agent_stack, Algo};
+use crate::agent::{with_agent_stack, Algo, AlgoFlags};
 use crate::bail;
 use crate::checkpoint::Checkpoint;
 use crate::config::{StopRule, TrainConfig};
 use crate::error::{CliError, Result};
 use crate::eval::evaluate;
-use crate::model::{ModelKind, ModelSpec};
+use crate::model::{ModelFlags, ModelKind, ModelSpec};
 use crate::spec::{ChannelKind, EstimatorSpec, NoiseSpec, Placement, Precision};
 use clap::{Args, Parser, Subcommand};
-use decohere_core::{Activation, Encoding, Exploration, Loss, TargetUpdate};
 use std::path::PathBuf;
 
 /// Noise-aware quantum reinforcement learning: train, evaluate and sweep agents (DQN) on VQC and MLP models.
@@ -30,6 +29,8 @@ pub enum Command {
     Eval(EvalArgs),
     /// Print a checkpoint's expectations and Q-values for one observation as JSON.
     QValues(QValuesArgs),
+    /// Print a policy checkpoint's expectations, action probabilities and value for one observation as JSON.
+    Policy(QValuesArgs),
     /// Run a noise sweep (the main job): train and evaluate every cell of a grid.
     Sweep(crate::sweep::cli::SweepArgs),
     /// Merge the results of sharded sweeps into one directory.
@@ -89,21 +90,9 @@ pub struct TrainArgs {
     /// Model: vqc or mlp (--agent is the old name of this flag and still accepted).
     #[arg(long, visible_alias = "agent")]
     pub model: Option<ModelKind>,
-    /// VQC re-uploading layers.
-    #[arg(long)]
-    pub layers: Option<usize>,
-    /// VQC input encoding: tanh, arctan, identity.
-    #[arg(long)]
-    pub encoding: Option<String>,
-    /// VQC observables, one per action, comma-separated (e.g. Z0Z1,Z2Z3).
-    #[arg(long, value_delimiter = ',')]
-    pub observables: Option<Vec<String>>,
-    /// MLP hidden widths, comma-separated (e.g. 13 or 9,4).
-    #[arg(long, value_delimiter = ',')]
-    pub hidden: Option<Vec<usize>>,
-    /// MLP activation: tanh or relu.
-    #[arg(long)]
-    pub activation: Option<String>,
+    /// The model's shape flags (`--layers`, `--encoding`, `--observables`, `--hidden`, `--activation`).
+    #[command(flatten)]
+    pub shape: ModelFlags,
     /// The noise flags (`--noise`, `--placement`, `--channel`).
     #[command(flatten)]
     pub noise: NoiseArgs,
@@ -119,58 +108,10 @@ pub struct TrainArgs {
     /// Seed.
     #[arg(long)]
     pub seed: Option<u64>,
-    /// Discount γ.
-    #[arg(long)]
-    pub gamma: Option<f64>,
-    /// Batch size.
-    #[arg(long)]
-    pub batch_size: Option<usize>,
-    /// Replay memory size.
-    #[arg(long)]
-    pub memory: Option<usize>,
-    /// Environment steps between updates.
-    #[arg(long)]
-    pub train_every: Option<u64>,
-    /// Steps between hard target copies.
-    #[arg(long, conflicts_with = "tau")]
-    pub target_every: Option<u64>,
-    /// Polyak factor τ of a soft target (instead of hard copies).
-    #[arg(long)]
-    pub tau: Option<f64>,
-    /// Initial ε.
-    #[arg(long)]
-    pub epsilon_start: Option<f64>,
-    /// Floor of ε.
-    #[arg(long)]
-    pub epsilon_min: Option<f64>,
-    /// Multiplicative ε decay per episode.
-    #[arg(long)]
-    pub epsilon_decay: Option<f64>,
-    /// Learning rate of every parameter group (an MLP has one group; a VQC three: λ, θ, w).
-    /// --lr-lambda, --lr-theta and --lr-w override it for one VQC group.
-    #[arg(long)]
-    pub lr: Option<f64>,
-    /// Learning rate of λ (VQC input scaling); overrides --lr for this group.
-    #[arg(long)]
-    pub lr_lambda: Option<f64>,
-    /// Learning rate of θ (VQC rotations); overrides --lr for this group.
-    #[arg(long)]
-    pub lr_theta: Option<f64>,
-    /// Learning rate of w (VQC output weights); overrides --lr for this group.
-    #[arg(long)]
-    pub lr_w: Option<f64>,
-    /// AMSGrad on or off.
-    #[arg(long)]
-    pub amsgrad: Option<bool>,
-    /// Clip the gradient to this L2 norm.
-    #[arg(long)]
-    pub clip_norm: Option<f64>,
-    /// Double DQN.
-    #[arg(long)]
-    pub double_dqn: bool,
-    /// Loss: huber or mse.
-    #[arg(long)]
-    pub loss: Option<String>,
+    /// The hyperparameter flags (shared: `--gamma`, `--lr…`, `--amsgrad`, `--clip-norm`; then each
+    /// algorithm's own).
+    #[command(flatten)]
+    pub hyper: AlgoFlags,
     /// Greedy evaluation episodes after training.
     #[arg(long)]
     pub eval_episodes: Option<usize>,
@@ -222,39 +163,7 @@ impl TrainArgs {
                 c.model = ModelSpec::default_for(kind);
             }
         }
-        match &mut c.model {
-            ModelSpec::Vqc { layers, encoding, observables } => {
-                if let Some(l) = self.layers {
-                    *layers = l;
-                }
-                if let Some(e) = &self.encoding {
-                    *encoding = Encoding::parse(e).ok_or_else(|| {
-                        CliError(format!("unknown encoding '{e}': allowed are tanh, arctan, identity"))
-                    })?;
-                }
-                if let Some(o) = &self.observables {
-                    *observables = o.clone();
-                }
-                if self.hidden.is_some() || self.activation.is_some() {
-                    bail!("--hidden and --activation apply to --model mlp, not to a VQC");
-                }
-            }
-            ModelSpec::Mlp { hidden, activation } => {
-                if let Some(h) = &self.hidden {
-                    *hidden = h.clone();
-                }
-                if let Some(a) = &self.activation {
-                    *activation = match a.as_str() {
-                        "tanh" => Activation::Tanh,
-                        "relu" => Activation::Relu,
-                        _ => bail!("unknown activation '{a}': allowed are tanh, relu"),
-                    };
-                }
-                if self.layers.is_some() || self.encoding.is_some() || self.observables.is_some() {
-                    bail!("--layers, --encoding and --observables apply to --model vqc, not to an MLP");
-                }
-            }
-        }
+        c.model.apply_flags(&self.shape)?;
         c.noise = self.noise.apply(c.noise);
         if let Some(e) = self.estimator {
             c.estimator = e;
@@ -274,62 +183,9 @@ impl TrainArgs {
         if self.no_early_stop {
             c.stop = StopRule::Never;
         }
-        let d = &mut c.dqn;
-        if let Some(g) = self.gamma {
-            d.gamma = g;
-        }
-        if let Some(b) = self.batch_size {
-            d.batch_size = b;
-            d.learning_starts = d.learning_starts.max(b);
-        }
-        if let Some(m) = self.memory {
-            d.memory = m;
-        }
-        if let Some(t) = self.train_every {
-            d.train_every = t;
-        }
-        if let Some(t) = self.target_every {
-            d.target = TargetUpdate::Hard { every: t };
-        }
-        if let Some(tau) = self.tau {
-            d.target = TargetUpdate::Polyak { tau };
-        }
-        if self.epsilon_start.is_some() || self.epsilon_min.is_some() || self.epsilon_decay.is_some() {
-            let (mut s, mut f, mut k) = match d.exploration {
-                Exploration::Multiplicative { start, floor, decay } => (start, floor, decay),
-                Exploration::Linear { start, end, .. } => (start, end, 0.99),
-            };
-            s = self.epsilon_start.unwrap_or(s);
-            f = self.epsilon_min.unwrap_or(f);
-            k = self.epsilon_decay.unwrap_or(k);
-            d.exploration = Exploration::Multiplicative { start: s, floor: f, decay: k };
-        }
-        // --lr first, so the per-group flags override it. A VQC's groups are λ, θ, w (indices 0, 1, 2); an
-        // MLP has one group (index 0), so --lr is the only rate it reads.
-        if let Some(lr) = self.lr {
-            d.adam.learning_rates.fill(lr);
-        }
-        for (i, lr) in [self.lr_lambda, self.lr_theta, self.lr_w].into_iter().enumerate() {
-            if let Some(lr) = lr {
-                d.adam.learning_rates[i] = lr;
-            }
-        }
-        if let Some(a) = self.amsgrad {
-            d.adam.amsgrad = a;
-        }
-        if let Some(cn) = self.clip_norm {
-            d.adam.clip_norm = Some(cn);
-        }
-        if self.double_dqn {
-            d.double_dqn = true;
-        }
-        if let Some(l) = &self.loss {
-            d.loss = match l.as_str() {
-                "huber" => Loss::Huber,
-                "mse" => Loss::Mse,
-                _ => bail!("unknown loss '{l}': allowed are huber, mse"),
-            };
-        }
+        let mut algo = c.algo_spec();
+        algo.apply_flags(&self.hyper)?;
+        c.set_algo_spec(algo);
         c.validate()?;
         Ok((name, c))
     }
@@ -384,6 +240,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Train(a) => with_agent_stack(move || train_cmd(*a)),
         Command::Eval(a) => with_agent_stack(move || eval_cmd(a)),
         Command::QValues(a) => with_agent_stack(move || q_values_cmd(a)),
+        Command::Policy(a) => with_agent_stack(move || policy_cmd(a)),
         Command::Sweep(a) => crate::sweep::cli::sweep_cmd(a),
         Command::Merge(a) => crate::sweep::cli::merge_cmd(a),
         Command::Bench(a) => with_agent_stack(move || crate::bench::bench_cmd(a)),
@@ -485,7 +342,8 @@ fn eval_cmd(a: EvalArgs) -> Result<()> {
     Ok(())
 }
 
-fn q_values_cmd(a: QValuesArgs) -> Result<()> {
+/// The checkpoint `a` names, restored with its flags, after checking `--obs` against it.
+fn restore_for_query(a: &QValuesArgs) -> Result<(Checkpoint, Box<dyn crate::agent::Agent>)> {
     let ck = Checkpoint::load(&a.checkpoint)?;
     let (inputs, _) = ck.io_shape();
     if a.obs.len() != inputs {
@@ -495,7 +353,31 @@ fn q_values_cmd(a: QValuesArgs) -> Result<()> {
         bail!("--obs contains a non-finite value");
     }
     let noise = a.noise.given().then(|| a.noise.apply(ck.noise.unwrap_or(NoiseSpec::NONE)));
-    let mut agent = ck.restore(noise, a.estimator, None, a.seed)?;
+    let agent = ck.restore(noise, a.estimator, None, a.seed)?;
+    Ok((ck, agent))
+}
+
+fn policy_cmd(a: QValuesArgs) -> Result<()> {
+    let (ck, mut agent) = restore_for_query(&a)?;
+    if ck.algo == Algo::Dqn {
+        bail!("the checkpoint was trained by dqn, which has no policy: use q-values (policy answers for reinforce, a2c, ppo)");
+    }
+    // With a sampled estimator (trajectories, shots) each of the three is its own draw.
+    let e = agent.expectations(&a.obs)?.unwrap_or_default();
+    let p = agent.outputs(&a.obs)?;
+    let mut out = serde_json::json!({"expectations": e, "probabilities": p});
+    if let Some(v) = agent.value(&a.obs)? {
+        out["value"] = v.into();
+    }
+    println!("{}", serde_json::to_string(&out).unwrap_or_default());
+    Ok(())
+}
+
+fn q_values_cmd(a: QValuesArgs) -> Result<()> {
+    let (ck, mut agent) = restore_for_query(&a)?;
+    if ck.algo != Algo::Dqn {
+        bail!("the checkpoint was trained by {}, whose outputs are a policy: use policy", ck.algo);
+    }
     // One draw of the expectations gives both outputs, so stochastic estimators stay consistent:
     // Q_a = (⟨O_a⟩ + 1)/2 · w_a.
     let (e, q) = match agent.expectations(&a.obs)? {
@@ -541,12 +423,26 @@ mod tests {
         assert_eq!((c.algo, c.model.kind()), (Algo::Dqn, ModelKind::Mlp));
         // The old flag name still works, and the same kind keeps the preset's shape (smoke's 2 layers).
         let c = config(&["--preset", "smoke", "--agent", "vqc"]).unwrap();
-        assert!(matches!(c.model, ModelSpec::Vqc { layers: 2, .. }));
+        assert!(matches!(c.model, ModelSpec::Vqc(crate::model::vqc::VqcSpec { layers: 2, .. })));
         let e = config(&["--preset", "smoke", "--model", "cnn"]).unwrap_err();
-        assert!(e.0.contains("unknown model 'cnn': allowed are vqc, mlp"), "{e}");
+        assert!(e.0.contains("unknown model 'cnn': allowed are vqc, mlp, softmax-pqc, hqc"), "{e}");
         let e = config(&["--preset", "smoke", "--algo", "ppo9"]).unwrap_err();
-        assert!(e.0.contains("unknown algorithm 'ppo9': allowed are dqn"), "{e}");
+        assert!(e.0.contains("unknown algorithm 'ppo9': allowed are dqn, reinforce, a2c, ppo"), "{e}");
+        let e = config(&["--preset", "smoke", "--model", "mlp", "--algo", "ppo", "--epochs", "0"]).unwrap_err();
+        assert!(e.0.contains("epochs") && e.0.contains("0"), "{e}");
+        let e = config(&["--preset", "smoke", "--model", "mlp", "--algo", "ppo", "--n-steps", "6000"]).unwrap_err();
+        assert!(e.0.contains("n_steps = 6000") && e.0.contains("5000"), "{e}");
+        let e = config(&["--preset", "smoke", "--algo", "reinforce", "--epochs", "3"]).unwrap_err();
+        assert!(e.0.starts_with("--epochs does not apply to --algo reinforce: its own flags are --beta"), "{e}");
+        let e = config(&["--preset", "smoke", "--batch-size", "8", "--algo", "a2c"]).unwrap_err();
+        assert!(e.0.contains("--batch-size does not apply to --algo a2c"), "{e}");
+        let c = config(&["--preset", "smoke", "--model", "mlp", "--algo", "ppo", "--epochs", "3", "--lr", "0.005"])
+            .unwrap();
+        assert_eq!((c.ppo.epochs, c.ppo.adam.learning_rates[0]), (3, 0.005));
+        assert_eq!(c.dqn, crate::presets::train_preset("smoke").unwrap().dqn, "another algorithm's section stays");
+        let e = config(&["--preset", "smoke", "--algo", "a2c"]).unwrap_err();
+        assert!(e.0.contains("5 outputs (one per action, plus a value for an actor-critic) on 4 qubits"), "{e}");
         let e = config(&["--preset", "smoke", "--hidden", "4"]).unwrap_err();
-        assert!(e.0.contains("--model mlp"), "{e}");
+        assert!(e.0.contains("--hidden does not apply to --model vqc"), "{e}");
     }
 }

@@ -7,7 +7,7 @@ use crate::envs::{AnyEnv, EnvSpec};
 use crate::error::Result;
 use crate::model::ModelSpec;
 use crate::spec::{EstimatorSpec, NoiseSpec, Precision};
-use decohere_core::DqnConfig;
+use decohere_core::{A2cConfig, DqnConfig, PpoConfig, ReinforceConfig};
 use serde::{Deserialize, Serialize};
 
 /// When training stops before its episode budget.
@@ -24,6 +24,14 @@ pub enum StopRule {
         window: usize,
         /// Threshold.
         at_least: f64,
+    },
+    /// Stop when the mean length of the last `window` training episodes exceeds `above` (seed 002: 100 episodes,
+    /// 475 steps; its shaped reward makes returns no measure of balancing).
+    TrainingLength {
+        /// Episodes averaged.
+        window: usize,
+        /// Threshold the mean must exceed.
+        above: f64,
     },
     /// Every `every` episodes run `episodes` greedy evaluation episodes; stop once their mean return reaches
     /// the environment's solve threshold (seed 003's convergence epoch).
@@ -62,6 +70,15 @@ pub struct TrainConfig {
     /// algorithm keeps its own section, so switching `algo` never reinterprets another's numbers.
     #[serde(default)]
     pub dqn: DqnConfig,
+    /// REINFORCE's hyperparameters, read when `algo = "reinforce"` (defaults: the TFQ tutorial's).
+    #[serde(default)]
+    pub reinforce: ReinforceConfig,
+    /// A2C's hyperparameters, read when `algo = "a2c"` (defaults: seed 002's classical agent's).
+    #[serde(default)]
+    pub a2c: A2cConfig,
+    /// PPO's hyperparameters, read when `algo = "ppo"` (defaults: CleanRL's).
+    #[serde(default)]
+    pub ppo: PpoConfig,
     /// Training episodes (the budget).
     pub episodes: usize,
     /// Seed of parameters, exploration, sampling and the environment.
@@ -90,7 +107,7 @@ impl TrainConfig {
 
     /// Checks every value that the types do not.
     pub fn validate(&self) -> Result<()> {
-        self.model.validate(self.env.observation_len(), self.env.action_count())?;
+        self.model.validate(self.env.observation_len(), self.algo_spec().outputs(self.env.action_count()))?;
         if let Some(e) = &self.eval_env {
             if e.observation_len() != self.env.observation_len() || e.action_count() != self.env.action_count() {
                 bail!("eval_env {e} does not have the observation and action shape of env {}", self.env);
@@ -103,6 +120,7 @@ impl TrainConfig {
         }
         match self.stop {
             StopRule::TrainingMean { window: 0, .. }
+            | StopRule::TrainingLength { window: 0, .. }
             | StopRule::Greedy { every: 0, .. }
             | StopRule::Greedy { episodes: 0, .. } => {
                 bail!("stop rule {:?} needs positive counts", self.stop)
@@ -116,6 +134,20 @@ impl TrainConfig {
     pub fn algo_spec(&self) -> AlgoSpec {
         match self.algo {
             Algo::Dqn => AlgoSpec::Dqn(self.dqn),
+            Algo::Reinforce => AlgoSpec::Reinforce(self.reinforce),
+            Algo::A2c => AlgoSpec::A2c(self.a2c),
+            Algo::Ppo => AlgoSpec::Ppo(self.ppo),
+        }
+    }
+
+    /// Stores an algorithm's hyperparameters in its section and makes it the chosen algorithm.
+    pub fn set_algo_spec(&mut self, spec: AlgoSpec) {
+        self.algo = spec.algo();
+        match spec {
+            AlgoSpec::Dqn(c) => self.dqn = c,
+            AlgoSpec::Reinforce(c) => self.reinforce = c,
+            AlgoSpec::A2c(c) => self.a2c = c,
+            AlgoSpec::Ppo(c) => self.ppo = c,
         }
     }
 

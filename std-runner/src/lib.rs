@@ -7,8 +7,8 @@
 //! ```text
 //! error, io, seeds, spec    one-line errors, whole files, named RNG streams, noise / estimator / precision
 //! envs                      the environment registry (EnvSpec, AnyEnv) and each environment's file
-//! model                     ModelKind (vqc | mlp), ModelSpec, compiled capacities
-//! agent                     the Agent trait, Algo (dqn), the const-generic boundary, one file per algorithm
+//! model                     the model registry (ModelKind, ModelSpec), one file per model kind, capacities
+//! agent                     the Agent trait, the algorithm registry (Algo), the boundary, one file per algorithm
 //! config, presets           TrainConfig (one run), the named training presets
 //! eval, train, checkpoint   greedy evaluation, the training loop, the checkpoint file
 //! sweep, plot, bench, cli   the main job, its charts, speed measurements, the command line

@@ -1,14 +1,18 @@
 //! Named training configurations that reproduce the references. Every hyperparameter not set here is the
 //! TFQ tutorial's default ([`DqnConfig::TFQ`]).
 
-use crate::agent::Algo;
+use crate::agent::{Algo, AlgoSpec};
 use crate::bail;
 use crate::config::{StopRule, TrainConfig};
 use crate::envs::EnvSpec;
 use crate::error::Result;
+use crate::model::hqc::HqcSpec;
+use crate::model::mlp::MlpSpec;
+use crate::model::softmax_pqc::SoftmaxPqcSpec;
+use crate::model::vqc::VqcSpec;
 use crate::model::ModelSpec;
 use crate::spec::{EstimatorSpec, NoiseSpec, Precision};
-use decohere_core::{Activation, DqnConfig, Exploration, TargetUpdate};
+use decohere_core::{A2cConfig, Activation, DqnConfig, Exploration, PpoConfig, ReinforceConfig, TargetUpdate};
 
 /// The training presets and what each reproduces.
 pub const TRAIN_PRESETS: &[(&str, &str)] = &[
@@ -21,6 +25,12 @@ pub const TRAIN_PRESETS: &[(&str, &str)] = &[
     ("seed003-gridworld-mlp", "seed 003's constrained baseline on GridWorld-5x5: 13 hidden units, 134 parameters"),
     ("seed003-cartpole-mlp", "seed 003's constrained baseline on CartPole-v0: 13 hidden units, 93 parameters"),
     ("seed003-cartpole-mlp2", "seed 003's two-layer baseline on CartPole-v0: hidden (9, 4), 95 parameters"),
+    (
+        "seed002-reinforce-mlp",
+        "seed 002: REINFORCE, 4-12-2 tanh MLP (86 parameters), CartPole-v1 with the centred reward",
+    ),
+    ("seed002-a2c-mlp", "seed 002: A2C, 4-12 tanh MLP with policy and value heads (99 parameters; the paper says 89)"),
+    ("seed002-ppo-mlp", "seed 002: PPO, the A2C network, 5 epochs over each episode"),
     ("smoke", "a few seconds of FrozenLake-v1 for tests"),
 ];
 
@@ -58,12 +68,15 @@ pub fn train_preset(name: &str) -> Result<TrainConfig> {
         estimator: EstimatorSpec::default(),
         precision: Precision::F64,
         dqn,
+        reinforce: ReinforceConfig::default(),
+        a2c: A2cConfig::default(),
+        ppo: PpoConfig::default(),
         episodes,
         seed: 0,
         stop,
         eval_episodes: 100,
     };
-    let mlp2 = ModelSpec::Mlp { hidden: vec![9, 4], activation: Activation::Tanh };
+    let mlp2: ModelSpec = MlpSpec { hidden: vec![9, 4], activation: Activation::Tanh }.into();
     let greedy = StopRule::Greedy { every: 5, episodes: 1 };
     let cartpole_stop = StopRule::Greedy { every: 10, episodes: 10 };
     Ok(match name {
@@ -98,9 +111,45 @@ pub fn train_preset(name: &str) -> Result<TrainConfig> {
             c.eval_env = Some(env("CartPole-v1"));
             c
         }
+        "tfq-reinforce" => {
+            let model = SoftmaxPqcSpec {
+                bounds: decohere_core::model::scaled_input::CARTPOLE_BOUNDS.to_vec(),
+                ..SoftmaxPqcSpec::default()
+            };
+            let stop = StopRule::TrainingMean { window: 10, at_least: 500.0 };
+            let mut c = base("CartPole-v1", model.into(), DqnConfig::TFQ, 2000, stop);
+            c.set_algo_spec(AlgoSpec::Reinforce(ReinforceConfig::TFQ));
+            c
+        }
+        "seed002-reinforce"
+        | "seed002-a2c"
+        | "seed002-ppo"
+        | "seed002-reinforce-mlp"
+        | "seed002-a2c-mlp"
+        | "seed002-ppo-mlp" => {
+            // Seed 002's solve rule: the last 100 training episodes average more than 475 steps.
+            let stop = StopRule::TrainingLength { window: 100, above: 475.0 };
+            let classical = name.ends_with("-mlp");
+            let model: ModelSpec = if classical {
+                MlpSpec { hidden: vec![12], activation: Activation::Tanh }.into()
+            } else {
+                HqcSpec::default().into()
+            };
+            let mut c = base("CartPole-v1:centre-reward", model, DqnConfig::TFQ, 2000, stop);
+            let algo = match (name.trim_end_matches("-mlp"), classical) {
+                ("seed002-reinforce", true) => AlgoSpec::Reinforce(ReinforceConfig::SEED002_CLASSICAL),
+                ("seed002-reinforce", false) => AlgoSpec::Reinforce(ReinforceConfig::SEED002_QUANTUM),
+                ("seed002-a2c", true) => AlgoSpec::A2c(A2cConfig::SEED002_CLASSICAL),
+                ("seed002-a2c", false) => AlgoSpec::A2c(A2cConfig::SEED002_QUANTUM),
+                (_, true) => AlgoSpec::Ppo(PpoConfig::SEED002_CLASSICAL),
+                (_, false) => AlgoSpec::Ppo(PpoConfig::SEED002_QUANTUM),
+            };
+            c.set_algo_spec(algo);
+            c
+        }
         "smoke" => {
             let mut c = base("FrozenLake-v1", ModelSpec::vqc(), discrete_dqn(), 20, StopRule::Never);
-            c.model = ModelSpec::Vqc { layers: 2, encoding: decohere_core::Encoding::Tanh, observables: vec![] };
+            c.model = VqcSpec { layers: 2, ..VqcSpec::default() }.into();
             c.eval_episodes = 5;
             c
         }

@@ -81,6 +81,10 @@ pub fn train(agent: &mut dyn Agent, cfg: &TrainConfig, hook: EpisodeHook) -> Res
                     && curve[curve.len() - window..].iter().map(|r| r.episode_return).sum::<f64>() / window as f64
                         >= at_least
             }
+            StopRule::TrainingLength { window, above } => {
+                curve.len() >= window
+                    && curve[curve.len() - window..].iter().map(|r| r.steps as f64).sum::<f64>() / window as f64 > above
+            }
             StopRule::Greedy { every, episodes } => {
                 episode % every == 0 && evaluate(agent, &mut check_env, &cfg.env, episodes)?.solved
             }

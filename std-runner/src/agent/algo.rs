@@ -1,37 +1,132 @@
-//! The algorithm axis of a run: [`Algo`] names an algorithm (flags, configs, result rows), [`AlgoSpec`] is
-//! the chosen one with its hyperparameters, as the builder receives it.
+//! The algorithm registry: the one list of learning algorithms the runner knows. [`algos!`] turns it into
+//! [`Algo`] (the `--algo` axis, the `algo` column of results) and [`AlgoSpec`] (an algorithm with its
+//! hyperparameters, as the builder receives it), with every dispatch between them.
+//!
+//! The table itself is in `agent/mod.rs`, beside the `mod` line of each algorithm's file. To add an
+//! algorithm, write `agent/<algo>.rs` with [`AlgoFamily`] for its hyperparameter type and an [`Agent`] over
+//! the core's algorithm (see `dqn.rs`), add `mod <algo>;` and one table line to `agent/mod.rs`, and its
+//! hyperparameter section to `TrainConfig` (`config.rs`).
 
+use super::{Agent, Algo, AlgoFlags};
 use crate::bail;
 use crate::error::{CliError, Result};
-use decohere_core::DqnConfig;
-use serde::{Deserialize, Serialize};
+use crate::model::ModelOps;
+use decohere_core::Real;
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
 use std::fmt;
 use std::str::FromStr;
 
-/// Which learning algorithm: the `--algo` flag, the `algo` key of configs and the `algo` column of results.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Default, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Algo {
-    /// Deep Q-learning with a replay buffer and a target network (Mnih et al. 2015; the TFQ tutorial's loop).
-    /// The default, so configs and results written before the axis existed keep their meaning.
-    #[default]
-    Dqn,
+/// One learning algorithm, runner side, implemented on its hyperparameter type.
+pub trait AlgoFamily: Copy + fmt::Debug + PartialEq + Send + Sync + 'static {
+    /// The published defaults (the seed or paper each comes from says which).
+    fn defaults() -> Self;
+    /// Checks the hyperparameters, naming the bad one and what is allowed.
+    fn validate(&self) -> Result<()>;
+    /// Applies the command line's hyperparameter flags: the shared ones and this algorithm's own, refusing
+    /// another algorithm's by name.
+    fn apply_flags(&mut self, flags: &AlgoFlags) -> Result<()>;
+    /// How many outputs the model must have for `actions` actions (a critic adds one).
+    fn outputs(&self, actions: usize) -> usize {
+        actions
+    }
+    /// The agent over a compiled model: `P` parameters, observations of up to `O` values.
+    fn boxed<T: Real, Q: ModelOps<T> + 'static, const P: usize, const O: usize>(
+        &self,
+        model: Q,
+        seed: u64,
+    ) -> Result<Box<dyn Agent>>;
+}
+
+/// Generates [`Algo`] and [`AlgoSpec`] and their dispatch from `Variant(ConfigType) = "name"` entries.
+macro_rules! algos {
+    ($($(#[$doc:meta])* $variant:ident($cfg:ty) = $name:literal,)+) => {
+        /// Which learning algorithm: the `--algo` flag, the `algo` key of configs and the `algo` column of
+        /// results.
+        #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+        pub enum Algo {
+            $($(#[$doc])* $variant,)+
+        }
+
+        impl Algo {
+            /// Every algorithm, in the order help texts list them.
+            pub const ALL: &'static [Algo] = &[$(Algo::$variant,)+];
+
+            /// The lowercase name used in flags, configs and results.
+            pub fn name(self) -> &'static str {
+                match self {
+                    $(Algo::$variant => $name,)+
+                }
+            }
+        }
+
+        /// An algorithm with its hyperparameters: what the builder needs beyond the model.
+        #[derive(Clone, Copy, Debug, PartialEq)]
+        pub enum AlgoSpec {
+            $($(#[$doc])* $variant($cfg),)+
+        }
+
+        impl AlgoSpec {
+            /// Which algorithm.
+            pub fn algo(&self) -> Algo {
+                match self {
+                    $(AlgoSpec::$variant(_) => Algo::$variant,)+
+                }
+            }
+
+            /// The algorithm with its published defaults.
+            pub fn default_for(algo: Algo) -> Self {
+                match algo {
+                    $(Algo::$variant => AlgoSpec::$variant(<$cfg as $crate::agent::AlgoFamily>::defaults()),)+
+                }
+            }
+
+            /// Checks the hyperparameters, naming the bad one.
+            pub fn validate(&self) -> $crate::error::Result<()> {
+                match self {
+                    $(AlgoSpec::$variant(c) => <$cfg as $crate::agent::AlgoFamily>::validate(c),)+
+                }
+            }
+
+            /// Applies the command line's hyperparameter flags.
+            pub fn apply_flags(&mut self, flags: &$crate::agent::AlgoFlags) -> $crate::error::Result<()> {
+                match self {
+                    $(AlgoSpec::$variant(c) => <$cfg as $crate::agent::AlgoFamily>::apply_flags(c, flags),)+
+                }
+            }
+
+            /// How many outputs the model must have for `actions` actions.
+            pub fn outputs(&self, actions: usize) -> usize {
+                match self {
+                    $(AlgoSpec::$variant(c) => <$cfg as $crate::agent::AlgoFamily>::outputs(c, actions),)+
+                }
+            }
+
+            /// The agent over a compiled model.
+            pub fn boxed<T: decohere_core::Real, Q: $crate::model::ModelOps<T> + 'static, const P: usize, const O: usize>(
+                &self,
+                model: Q,
+                seed: u64,
+            ) -> $crate::error::Result<Box<dyn $crate::agent::Agent>> {
+                match self {
+                    $(AlgoSpec::$variant(c) => <$cfg as $crate::agent::AlgoFamily>::boxed::<T, Q, P, O>(c, model, seed),)+
+                }
+            }
+        }
+    };
+}
+pub(crate) use algos;
+
+impl Default for Algo {
+    /// DQN, so configs and results written before the axis existed keep their meaning.
+    fn default() -> Self {
+        Algo::Dqn
+    }
 }
 
 impl Algo {
-    /// Every algorithm, in the order help texts list them.
-    pub const ALL: [Algo; 1] = [Algo::Dqn];
-
-    /// The lowercase name used in flags, configs and results.
-    pub fn name(self) -> &'static str {
-        match self {
-            Algo::Dqn => "dqn",
-        }
-    }
-
     /// The names, comma-separated, for error messages.
-    fn allowed() -> String {
-        Algo::ALL.map(Algo::name).join(", ")
+    pub fn allowed() -> String {
+        Algo::ALL.iter().map(|a| a.name()).collect::<Vec<_>>().join(", ")
     }
 }
 
@@ -44,54 +139,40 @@ impl fmt::Display for Algo {
 impl FromStr for Algo {
     type Err = CliError;
     fn from_str(s: &str) -> Result<Self> {
-        match Algo::ALL.into_iter().find(|a| a.name() == s) {
-            Some(a) => Ok(a),
+        match Algo::ALL.iter().find(|a| a.name() == s) {
+            Some(a) => Ok(*a),
             None => bail!("unknown algorithm '{s}': allowed are {}", Algo::allowed()),
         }
     }
 }
 
-/// An algorithm with its hyperparameters: what the builder needs beyond the model.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum AlgoSpec {
-    /// DQN.
-    Dqn(DqnConfig),
+impl Serialize for Algo {
+    fn serialize<S: Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+        s.serialize_str(self.name())
+    }
 }
 
-impl AlgoSpec {
-    /// Which algorithm.
-    pub fn algo(&self) -> Algo {
-        match self {
-            AlgoSpec::Dqn(_) => Algo::Dqn,
-        }
-    }
-
-    /// The algorithm with its published defaults (DQN: the TFQ tutorial's).
-    pub fn default_for(algo: Algo) -> Self {
-        match algo {
-            Algo::Dqn => AlgoSpec::Dqn(DqnConfig::TFQ),
-        }
-    }
-
-    /// Checks the hyperparameters, naming the bad one.
-    pub fn validate(&self) -> Result<()> {
-        match self {
-            AlgoSpec::Dqn(cfg) => super::dqn::validate(cfg),
-        }
+impl<'de> Deserialize<'de> for Algo {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        String::deserialize(d)?.parse().map_err(|e: CliError| serde::de::Error::custom(e.0))
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::agent::AlgoSpec;
 
     #[test]
     fn names_round_trip_and_bad_names_list_the_allowed() {
-        for a in Algo::ALL {
+        for &a in Algo::ALL {
             assert_eq!(a.name().parse::<Algo>().unwrap(), a);
             assert_eq!(serde_json::to_string(&a).unwrap(), format!("\"{a}\""));
             assert_eq!(AlgoSpec::default_for(a).algo(), a);
         }
-        assert_eq!("ppo2".parse::<Algo>().unwrap_err().0, "unknown algorithm 'ppo2': allowed are dqn");
+        assert_eq!(
+            "ppo2".parse::<Algo>().unwrap_err().0,
+            "unknown algorithm 'ppo2': allowed are dqn, reinforce, a2c, ppo"
+        );
     }
 }

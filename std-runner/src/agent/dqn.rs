@@ -1,26 +1,93 @@
 //! DQN behind the [`Agent`] trait: the core's `Dqn` over any model, with its replay capacity, its checks and
 //! its one algorithm-specific number (ε).
 
-use super::model_ops::ModelOps;
-use super::{Agent, Algo, AlgoStats, Mode, Transition};
+use super::flags::set;
+use super::{Agent, Algo, AlgoFamily, AlgoFlags, AlgoStats, Mode, Transition};
 use crate::bail;
 use crate::envs::AnyEnv;
 use crate::error::{CliError, Result};
+use crate::model::ModelOps;
 use crate::spec::NoiseSpec;
 use decohere_core::sim::rng::{seeded, DefaultRng};
-use decohere_core::{Dqn, DqnConfig, EpisodeStats, Estimator, Real};
+use decohere_core::{Dqn, DqnConfig, EpisodeStats, Estimator, Exploration, Loss, Real, TargetUpdate};
 
 /// Replay capacity compiled in; `DqnConfig::memory` may be smaller.
 pub const REPLAY_CAPACITY: usize = 10_000;
 
-/// Checks DQN's hyperparameters, naming the bad one.
-pub fn validate(cfg: &DqnConfig) -> Result<()> {
-    cfg.validate().map_err(|e| CliError(format!("invalid DQN hyperparameter: {e}")))?;
-    if cfg.memory > REPLAY_CAPACITY {
-        bail!("memory = {} exceeds the compiled replay capacity {REPLAY_CAPACITY}", cfg.memory);
+impl AlgoFamily for DqnConfig {
+    /// The TFQ tutorial's.
+    fn defaults() -> Self {
+        DqnConfig::TFQ
     }
-    Ok(())
+
+    fn validate(&self) -> Result<()> {
+        DqnConfig::validate(self).map_err(|e| CliError(format!("invalid DQN hyperparameter: {e}")))?;
+        if self.memory > REPLAY_CAPACITY {
+            bail!("memory = {} exceeds the compiled replay capacity {REPLAY_CAPACITY}", self.memory);
+        }
+        Ok(())
+    }
+
+    fn apply_flags(&mut self, f: &AlgoFlags) -> Result<()> {
+        f.refuse_others("dqn", OWN_FLAGS)?;
+        f.apply_shared(&mut self.gamma, &mut self.adam);
+        if let Some(b) = f.batch_size {
+            self.batch_size = b;
+            self.learning_starts = self.learning_starts.max(b);
+        }
+        set(&mut self.memory, f.memory);
+        set(&mut self.train_every, f.train_every);
+        if let Some(t) = f.target_every {
+            self.target = TargetUpdate::Hard { every: t };
+        }
+        if let Some(tau) = f.tau {
+            self.target = TargetUpdate::Polyak { tau };
+        }
+        if f.epsilon_start.is_some() || f.epsilon_min.is_some() || f.epsilon_decay.is_some() {
+            let (mut s, mut floor, mut k) = match self.exploration {
+                Exploration::Multiplicative { start, floor, decay } => (start, floor, decay),
+                Exploration::Linear { start, end, .. } => (start, end, 0.99),
+            };
+            set(&mut s, f.epsilon_start);
+            set(&mut floor, f.epsilon_min);
+            set(&mut k, f.epsilon_decay);
+            self.exploration = Exploration::Multiplicative { start: s, floor, decay: k };
+        }
+        if f.double_dqn {
+            self.double_dqn = true;
+        }
+        if let Some(l) = &f.loss {
+            self.loss = match l.as_str() {
+                "huber" => Loss::Huber,
+                "mse" => Loss::Mse,
+                _ => bail!("unknown loss '{l}': allowed are huber, mse"),
+            };
+        }
+        Ok(())
+    }
+
+    fn boxed<T: Real, Q: ModelOps<T> + 'static, const P: usize, const O: usize>(
+        &self,
+        q: Q,
+        seed: u64,
+    ) -> Result<Box<dyn Agent>> {
+        boxed::<T, Q, P, O>(q, self, seed)
+    }
 }
+
+/// DQN's own flags (besides the shared optimiser and discount ones).
+const OWN_FLAGS: &[&str] = &[
+    "--batch-size",
+    "--memory",
+    "--train-every",
+    "--target-every",
+    "--tau",
+    "--epsilon-start",
+    "--epsilon-min",
+    "--epsilon-decay",
+    "--double-dqn",
+    "--loss",
+];
 
 /// The core's DQN over model `Q` with `P` parameters and observations of up to `O` values.
 struct DqnAgent<T, Q, const P: usize, const O: usize> {
@@ -96,7 +163,7 @@ impl<T: Real, Q: ModelOps<T>, const P: usize, const O: usize> Agent for DqnAgent
 }
 
 /// A DQN agent over `q`, built in place on the heap.
-pub(super) fn boxed<T: Real, Q: ModelOps<T> + 'static, const P: usize, const O: usize>(
+fn boxed<T: Real, Q: ModelOps<T> + 'static, const P: usize, const O: usize>(
     q: Q,
     cfg: &DqnConfig,
     seed: u64,
@@ -144,7 +211,7 @@ mod tests {
     }
 
     fn generic_episode_loop_equals_the_cores_body() {
-        let small = ModelSpec::Vqc { layers: 1, encoding: decohere_core::Encoding::Tanh, observables: vec![] };
+        let small: ModelSpec = crate::model::vqc::VqcSpec { layers: 1, ..Default::default() }.into();
         for (precision, model, env) in [
             (Precision::F64, small.clone(), "FrozenLake-v1"),
             (Precision::F32, small, "FrozenLake-v1"),

@@ -77,8 +77,13 @@ pub trait Agent: Send {
     /// Algorithm-specific numbers (DQN: the current ε).
     fn stats(&self) -> AlgoStats;
 
-    /// The model's outputs for `obs`: Q-values for a value-based algorithm, action preferences for a policy.
+    /// The model's answer for `obs`: Q-values for a value-based algorithm, π(·|obs) for a policy.
     fn outputs(&mut self, obs: &[f64]) -> Result<Vec<f64>>;
+
+    /// The critic's V(obs), where the algorithm has one.
+    fn value(&mut self, _obs: &[f64]) -> Result<Option<f64>> {
+        Ok(None)
+    }
 
     /// `⟨O_a⟩` of a quantum model (`None` for a classical one).
     fn expectations(&mut self, obs: &[f64]) -> Result<Option<Vec<f64>>>;

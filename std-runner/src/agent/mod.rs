@@ -1,25 +1,43 @@
 //! The algorithm axis: an object-safe [`Agent`] every learning algorithm implements (DQN today; REINFORCE,
-//! A2C, PPO and C51 next), the [`Algo`] enum that names them, and [`build`], the one place where run-time sizes
+//! A2C, PPO and C51 next), the [`Algo`] registry that names them, and [`build`], where run-time sizes
 //! meet the core's const generics.
 //!
 //! ```text
-//! AgentSpec (algo + model + sizes) ──build──► dispatch (qubits → D = 2^n, precision → T)
-//!                                              └─► algorithm file (dqn.rs) ──► Box<dyn Agent>
+//! AgentSpec (algo + model + sizes) ──build──► model registry: ModelSpec::build (qubits → D = 2^n, precision → T)
+//!                                              └─► AlgoVisitor (dispatch.rs) ──► AlgoSpec::boxed ──► Box<dyn Agent>
 //! ```
 //!
-//! To add an algorithm: write `agent/<algo>.rs` (a struct over the core's algorithm implementing [`Agent`],
-//! and a `boxed` constructor), add its variant to [`Algo`] and its hyperparameters to [`AlgoSpec`] in
-//! `algo.rs`, and one match arm in `dispatch.rs`'s `with_model`. Config and CLI pick it up through `Algo`.
+//! To add an algorithm: write `agent/<algo>.rs` ([`AlgoFamily`] on its hyperparameter type, and a struct over
+//! the core's algorithm implementing [`Agent`]), add one line to the table below, and its
+//! hyperparameter section to `TrainConfig`. Config, CLI and sweeps pick it up through [`Algo`].
 
+mod a2c;
 mod algo;
 mod dispatch;
 pub mod dqn;
+mod flags;
 mod interface;
-mod model_ops;
+mod policy;
+mod ppo;
+mod reinforce;
 mod spec;
 mod stack;
 
-pub use algo::{Algo, AlgoSpec};
+pub use algo::AlgoFamily;
+pub use flags::AlgoFlags;
+
+// The registry's table: `Variant(HyperparameterType) = "name"`, in the order help texts list them. It
+// generates `Algo` and `AlgoSpec` here (see `algo.rs`).
+algo::algos! {
+    /// Deep Q-learning with a replay buffer and a target network (Mnih et al. 2015; the TFQ tutorial's loop).
+    Dqn(decohere_core::DqnConfig) = "dqn",
+    /// REINFORCE over batches of whole episodes (Williams 1992; the TFQ softmax-PQC tutorial, seed 002).
+    Reinforce(decohere_core::ReinforceConfig) = "reinforce",
+    /// Advantage actor-critic with Monte-Carlo returns (seed 002).
+    A2c(decohere_core::A2cConfig) = "a2c",
+    /// Proximal policy optimisation, clipped surrogate with GAE (Schulman et al. 2017; seeds 000, 002, 004).
+    Ppo(decohere_core::PpoConfig) = "ppo",
+}
 pub use dispatch::build;
 pub use interface::{run_episode, Agent, AlgoState, AlgoStats, Mode, Transition};
 pub use spec::AgentSpec;

@@ -78,6 +78,8 @@ impl CartPoleVersion {
 #[derive(Clone, Debug)]
 pub struct CartPole {
     version: CartPoleVersion,
+    /// Seed 002's shaped reward instead of 1 per step.
+    centre_reward: bool,
     /// `[x, x_dot, theta, theta_dot]`, kept in f64 whatever the observation scalar, as Gymnasium does.
     state: [f64; 4],
     steps: usize,
@@ -95,7 +97,26 @@ impl CartPole {
     /// A new environment whose reset stream is seeded with `seed`. Call `reset` (or
     /// [`set_state`](Self::set_state)) before the first `step`.
     pub fn new(version: CartPoleVersion, seed: u64) -> Self {
-        CartPole { version, state: [0.0; 4], steps: 0, over: true, rng: Xoshiro256PlusPlus::seed_from_u64(seed) }
+        let rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+        CartPole { version, centre_reward: false, state: [0.0; 4], steps: 0, over: true, rng }
+    }
+
+    /// The same task rewarding a centred cart (seed 002): `r = 1/(1 + 0.5·x_n²)` with `x_n` the cart position
+    /// after the step divided by the track limit 2.4, instead of 1 per step. Dynamics, termination and time
+    /// limit are Gymnasium's.
+    pub fn with_centre_reward(mut self) -> Self {
+        self.centre_reward = true;
+        self
+    }
+
+    /// The reward of the step just taken.
+    fn reward(&self) -> f64 {
+        if self.centre_reward {
+            let x = self.state[0] / X_THRESHOLD;
+            1.0 / (1.0 + 0.5 * x * x)
+        } else {
+            1.0
+        }
     }
 
     /// Which registered version this is.
@@ -103,9 +124,13 @@ impl CartPole {
         self.version
     }
 
-    /// Gymnasium's id, e.g. `"CartPole-v1"`.
+    /// Gymnasium's id, e.g. `"CartPole-v1"`, with `:centre-reward` for the shaped reward.
     pub fn name(&self) -> &'static str {
-        self.version.name()
+        match (self.version, self.centre_reward) {
+            (CartPoleVersion::V0, true) => "CartPole-v0:centre-reward",
+            (CartPoleVersion::V1, true) => "CartPole-v1:centre-reward",
+            (v, false) => v.name(),
+        }
     }
 
     /// Length of the observation vector (4).
@@ -217,7 +242,7 @@ impl<T: Real> Environment<T> for CartPole {
         let truncated = self.steps >= self.max_episode_steps();
         self.over = terminated || truncated;
         self.observe(obs)?;
-        Ok(Step { reward: T::of(1.0), terminated, truncated })
+        Ok(Step { reward: T::of(self.reward()), terminated, truncated })
     }
 }
 
@@ -226,20 +251,26 @@ impl<T: Real> Environment<T> for CartPole {
 pub struct CartPoleSpec {
     /// Which registered version.
     pub version: CartPoleVersion,
+    /// Seed 002's shaped reward (option `:centre-reward`).
+    pub centre_reward: bool,
 }
 
 impl core::fmt::Display for CartPoleSpec {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        f.write_str(self.version.name())
+        f.write_str(self.version.name())?;
+        if self.centre_reward {
+            f.write_str(":centre-reward")?;
+        }
+        Ok(())
     }
 }
 
 impl EnvKind for CartPoleSpec {
     fn name_patterns() -> &'static [&'static str] {
-        &["CartPole-v0", "CartPole-v1"]
+        &["CartPole-v0", "CartPole-v1", "CartPole-v1:centre-reward"]
     }
     fn default_names() -> Vec<String> {
-        Self::name_patterns().iter().map(|n| n.to_string()).collect()
+        vec!["CartPole-v0".into(), "CartPole-v1".into()]
     }
     fn parse(name: &str, base: &str, options: &[&str]) -> Option<Result<Self, ParseEnvError>> {
         let version = match base {
@@ -247,10 +278,13 @@ impl EnvKind for CartPoleSpec {
             "CartPole-v1" => CartPoleVersion::V1,
             _ => return None,
         };
-        Some(super::kind::parse_options(name, options, false, false).map(|_| CartPoleSpec { version }))
+        let centre_reward = options.contains(&"centre-reward");
+        let rest: Vec<&str> = options.iter().copied().filter(|o| *o != "centre-reward").collect();
+        Some(super::kind::parse_options(name, &rest, false, false).map(|_| CartPoleSpec { version, centre_reward }))
     }
     fn make(&self, seed: u64) -> AnyEnv {
-        CartPole::new(self.version, seed).into()
+        let env = CartPole::new(self.version, seed);
+        if self.centre_reward { env.with_centre_reward() } else { env }.into()
     }
     fn observation_len(&self) -> usize {
         CartPole::OBSERVATION_LEN
@@ -263,6 +297,10 @@ impl EnvKind for CartPoleSpec {
     }
     fn reward_threshold(&self) -> f64 {
         self.version.reward_threshold()
+    }
+    /// With the centred reward, returns no longer count steps; seed 002 judges lengths.
+    fn judged_by_length(&self) -> bool {
+        self.centre_reward
     }
     /// Seed 003's criterion: 95 % of the maximum episode length (stricter than Gymnasium's 195 / 475).
     fn solve_threshold(&self) -> f64 {
@@ -310,6 +348,25 @@ mod tests {
             Environment::<f32>::reset(&mut env, None, &mut short),
             Err(EnvError::ObservationLength { got: 3, expected: 4 })
         );
+    }
+
+    #[test]
+    fn centre_reward_is_seed_002s_and_parses_as_an_option() {
+        let spec: crate::envs::EnvSpec = "CartPole-v1:centre-reward".parse().unwrap();
+        assert_eq!(spec.to_string(), "CartPole-v1:centre-reward");
+        let mut env = CartPole::new(CartPoleVersion::V1, 0).with_centre_reward();
+        let mut plain = CartPole::new(CartPoleVersion::V1, 0);
+        let (mut o, mut p) = ([0.0_f64; 4], [0.0_f64; 4]);
+        env.reset(None, &mut o).unwrap();
+        plain.reset(None, &mut p).unwrap();
+        env.set_state([1.2, 0.0, 0.0, 0.0]);
+        plain.set_state([1.2, 0.0, 0.0, 0.0]);
+        let (s, t) = (env.step(1, &mut o).unwrap(), plain.step(1, &mut p).unwrap());
+        assert_eq!(o, p, "the dynamics are Gymnasium's");
+        let x = o[0] / 2.4;
+        assert_eq!(s.reward, 1.0 / (1.0 + 0.5 * x * x));
+        assert!(s.reward < 1.0 && t.reward == 1.0);
+        assert!("CartPole-v1:centre-reward:slippery".parse::<crate::envs::EnvSpec>().is_err());
     }
 
     #[test]

@@ -53,6 +53,12 @@ pub trait EnvKind: fmt::Display + fmt::Debug {
         self.solve_threshold()
     }
 
+    /// Whether the thresholds judge an episode's length instead of its return: a shaped reward that no longer
+    /// counts steps (seed 002's centred CartPole). False unless the family says so.
+    fn judged_by_length(&self) -> bool {
+        false
+    }
+
     /// Whether success means reaching a goal, so a successful episode's length is a path length (the sweep
     /// plots it). False unless the family says so.
     fn has_goal(&self) -> bool {

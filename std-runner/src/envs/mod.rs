@@ -183,7 +183,10 @@ mod tests {
 
     #[test]
     fn parses_the_registered_ids() {
-        assert_eq!("CartPole-v0".parse(), Ok(EnvSpec::CartPole(CartPoleSpec { version: CartPoleVersion::V0 })));
+        assert_eq!(
+            "CartPole-v0".parse(),
+            Ok(EnvSpec::CartPole(CartPoleSpec { version: CartPoleVersion::V0, centre_reward: false }))
+        );
         assert_eq!(
             "FrozenLake-v1:slippery".parse(),
             Ok(EnvSpec::FrozenLake(FrozenLakeSpec {

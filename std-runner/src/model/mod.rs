@@ -1,10 +1,36 @@
 //! What a user asks for as the differentiable model: its kind ([`ModelKind`], the `--model` axis), its shape
-//! ([`ModelSpec`]) and the largest shapes compiled in ([`capacity`]). Nothing here knows about algorithms.
+//! ([`ModelSpec`]), how it compiles ([`ModelFamily`], one file per kind) and the largest shapes compiled in
+//! ([`capacity`]). Nothing here knows about algorithms: a compiled model goes to a [`ModelVisitor`], which
+//! the agent layer implements.
 
+mod bounds;
 pub mod capacity;
-mod kind;
-mod spec;
+mod family;
+mod flags;
+mod ops;
+mod qubits;
+mod registry;
+
+// One file per model kind.
+pub mod hqc;
+pub mod mlp;
+pub mod softmax_pqc;
+pub mod vqc;
 
 pub use capacity::{MAX_LAYERS, MAX_VQC_QUBITS, MLP_MAX_INPUTS, MLP_WIDTH};
-pub use kind::ModelKind;
-pub use spec::ModelSpec;
+pub use family::{BuildContext, ModelFamily, ModelVisitor};
+pub use flags::ModelFlags;
+pub use ops::ModelOps;
+
+// The registry's table: `Variant(ShapeType) = "name"`, in the order help texts list them. It generates
+// `ModelKind`, `ModelSpec`, `ModelRecord` and `ParamsRecord` here (see `registry.rs`).
+registry::models! {
+    /// The re-uploading variational quantum circuit (seed 003, the TFQ tutorial).
+    Vqc(vqc::VqcSpec) = "vqc",
+    /// The constrained classical baseline.
+    Mlp(mlp::MlpSpec) = "mlp",
+    /// The softmax-PQC policy (Jerbi et al. 2021; the TFQ REINFORCE tutorial).
+    SoftmaxPqc(softmax_pqc::SoftmaxPqcSpec) = "softmax-pqc",
+    /// Seed 002's hybrid: trainable all-pairs CZ circuit with a dense head.
+    Hqc(hqc::HqcSpec) = "hqc",
+}

@@ -1,0 +1,84 @@
+//! PPO (discrete actions) behind the [`Agent`] trait: its hyperparameters' checks and flags, and its build
+//! over any model with one output more than actions (the critic's V).
+
+use super::flags::set;
+use super::policy::{PolicyAgent, ROLLOUT_CAPACITY};
+use super::{Agent, Algo, AlgoFamily, AlgoFlags};
+use crate::bail;
+use crate::error::{CliError, Result};
+use crate::model::ModelOps;
+use decohere_core::{Horizon, Ppo, PpoConfig, Real};
+
+/// PPO's own flags (besides the shared optimiser and discount ones).
+const OWN_FLAGS: &[&str] = &[
+    "--beta",
+    "--entropy",
+    "--actor-weight",
+    "--critic-weight",
+    "--gae-lambda",
+    "--n-steps",
+    "--rollout-episodes",
+    "--epochs",
+    "--minibatches",
+    "--clip",
+    "--value-clip",
+    "--normalise-advantages",
+];
+
+impl AlgoFamily for PpoConfig {
+    /// CleanRL's `ppo.py` defaults.
+    fn defaults() -> Self {
+        PpoConfig::CLEANRL
+    }
+
+    fn validate(&self) -> Result<()> {
+        PpoConfig::validate(self).map_err(|e| CliError(format!("invalid PPO hyperparameter: {e}")))?;
+        if let Horizon::Steps(n) = self.horizon {
+            if n > ROLLOUT_CAPACITY {
+                bail!("n_steps = {n} exceeds the compiled rollout capacity {ROLLOUT_CAPACITY}");
+            }
+        }
+        Ok(())
+    }
+
+    fn apply_flags(&mut self, f: &AlgoFlags) -> Result<()> {
+        f.refuse_others("ppo", OWN_FLAGS)?;
+        f.apply_shared(&mut self.gamma, &mut self.adam);
+        set(&mut self.beta, f.beta);
+        set(&mut self.entropy, f.entropy);
+        set(&mut self.actor_weight, f.actor_weight);
+        set(&mut self.critic_weight, f.critic_weight);
+        set(&mut self.gae_lambda, f.gae_lambda);
+        if let Some(n) = f.n_steps {
+            self.horizon = Horizon::Steps(n);
+        }
+        if let Some(k) = f.rollout_episodes {
+            self.horizon = Horizon::Episodes(k);
+        }
+        set(&mut self.epochs, f.epochs);
+        set(&mut self.minibatches, f.minibatches);
+        set(&mut self.clip, f.clip);
+        if let Some(c) = f.value_clip {
+            self.value_clip = (c > 0.0).then_some(c);
+        }
+        set(&mut self.normalise_advantages, f.normalise_advantages);
+        Ok(())
+    }
+
+    fn outputs(&self, actions: usize) -> usize {
+        actions + 1
+    }
+
+    fn boxed<T: Real, Q: ModelOps<T> + 'static, const P: usize, const O: usize>(
+        &self,
+        q: Q,
+        seed: u64,
+    ) -> Result<Box<dyn Agent>> {
+        let actions = q.output_len() - 1;
+        let core = Box::new(
+            Ppo::<T, Q, P, O, ROLLOUT_CAPACITY>::new(q, *self, seed)
+                .map_err(|e| CliError(format!("invalid PPO configuration: {e}")))?,
+        );
+        Ok(PolicyAgent::boxed(Algo::Ppo, core, actions, seed))
+    }
+}
