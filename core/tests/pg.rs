@@ -257,9 +257,13 @@ fn a2c_fd<Q: Model<f64>>(what: &str, model: Q) {
 /// The rollout is collected at θ0, then the loss is differentiated at θ1 = θ0 + a large step, so the ratios
 /// spread and some samples land in the clipped regions.
 fn ppo_fd<Q: Model<f64>>(what: &str, model: Q, value_clip: Option<f64>) {
+    ppo_fd_with(what, model, |c| c.value_clip = value_clip);
+}
+
+fn ppo_fd_with<Q: Model<f64>>(what: &str, model: Q, tweak: impl Fn(&mut PpoConfig)) {
     let mut cfg = PpoConfig::CLEANRL;
     cfg.horizon = Horizon::Steps(200);
-    cfg.value_clip = value_clip;
+    tweak(&mut cfg);
     cfg.entropy = 0.05;
     let mut agent = Box::new(Ppo::<f64, Q, 64, 2, 256>::new(model, cfg, 5).unwrap());
     train(&mut *agent, &mut Chain { pos: 0, t: 0 }, 3);
@@ -328,6 +332,11 @@ fn a2c_gradient_matches_finite_differences() {
 fn ppo_gradient_matches_finite_differences() {
     ppo_fd("PPO, MLP", mlp(3), Some(0.2));
     ppo_fd("PPO, MLP, unclipped value", mlp(3), None);
+    let seed002 = |c: &mut PpoConfig| {
+        (c.normalise_returns, c.gae_lambda, c.value_clip, c.normalise_advantages) = (true, 1.0, None, false)
+    };
+    ppo_fd_with("PPO, MLP, normalised returns", mlp(3), seed002);
+    ppo_fd_with("PPO, noisy VQC, normalised returns", vqc(1, true, noisy()), seed002);
     ppo_fd("PPO, noisy VQC", vqc(1, true, noisy()), Some(0.2));
 }
 
@@ -717,6 +726,45 @@ fn bad_calls_are_errors_and_a_full_rollout_says_so() {
     let mut p = [0.0; 3];
     assert!(r.probabilities(&[0.0, 0.0], &mut p).is_err());
     assert!(r.set_params(&[0.0; 3]).is_err());
+}
+
+/// With normalised returns (seed 002's PPO) the critic's targets are the discounted returns scaled to mean 0,
+/// standard deviation 1, and the advantages those targets minus the act-time values; computed here by hand
+/// from the rollout. GAE with λ < 1 is refused alongside.
+#[test]
+fn ppo_normalised_returns_are_keras_targets() {
+    let mut cfg = PpoConfig::SEED002_CLASSICAL;
+    cfg.horizon = Horizon::Episodes(2);
+    cfg.gamma = 0.9;
+    let mut agent = Box::new(Ppo::<f64, _, 64, 2, 256>::new(mlp(3), cfg, 3).unwrap());
+    let mut env = Chain { pos: 0, t: 0 };
+    // One episode only: the rollout (two episodes) stays uncollected.
+    train(&mut *agent, &mut env, 1);
+    agent.prepare().unwrap();
+    let r = agent.rollout();
+    let n = r.len();
+    assert!(n >= 2);
+    let mut g = vec![0.0; n];
+    let mut next = 0.0;
+    for t in (0..n).rev() {
+        next = match (r.terminated()[t], r.truncated()[t]) {
+            (true, _) => r.rewards()[t],
+            (false, true) => r.rewards()[t] + 0.9 * r.bootstrap()[t],
+            _ => r.rewards()[t] + 0.9 * next,
+        };
+        g[t] = next;
+    }
+    let mean = g.iter().sum::<f64>() / n as f64;
+    let sd = (g.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n as f64).sqrt();
+    let (adv, ret) = agent.targets();
+    for t in 0..n {
+        let want = (g[t] - mean) / (sd + 1e-8);
+        assert!((ret[t] - want).abs() < 1e-12, "step {t}: target {} != {want}", ret[t]);
+        assert!((adv[t] - (want - r.values()[t])).abs() < 1e-12, "step {t}: advantage");
+    }
+    let mut bad = PpoConfig::SEED002_CLASSICAL;
+    bad.gae_lambda = 0.95;
+    assert!(matches!(bad.validate(), Err(Error::InvalidHyperparameter { name: "gae_lambda", .. })));
 }
 
 /// Seed 002's and the tutorial's presets are what their documents say.

@@ -14,7 +14,7 @@ use crate::learn::categorical::Categorical;
 use crate::learn::head::PolicyHead;
 use crate::learn::pg_loss::LossSpec;
 use crate::learn::policy_agent::PolicyAgent;
-use crate::learn::returns::{gae, normalise};
+use crate::learn::returns::{discounted_returns, gae, normalise};
 use crate::model::Model;
 use crate::sim::rng::DefaultRng;
 use crate::Real;
@@ -51,6 +51,12 @@ pub struct PpoConfig {
     pub value_clip: Option<f64>,
     /// Normalise the rollout's advantages to mean 0, standard deviation 1 (over the whole rollout).
     pub normalise_advantages: bool,
+    /// Keras-style targets (seed 002, as its A2C): the critic learns the rollout's discounted returns
+    /// normalised to mean 0, standard deviation 1, and the advantage is that target minus V. It keeps the
+    /// value loss on the scale of the surrogate: on raw returns (≈ 100 on the centred CartPole) the value
+    /// gradient fills the clipped gradient norm and the policy barely moves. Needs `gae_lambda = 1` (GAE mixes
+    /// V into the targets, which would then be on two scales).
+    pub normalise_returns: bool,
     /// Weight of the surrogate.
     pub actor_weight: f64,
     /// Weight of the value loss `(V − R)²` (CleanRL's `0.5·vf_coef`).
@@ -76,6 +82,7 @@ impl PpoConfig {
         clip: 0.2,
         value_clip: Some(0.2),
         normalise_advantages: true,
+        normalise_returns: false,
         actor_weight: 1.0,
         critic_weight: 0.25,
         entropy: 0.01,
@@ -90,9 +97,11 @@ impl PpoConfig {
         },
     };
 
-    /// Seed 002's classical agent: one whole episode per update, Monte-Carlo advantages (λ = 1), lr 0.01,
-    /// γ 0.99, entropy 0.001, gradient norm 0.5, ε 0.2, 5 epochs over the whole episode, loss weights 1.0 / 1.0,
-    /// Keras's Adam.
+    /// Seed 002's classical agent: one whole episode per update, Monte-Carlo advantages (λ = 1) against
+    /// normalised returns as its A2C, lr 0.01, γ 0.99, entropy 0.001, gradient norm 0.5, ε 0.2, 5 epochs over
+    /// the whole episode, loss weights 1.0 / 1.0, Keras's Adam. (The paper does not say whether it normalises;
+    /// without it the value loss swamps the clipped gradient: HQC seeds 0 and 1 stay below 60 steps in 2000
+    /// episodes.)
     pub const SEED002_CLASSICAL: PpoConfig = PpoConfig {
         gamma: 0.99,
         gae_lambda: 1.0,
@@ -102,6 +111,7 @@ impl PpoConfig {
         clip: 0.2,
         value_clip: None,
         normalise_advantages: false,
+        normalise_returns: true,
         actor_weight: 1.0,
         critic_weight: 1.0,
         entropy: 0.001,
@@ -137,6 +147,9 @@ impl PpoConfig {
                 return bad("minibatches", self.minibatches as f64, "<= n_steps")
             }
             _ => {}
+        }
+        if self.normalise_returns && self.gae_lambda != 1.0 {
+            return bad("gae_lambda", self.gae_lambda, "1 when returns are normalised");
         }
         if self.epochs == 0 {
             return bad("epochs", 0.0, ">= 1");
@@ -256,22 +269,32 @@ impl<T: Real, Q: Model<T>, const P: usize, const OBS: usize, const CAP: usize, H
         Ok(None)
     }
 
-    /// GAE advantages (normalised if configured) and λ-returns of the rollout, from the act-time values.
+    /// GAE advantages (normalised if configured) and λ-returns of the rollout, from the act-time values; or,
+    /// with normalised returns, those returns and `G − V`.
     pub fn prepare(&mut self) -> Result<()> {
         let a = &mut self.agent;
         let len = a.rollout.len();
         let r = &a.rollout;
-        gae(
-            r.rewards(),
-            r.values(),
-            r.terminated(),
-            r.truncated(),
-            r.bootstrap(),
-            T::of(self.config.gamma),
-            T::of(self.config.gae_lambda),
-            &mut a.adv[..len],
-            &mut a.ret[..len],
-        )?;
+        if self.config.normalise_returns {
+            let gamma = T::of(self.config.gamma);
+            discounted_returns(r.rewards(), r.terminated(), r.truncated(), r.bootstrap(), gamma, &mut a.ret[..len])?;
+            normalise(&mut a.ret[..len], T::of(crate::learn::reinforce::NORMALISE_EPS));
+            for i in 0..len {
+                a.adv[i] = a.ret[i] - r.values()[i];
+            }
+        } else {
+            gae(
+                r.rewards(),
+                r.values(),
+                r.terminated(),
+                r.truncated(),
+                r.bootstrap(),
+                T::of(self.config.gamma),
+                T::of(self.config.gae_lambda),
+                &mut a.adv[..len],
+                &mut a.ret[..len],
+            )?;
+        }
         if self.config.normalise_advantages {
             normalise(&mut a.adv[..len], T::of(crate::learn::reinforce::NORMALISE_EPS));
         }
@@ -377,5 +400,11 @@ impl<T: Real, Q: Model<T>, const P: usize, const OBS: usize, const CAP: usize, H
     /// The rollout being collected.
     pub fn rollout(&self) -> &crate::learn::rollout::Rollout<T, OBS, CAP, H::Action> {
         &self.agent.rollout
+    }
+
+    /// The advantages and value targets of the last [`Ppo::prepare`] (one per rollout step).
+    pub fn targets(&self) -> (&[T], &[T]) {
+        let len = self.agent.rollout.len();
+        (&self.agent.adv[..len], &self.agent.ret[..len])
     }
 }

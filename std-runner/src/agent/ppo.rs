@@ -23,6 +23,7 @@ const OWN_FLAGS: &[&str] = &[
     "--clip",
     "--value-clip",
     "--normalise-advantages",
+    "--normalise-returns",
 ];
 
 impl AlgoFamily for PpoConfig {
@@ -43,7 +44,7 @@ impl AlgoFamily for PpoConfig {
 
     fn apply_flags(&mut self, f: &AlgoFlags) -> Result<()> {
         f.refuse_others("ppo", OWN_FLAGS)?;
-        f.apply_shared(&mut self.gamma, &mut self.adam);
+        f.apply_shared(&mut self.gamma, &mut self.adam)?;
         set(&mut self.beta, f.beta);
         set(&mut self.entropy, f.entropy);
         set(&mut self.actor_weight, f.actor_weight);
@@ -62,6 +63,7 @@ impl AlgoFamily for PpoConfig {
             self.value_clip = (c > 0.0).then_some(c);
         }
         set(&mut self.normalise_advantages, f.normalise_advantages);
+        set(&mut self.normalise_returns, f.normalise_returns);
         Ok(())
     }
 
