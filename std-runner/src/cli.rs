@@ -184,7 +184,8 @@ impl TrainArgs {
             c.stop = StopRule::Never;
         }
         let mut algo = c.algo_spec();
-        algo.apply_flags(&self.hyper)?;
+        let hyper = AlgoFlags { groups: c.model.param_groups(), ..self.hyper.clone() };
+        algo.apply_flags(&hyper)?;
         c.set_algo_spec(algo);
         c.validate()?;
         Ok((name, c))
@@ -415,6 +416,15 @@ mod tests {
         assert_eq!(c.dqn.adam.learning_rates, [0.02, 0.3, 0.4, 0.02]);
         let c = config(&["--preset", "smoke", "--lr-lambda", "0.7"]).unwrap();
         assert_eq!(c.dqn.adam.learning_rates, [0.7, 0.05, 0.1, 0.01], "the preset's other rates stay");
+        // The HQC's θ is its third group and its head the fourth: the flags find them by name.
+        let c = config(&["--preset", "seed002-ppo", "--lr", "0.1", "--lr-theta", "0.3", "--lr-head", "0.4"]).unwrap();
+        assert_eq!(c.ppo.adam.learning_rates, [0.1, 0.1, 0.3, 0.4]);
+        let c = config(&["--preset", "seed002-reinforce", "--lr-phi", "0.2"]).unwrap();
+        assert_eq!(c.reinforce.adam.learning_rates, [0.009, 0.2, 0.009, 0.009]);
+        let e = config(&["--preset", "seed002-ppo", "--lr-w", "0.4"]).unwrap_err();
+        assert!(e.0.contains("--lr-w") && e.0.contains("lambda, phi, theta, head"), "{e}");
+        let e = config(&["--preset", "seed002-ppo-mlp", "--lr-theta", "0.4"]).unwrap_err();
+        assert!(e.0.contains("--lr-theta") && e.0.contains("(its groups: weights)"), "{e}");
     }
 
     #[test]

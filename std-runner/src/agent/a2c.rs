@@ -24,7 +24,7 @@ impl AlgoFamily for A2cConfig {
 
     fn apply_flags(&mut self, f: &AlgoFlags) -> Result<()> {
         f.refuse_others("a2c", OWN_FLAGS)?;
-        f.apply_shared(&mut self.gamma, &mut self.adam);
+        f.apply_shared(&mut self.gamma, &mut self.adam)?;
         set(&mut self.beta, f.beta);
         set(&mut self.episodes_per_update, f.episodes_per_update);
         set(&mut self.normalise_returns, f.normalise_returns);

@@ -30,7 +30,7 @@ impl AlgoFamily for DqnConfig {
 
     fn apply_flags(&mut self, f: &AlgoFlags) -> Result<()> {
         f.refuse_others("dqn", OWN_FLAGS)?;
-        f.apply_shared(&mut self.gamma, &mut self.adam);
+        f.apply_shared(&mut self.gamma, &mut self.adam)?;
         if let Some(b) = f.batch_size {
             self.batch_size = b;
             self.learning_starts = self.learning_starts.max(b);

@@ -13,19 +13,30 @@ pub struct AlgoFlags {
     /// Discount γ (every algorithm).
     #[arg(long)]
     pub gamma: Option<f64>,
-    /// Learning rate of every parameter group (an MLP has one group; a VQC three: λ, θ, w).
-    /// --lr-lambda, --lr-theta and --lr-w override it for one VQC group.
+    /// Learning rate of every parameter group (an MLP has one, `weights`; a VQC or softmax-PQC three: λ, θ,
+    /// w; an HQC four: λ, φ, θ, head). --lr-lambda, --lr-phi, --lr-theta, --lr-w and --lr-head override it
+    /// for the group of that name.
     #[arg(long)]
     pub lr: Option<f64>,
-    /// Learning rate of λ (VQC input scaling); overrides --lr for this group.
+    /// Learning rate of λ (input scaling of a circuit); overrides --lr for this group.
     #[arg(long)]
     pub lr_lambda: Option<f64>,
-    /// Learning rate of θ (VQC rotations); overrides --lr for this group.
+    /// Learning rate of φ (the HQC's trainable CZ phases); overrides --lr for this group.
+    #[arg(long)]
+    pub lr_phi: Option<f64>,
+    /// Learning rate of θ (a circuit's rotations); overrides --lr for this group.
     #[arg(long)]
     pub lr_theta: Option<f64>,
-    /// Learning rate of w (VQC output weights); overrides --lr for this group.
+    /// Learning rate of w (VQC / softmax-PQC output weights); overrides --lr for this group.
     #[arg(long)]
     pub lr_w: Option<f64>,
+    /// Learning rate of the HQC's dense head; overrides --lr for this group.
+    #[arg(long)]
+    pub lr_head: Option<f64>,
+    /// The model's parameter groups in the optimiser's order (set from the model, not a flag): the per-group
+    /// flags find their learning-rate slot here by name.
+    #[arg(skip)]
+    pub groups: &'static [&'static str],
     /// AMSGrad on or off.
     #[arg(long)]
     pub amsgrad: Option<bool>,
@@ -70,7 +81,7 @@ pub struct AlgoFlags {
     /// REINFORCE, A2C: episodes per update.
     #[arg(long)]
     pub episodes_per_update: Option<usize>,
-    /// REINFORCE, A2C: normalise the returns of a batch to mean 0, std 1.
+    /// REINFORCE, A2C, PPO: normalise the returns of a batch to mean 0, std 1 (PPO: needs --gae-lambda 1).
     #[arg(long)]
     pub normalise_returns: Option<bool>,
     /// REINFORCE: subtract the batch's mean return.
@@ -156,19 +167,31 @@ impl AlgoFlags {
         }
     }
 
-    /// Applies the shared flags: `gamma` and the optimiser. `--lr` first, so the per-group flags override it.
-    /// A VQC's groups are λ, θ, w (indices 0, 1, 2); an MLP has one group (index 0), so --lr is the only rate
-    /// it reads.
-    pub fn apply_shared(&self, gamma: &mut f64, adam: &mut AdamConfig) {
+    /// Applies the shared flags: `gamma` and the optimiser. `--lr` first, so the per-group flags override it;
+    /// each of those finds its slot by name in [`groups`](Self::groups) (an HQC's θ is its third group, a
+    /// VQC's its second) and is refused, naming the model's groups, where the model has no such group.
+    pub fn apply_shared(&self, gamma: &mut f64, adam: &mut AdamConfig) -> Result<()> {
         if let Some(g) = self.gamma {
             *gamma = g;
         }
         if let Some(lr) = self.lr {
             adam.learning_rates.fill(lr);
         }
-        for (i, lr) in [self.lr_lambda, self.lr_theta, self.lr_w].into_iter().enumerate() {
-            if let Some(lr) = lr {
-                adam.learning_rates[i] = lr;
+        let per_group = [
+            ("lambda", self.lr_lambda),
+            ("phi", self.lr_phi),
+            ("theta", self.lr_theta),
+            ("w", self.lr_w),
+            ("head", self.lr_head),
+        ];
+        for (group, lr) in per_group {
+            let Some(lr) = lr else { continue };
+            match self.groups.iter().position(|g| *g == group) {
+                Some(i) if i < adam.learning_rates.len() => adam.learning_rates[i] = lr,
+                _ => bail!(
+                    "--lr-{group}: this model has no {group} parameters (its groups: {}); use --lr for every group",
+                    self.groups.join(", ")
+                ),
             }
         }
         if let Some(a) = self.amsgrad {
@@ -177,6 +200,7 @@ impl AlgoFlags {
         if let Some(cn) = self.clip_norm {
             adam.clip_norm = Some(cn);
         }
+        Ok(())
     }
 }
 

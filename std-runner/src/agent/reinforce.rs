@@ -22,7 +22,7 @@ impl AlgoFamily for ReinforceConfig {
 
     fn apply_flags(&mut self, f: &AlgoFlags) -> Result<()> {
         f.refuse_others("reinforce", OWN_FLAGS)?;
-        f.apply_shared(&mut self.gamma, &mut self.adam);
+        f.apply_shared(&mut self.gamma, &mut self.adam)?;
         set(&mut self.beta, f.beta);
         set(&mut self.episodes_per_batch, f.episodes_per_update);
         set(&mut self.normalise_returns, f.normalise_returns);

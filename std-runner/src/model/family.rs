@@ -52,6 +52,10 @@ pub trait ModelFamily: Clone + Debug + PartialEq + Serialize + DeserializeOwned 
     /// other once, noiselessly, as the reference row.
     const QUANTUM: bool;
 
+    /// The compiled model's parameter groups, in the order the optimiser's learning rates index them (the
+    /// core model's `groups()`; a test checks the two agree).
+    const GROUPS: &'static [&'static str];
+
     /// The default shape (the seed it comes from says which).
     fn default_shape() -> Self;
 

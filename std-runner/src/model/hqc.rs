@@ -77,6 +77,7 @@ impl ModelFamily for HqcSpec {
     type Record = HqcRecord;
     type Params = HqcParams;
     const QUANTUM: bool = true;
+    const GROUPS: &'static [&'static str] = &["lambda", "phi", "theta", "head"];
 
     fn default_shape() -> Self {
         HqcSpec::default()

@@ -79,6 +79,7 @@ impl ModelFamily for MlpSpec {
     type Record = MlpRecord;
     type Params = MlpParams;
     const QUANTUM: bool = false;
+    const GROUPS: &'static [&'static str] = &["weights"];
 
     fn default_shape() -> Self {
         MlpSpec::default()

@@ -34,3 +34,48 @@ registry::models! {
     /// Seed 002's hybrid: trainable all-pairs CZ circuit with a dense head.
     Hqc(hqc::HqcSpec) = "hqc",
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::spec::{NoiseSpec, Precision};
+    use decohere_core::{Estimator, Real};
+
+    /// Returns the compiled model's group names.
+    struct Groups;
+
+    impl ModelVisitor for Groups {
+        type Output = Vec<&'static str>;
+        fn visit<T: Real, Q: ModelOps<T> + 'static, const P: usize, const O: usize>(
+            self,
+            model: Q,
+        ) -> crate::error::Result<Vec<&'static str>> {
+            Ok(model.groups().iter().map(|g| g.name).collect())
+        }
+    }
+
+    /// Each kind's `GROUPS` (what the --lr-GROUP flags index) is its compiled model's group list, with and
+    /// without a critic output.
+    #[test]
+    fn declared_groups_are_the_compiled_ones() {
+        for kind in [ModelKind::Vqc, ModelKind::Mlp, ModelKind::SoftmaxPqc, ModelKind::Hqc] {
+            let spec = ModelSpec::default_for(kind);
+            for (outputs, critic) in [(2, false), (3, true)] {
+                if kind == ModelKind::SoftmaxPqc && critic {
+                    continue; // a policy without a value head
+                }
+                let ctx = BuildContext {
+                    inputs: 4,
+                    outputs,
+                    critic,
+                    noise: &NoiseSpec::NONE,
+                    estimator: Estimator::Exact,
+                    precision: Precision::F64,
+                };
+                let s = spec.clone();
+                let built = crate::agent::with_agent_stack(move || s.build(&ctx, Groups)).unwrap();
+                assert_eq!(built, spec.param_groups(), "{kind} with {outputs} outputs");
+            }
+        }
+    }
+}

@@ -62,6 +62,13 @@ macro_rules! models {
                 }
             }
 
+            /// The compiled model's parameter groups, in the optimiser's order.
+            pub fn param_groups(&self) -> &'static [&'static str] {
+                match self {
+                    $(ModelSpec::$variant(_) => <$spec as $crate::model::ModelFamily>::GROUPS,)+
+                }
+            }
+
             /// The default shape of a kind.
             pub fn default_for(kind: ModelKind) -> Self {
                 match kind {

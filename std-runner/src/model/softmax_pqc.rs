@@ -81,6 +81,7 @@ impl ModelFamily for SoftmaxPqcSpec {
     type Record = SoftmaxPqcRecord;
     type Params = VqcParams;
     const QUANTUM: bool = true;
+    const GROUPS: &'static [&'static str] = &["lambda", "theta", "w"];
 
     fn default_shape() -> Self {
         SoftmaxPqcSpec::default()

@@ -105,6 +105,7 @@ impl ModelFamily for VqcSpec {
     type Record = VqcRecord;
     type Params = VqcParams;
     const QUANTUM: bool = true;
+    const GROUPS: &'static [&'static str] = &["lambda", "theta", "w"];
 
     fn default_shape() -> Self {
         VqcSpec::default()
