@@ -26,11 +26,25 @@ pub const TRAIN_PRESETS: &[(&str, &str)] = &[
     ("seed003-cartpole-mlp", "seed 003's constrained baseline on CartPole-v0: 13 hidden units, 93 parameters"),
     ("seed003-cartpole-mlp2", "seed 003's two-layer baseline on CartPole-v0: hidden (9, 4), 95 parameters"),
     (
+        "tfq-reinforce",
+        "TFQ REINFORCE tutorial: CartPole-v1, softmax-PQC (Jerbi et al.), stop when the last 10 returns average 500",
+    ),
+    (
+        "seed002-reinforce",
+        "seed 002: REINFORCE, the 7-layer HQC with a dense softmax head (164 parameters), centred CartPole-v1",
+    ),
+    ("seed002-a2c", "seed 002: A2C, the HQC with policy and value heads (169 parameters)"),
+    ("seed002-ppo", "seed 002: PPO, the A2C HQC, 3 epochs over each episode"),
+    (
         "seed002-reinforce-mlp",
         "seed 002: REINFORCE, 4-12-2 tanh MLP (86 parameters), CartPole-v1 with the centred reward",
     ),
     ("seed002-a2c-mlp", "seed 002: A2C, 4-12 tanh MLP with policy and value heads (99 parameters; the paper says 89)"),
     ("seed002-ppo-mlp", "seed 002: PPO, the A2C network, 5 epochs over each episode"),
+    (
+        "seed002-dqn",
+        "DQN on seed 002's HQC (linear Q head, 164 parameters), centred CartPole-v1: the pg-vs-dqn sweep's third agent",
+    ),
     ("smoke", "a few seconds of FrozenLake-v1 for tests"),
 ];
 
@@ -146,6 +160,14 @@ pub fn train_preset(name: &str) -> Result<TrainConfig> {
             };
             c.set_algo_spec(algo);
             c
+        }
+        "seed002-dqn" => {
+            // The TFQ tutorial's DQN loop on seed 002's circuit and task: circuit parameters (λ, φ, θ) at the
+            // tutorial's 0.001, the dense Q head at its output-weight rate 0.1.
+            let mut d = DqnConfig::TFQ;
+            d.adam.learning_rates = [0.001, 0.001, 0.001, 0.1];
+            let stop = StopRule::TrainingLength { window: 100, above: 475.0 };
+            base("CartPole-v1:centre-reward", HqcSpec::default().into(), d, 2000, stop)
         }
         "smoke" => {
             let mut c = base("FrozenLake-v1", ModelSpec::vqc(), discrete_dqn(), 20, StopRule::Never);

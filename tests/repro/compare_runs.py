@@ -5,7 +5,8 @@
 
 Cells are matched by their key. Keys written by older versions are normalised first, so a results directory
 from before the algorithm axis compares with a newer one: `agent` (which meant the model) is read as `model`,
-and a missing `algo` is `dqn`. Prints one line per difference and exits 1 if there is any, 0 otherwise.
+and a missing `algo` is `dqn`. A result field only one side has (one added after the other was written, such as
+`step_reward_median`) is not compared; the fields skipped are listed. Prints one line per difference and exits 1 if there is any, 0 otherwise.
 Standard library only.
 """
 import json
@@ -39,13 +40,17 @@ def main():
     a, b = load(sys.argv[1]), load(sys.argv[2])
     problems = [f"only in {sys.argv[1]}: {k}" for k in sorted(a.keys() - b.keys())]
     problems += [f"only in {sys.argv[2]}: {k}" for k in sorted(b.keys() - a.keys())]
+    skipped = set()
     for k in sorted(a.keys() & b.keys()):
         ra, rb = a[k], b[k]
-        for field in sorted(ra.keys() | rb.keys()):
-            if ra.get(field) != rb.get(field):
-                problems.append(f"{k}: {field}: {ra.get(field)!r} != {rb.get(field)!r}")
+        skipped |= ra.keys() ^ rb.keys()
+        for field in sorted(ra.keys() & rb.keys()):
+            if ra[field] != rb[field]:
+                problems.append(f"{k}: {field}: {ra[field]!r} != {rb[field]!r}")
     for p in problems:
         print(p)
+    if skipped:
+        print(f"not compared (on one side only): {', '.join(sorted(skipped))}")
     print(f"{len(a.keys() & b.keys())} cells compared, {len(problems)} differences")
     sys.exit(1 if problems else 0)
 

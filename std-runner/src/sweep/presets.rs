@@ -1,4 +1,5 @@
-//! Named sweeps: `default` (the README's main job), `seed003`, `bias-variance`, and `tiny` for tests.
+//! Named sweeps: `default` (the README's main job), `seed003`, `seed002`, `pg-vs-dqn`, `bias-variance`, and
+//! `tiny` for tests.
 
 use super::config::{SweepConfig, Task};
 use crate::bail;
@@ -10,6 +11,14 @@ pub const SWEEP_PRESETS: &[(&str, &str)] = &[
     ("default", "FrozenLake-v1, GridWorld-5x5, CartPole-v0; vqc and mlp; p = 0–1 %; 5 seeds (≈ 15 min on 2 cores)"),
     ("seed003", "seed 003's Table 1 and noise study: 4–8-qubit tasks, 20 seeds, v0 → v1 generalisation"),
     (
+        "seed002",
+        "seed 002's six policy-gradient agents on centred CartPole-v1, 10 seeds; HQC agents at p = 0–1 % with exact and trajectories:100 (cluster-sized: ≈ 10 core-hours exact, far more sampled; use --shard)",
+    ),
+    (
+        "pg-vs-dqn",
+        "REINFORCE, PPO and DQN on the same HQC circuit and noise grid (p = 0–1 %, exact), 10 seeds (≈ 10 core-hours)",
+    ),
+    (
         "bias-variance",
         "FrozenLake and CartPole-v0 at p = 0, 0.15, 0.3, 1 % with exact, trajectories:100, shots:1000; 3 seeds",
     ),
@@ -18,6 +27,13 @@ pub const SWEEP_PRESETS: &[(&str, &str)] = &[
 
 /// The default noise grid of seed 003's study and beyond: 0, 0.05 … 0.3, 0.5, 1 %.
 pub const DEFAULT_P: [f64; 9] = [0.0, 0.0005, 0.001, 0.0015, 0.002, 0.0025, 0.003, 0.005, 0.01];
+
+/// The policy-gradient noise grid: noiseless, then 0.05, 0.1, 0.15, 0.3, 0.5 and 1 %.
+pub const PG_P: [f64; 7] = [0.0, 0.0005, 0.001, 0.0015, 0.003, 0.005, 0.01];
+
+/// Seed 002's agents: the three HQC agents, then their classical counterparts.
+const SEED002_TASKS: [&str; 6] =
+    ["seed002-reinforce", "seed002-a2c", "seed002-ppo", "seed002-reinforce-mlp", "seed002-a2c-mlp", "seed002-ppo-mlp"];
 
 fn task(preset: &str) -> Task {
     Task {
@@ -89,6 +105,24 @@ pub fn sweep_preset(name: &str) -> Result<SweepConfig> {
                 ],
             }
         }
+        "seed002" => SweepConfig {
+            name: "seed002".into(),
+            noise: PG_P.to_vec(),
+            channel: ChannelKind::Depolarize,
+            placements: vec![Placement::PerMoment],
+            estimators: ["exact", "trajectories:100"].iter().filter_map(|s| s.parse().ok()).collect(),
+            seeds: (0..10).collect(),
+            tasks: SEED002_TASKS.iter().map(|t| task(t)).collect(),
+        },
+        "pg-vs-dqn" => SweepConfig {
+            name: "pg-vs-dqn".into(),
+            noise: PG_P.to_vec(),
+            channel: ChannelKind::Depolarize,
+            placements: vec![Placement::PerMoment],
+            estimators: exact,
+            seeds: (0..10).collect(),
+            tasks: vec![task("seed002-reinforce"), task("seed002-ppo"), task("seed002-dqn")],
+        },
         "bias-variance" => SweepConfig {
             name: "bias-variance".into(),
             noise: vec![0.0, 0.0015, 0.003, 0.01],
@@ -126,10 +160,38 @@ mod tests {
     #[test]
     fn presets_validate() {
         for (n, _) in SWEEP_PRESETS {
-            sweep_preset(n).unwrap().validate().unwrap();
+            let s = sweep_preset(n).unwrap();
+            s.validate().unwrap();
+            // Every preset a sweep runs is one `decohere train --list-presets` shows.
+            for t in s.tasks.iter().filter_map(|t| t.preset.as_deref()) {
+                assert!(crate::presets::TRAIN_PRESETS.iter().any(|(p, _)| *p == t), "{n}: {t} is not listed");
+            }
         }
         let d = super::super::plan::plan(&sweep_preset("default").unwrap()).unwrap();
         // 3 quantum tasks × 9 p × 5 seeds + 3 reference tasks × 5 seeds.
         assert_eq!(d.len(), 3 * 9 * 5 + 3 * 5);
+        // 3 HQC agents × 7 p × 2 estimators × 10 seeds + 3 classical agents × 10 seeds.
+        assert_eq!(super::super::plan::plan(&sweep_preset("seed002").unwrap()).unwrap().len(), 3 * 7 * 2 * 10 + 3 * 10);
+    }
+
+    /// The sweep files the README cites (std-runner/sweeps/) parse, and expand to the cells they say.
+    #[test]
+    fn committed_sweep_files_validate() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps");
+        let mut seen = 0;
+        for entry in std::fs::read_dir(&dir).unwrap() {
+            let path = entry.unwrap().path();
+            let c = SweepConfig::from_toml(&std::fs::read_to_string(&path).unwrap())
+                .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            assert_eq!(Some(c.name.as_str()), path.file_stem().and_then(|s| s.to_str()), "{}", path.display());
+            let cells = super::super::plan::plan(&c).unwrap().len();
+            match c.name.as_str() {
+                "seed002-noiseless" => assert_eq!(cells, 6 * 10),
+                "pg-vs-dqn-small" => assert_eq!(cells, 3 * 3 * 3),
+                other => panic!("{other}: say here how many cells it has"),
+            }
+            seen += 1;
+        }
+        assert_eq!(seen, 2);
     }
 }

@@ -61,6 +61,13 @@ pub struct CellResult {
     pub mean_length: f64,
     /// Mean length of successful evaluation episodes (path length), if any.
     pub mean_success_length: Option<f64>,
+    /// Median of the evaluation's per-step rewards (seed 002's policy statistic; absent in rows written
+    /// before it was recorded).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub step_reward_median: Option<f64>,
+    /// Interquartile range of those rewards.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub step_reward_iqr: Option<f64>,
     /// Trainable parameters.
     pub params: usize,
     /// Training returns, episode by episode (the learning curve).

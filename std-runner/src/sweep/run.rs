@@ -27,6 +27,8 @@ pub fn run_cell(cell: &Cell) -> Result<(CellResult, f64)> {
         std_return: o.eval.std_return,
         mean_length: o.eval.mean_length,
         mean_success_length: o.eval.mean_success_length,
+        step_reward_median: o.eval.step_reward_median,
+        step_reward_iqr: o.eval.step_reward_iqr,
         params: agent.param_len(),
         curve: o.curve.iter().map(|r| r.episode_return).collect(),
     };

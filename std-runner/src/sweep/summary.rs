@@ -38,6 +38,8 @@ pub struct Row {
     pub solved_pct: f64,
     /// Wilson 95 % interval of the solved percentage.
     pub solved_ci: (f64, f64),
+    /// Seeds whose training met the stop rule (converged).
+    pub converged: usize,
     /// Median convergence episode over the seeds that converged.
     pub median_episodes_to_solve: Option<f64>,
     /// Mean evaluation success rate (%).
@@ -48,6 +50,10 @@ pub struct Row {
     pub return_sd: f64,
     /// Mean path length of successful episodes, over seeds that had any.
     pub mean_path_length: Option<f64>,
+    /// Median over seeds of the evaluation's median per-step reward (seed 002's statistic).
+    pub step_reward_median: Option<f64>,
+    /// Median over seeds of the evaluation's interquartile range of per-step rewards.
+    pub step_reward_iqr: Option<f64>,
     /// Mean wall time per cell, seconds (absent when timings are missing).
     pub mean_wall_seconds: Option<f64>,
 }
@@ -113,6 +119,7 @@ pub fn rows(lines: &[RunLine], timings: &[TimingLine]) -> Vec<Row> {
                 params: group[0].result.params,
                 solved_pct: 100.0 * solved as f64 / n as f64,
                 solved_ci: wilson(solved, n),
+                converged: group.iter().filter(|l| l.result.episodes_to_solve.is_some()).count(),
                 median_episodes_to_solve: median(
                     group.iter().filter_map(|l| l.result.episodes_to_solve.map(|e| e as f64)).collect(),
                 ),
@@ -120,6 +127,8 @@ pub fn rows(lines: &[RunLine], timings: &[TimingLine]) -> Vec<Row> {
                 mean_return: m,
                 return_sd: if n > 1 { sd } else { 0.0 },
                 mean_path_length: (!paths.is_empty()).then(|| mean(&paths)),
+                step_reward_median: median(group.iter().filter_map(|l| l.result.step_reward_median).collect()),
+                step_reward_iqr: median(group.iter().filter_map(|l| l.result.step_reward_iqr).collect()),
                 mean_wall_seconds: (secs.len() == n).then(|| mean(&secs)),
             }
         })
@@ -134,14 +143,16 @@ fn opt(v: Option<f64>, digits: usize) -> String {
 pub fn markdown(name: &str, rows: &[Row]) -> String {
     let mut s = format!(
         "# Sweep `{name}`\n\nSolved % is over seeds, with a Wilson 95 % interval. p is the depolarizing probability \
-         per qubit per moment (per-moment placement) or per gate.\n\n\
-         | task | env → eval | algo | model | params | estimator | placement | p (%) | seeds | solved % | 95 % CI | median ep. to solve | success % | mean return ± sd | path length | s/cell |\n\
-         |---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n"
+         per qubit per moment (per-moment placement) or per gate. Solved means the greedy evaluation met the \
+         environment's threshold; converged, that training met the task's stop rule (the median episode is over \
+         those seeds; the converged fraction has its Wilson 95 % interval).\n\n\
+         | task | env → eval | algo | model | params | estimator | placement | p (%) | seeds | solved % | 95 % CI | median ep. to solve (converged) | success % | mean return ± sd | path length | step reward median (IQR) | s/cell |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n"
     );
     for r in rows {
         let env = if r.env == r.eval_env { r.env.clone() } else { format!("{} → {}", r.env, r.eval_env) };
         s.push_str(&format!(
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.0} | {:.0}–{:.0} | {} | {:.1} | {:.2} ± {:.2} | {} | {} |\n",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.0} | {:.0}–{:.0} | {} | {:.1} | {:.2} ± {:.2} | {} | {} | {} |\n",
             r.task,
             env,
             r.algo,
@@ -154,11 +165,18 @@ pub fn markdown(name: &str, rows: &[Row]) -> String {
             r.solved_pct,
             r.solved_ci.0,
             r.solved_ci.1,
-            opt(r.median_episodes_to_solve, 0),
+            {
+                let (lo, hi) = wilson(r.converged, r.seeds);
+                format!("{} ({}/{}, {lo:.0}–{hi:.0} %)", opt(r.median_episodes_to_solve, 0), r.converged, r.seeds)
+            },
             r.success_pct,
             r.mean_return,
             r.return_sd,
             opt(r.mean_path_length, 1),
+            match (r.step_reward_median, r.step_reward_iqr) {
+                (Some(m), Some(q)) => format!("{m:.3} ({q:.3})"),
+                _ => "–".into(),
+            },
             opt(r.mean_wall_seconds, 1),
         ));
     }
@@ -173,12 +191,12 @@ fn trim(x: f64) -> String {
 /// The summary as CSV.
 pub fn csv(rows: &[Row]) -> String {
     let mut s = String::from(
-        "task,env,eval_env,algo,model,params,estimator,placement,p,seeds,solved_pct,solved_ci_lo,solved_ci_hi,median_episodes_to_solve,success_pct,mean_return,return_sd,mean_path_length,mean_wall_seconds\n",
+        "task,env,eval_env,algo,model,params,estimator,placement,p,seeds,solved_pct,solved_ci_lo,solved_ci_hi,converged,median_episodes_to_solve,success_pct,mean_return,return_sd,mean_path_length,step_reward_median,step_reward_iqr,mean_wall_seconds\n",
     );
     let o = |v: Option<f64>| v.map(|x| x.to_string()).unwrap_or_default();
     for r in rows {
         s.push_str(&format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
             r.task,
             r.env,
             r.eval_env,
@@ -192,11 +210,14 @@ pub fn csv(rows: &[Row]) -> String {
             r.solved_pct,
             r.solved_ci.0,
             r.solved_ci.1,
+            r.converged,
             o(r.median_episodes_to_solve),
             r.success_pct,
             r.mean_return,
             r.return_sd,
             o(r.mean_path_length),
+            o(r.step_reward_median),
+            o(r.step_reward_iqr),
             o(r.mean_wall_seconds)
         ));
     }
