@@ -1,11 +1,17 @@
 //! Criterion benchmarks of what training costs: one sample's forward and forward + gradient through the
 //! `Vqc` (compiled engines when the `fast` feature is on), and one full DQN update of batch 16 (16 target
 //! forwards + 16 forwards with gradients) — 4 qubits, 5 layers, exact density matrix under per-moment
-//! depolarize(0.003), and noiseless on the statevector; f64 and f32.
+//! depolarize(0.003), and noiseless on the statevector; f64 and f32. And one PPO training iteration of seed
+//! 002's HQC (7 layers, all-pairs trainable CZ, policy and value heads; 169 parameters): a 100-step episode
+//! of act + observe, then its update (3 epochs over the episode), under the same two noise settings.
 
 use criterion::{criterion_group, criterion_main, Criterion};
+use decohere_core::model::dense_head::DenseHead;
 use decohere_core::sim::rng::{seeded, uniform};
-use decohere_core::{Dqn, DqnConfig, Encoding, Estimator, Model, NoiseModel, PauliString, Real, Reupload, Vqc};
+use decohere_core::{
+    Dqn, DqnConfig, Encoding, Estimator, Hqc, Model, NoiseModel, PauliString, Ppo, PpoConfig, Readout, Real, Reupload,
+    Vqc,
+};
 use std::hint::black_box;
 use std::time::Duration;
 
@@ -63,11 +69,42 @@ fn update<T: Real>(c: &mut Criterion, name: &str) {
     }
 }
 
+fn noise<T: Real>(noisy: bool) -> NoiseModel<T> {
+    if noisy {
+        NoiseModel::per_moment_depolarize(T::of(0.003)).unwrap()
+    } else {
+        NoiseModel::Noiseless
+    }
+}
+
+fn ppo_episode<T: Real>(c: &mut Criterion, name: &str) {
+    for noisy in [true, false] {
+        let kind = if noisy { "density_p0.003" } else { "statevector_noiseless" };
+        let z: Vec<PauliString> = (0..4).map(PauliString::z).collect();
+        let vqc =
+            Vqc::<T, 16, 16, 256>::with_circuit(Hqc::SEED_002.into(), Readout::Raw, &z, noise(noisy), Estimator::Exact);
+        let hqc = DenseHead::actor_critic::<T>(vqc.unwrap(), 2).unwrap();
+        let mut agent = Box::new(Ppo::<T, _, 256, 4, 512>::new(hqc, PpoConfig::SEED002_QUANTUM, 3).unwrap());
+        let mut rng = seeded(2);
+        let states: Vec<[T; 4]> = (0..100).map(|_| std::array::from_fn(|_| uniform(&mut rng, -1.0, 1.0))).collect();
+        c.bench_function(&format!("ppo_episode100_hqc_{kind}_{name}"), |b| {
+            b.iter(|| {
+                for (i, s) in states.iter().enumerate() {
+                    let a = agent.act(s).unwrap();
+                    agent.observe(s, a, T::one(), &states[(i + 1) % 100], i == 99, false).unwrap();
+                }
+                agent.end_episode().unwrap().expect("one episode is a PPO rollout")
+            })
+        });
+    }
+}
+
 fn benches(c: &mut Criterion) {
     per_sample::<f64>(c, "f64");
     per_sample::<f32>(c, "f32");
     update::<f64>(c, "f64");
     update::<f32>(c, "f32");
+    ppo_episode::<f64>(c, "f64");
 }
 
 criterion_group! {
