@@ -42,3 +42,49 @@ pub use dispatch::build;
 pub use interface::{run_episode, Agent, AlgoState, AlgoStats, Mode, Transition};
 pub use spec::AgentSpec;
 pub use stack::{with_agent_stack, AGENT_STACK};
+
+#[cfg(test)]
+mod tests {
+    use super::{Algo, AlgoSpec};
+    use crate::checkpoint::Checkpoint;
+    use crate::model::{ModelKind, ModelSpec};
+
+    /// Every algorithm trains every model kind on noisy CartPole (DQN on the HQC, PPO on the softmax-PQC, …)
+    /// or refuses the pair with one line, and a trained agent's checkpoint restores the same parameters and
+    /// outputs.
+    #[test]
+    fn every_algorithm_trains_every_model_and_restores() {
+        let refused = super::with_agent_stack(|| {
+            let mut refused = Vec::new();
+            for &algo in Algo::ALL {
+                for &kind in ModelKind::ALL {
+                    let mut c = crate::presets::train_preset("seed002-reinforce").unwrap();
+                    c.set_algo_spec(AlgoSpec::default_for(algo));
+                    c.model = ModelSpec::default_for(kind);
+                    c.noise.p = 0.01;
+                    let built = c.validate().and_then(|()| super::build(&c.agent_spec()));
+                    let mut agent = match built {
+                        Ok(a) => a,
+                        Err(e) => {
+                            assert_eq!(e.0.lines().count(), 1, "{algo} {kind}: {e}");
+                            refused.push(format!("{algo} {kind}: {e}"));
+                            continue;
+                        }
+                    };
+                    let mut env = c.make_env();
+                    for _ in 0..2 {
+                        agent.train_episode(&mut env).unwrap();
+                    }
+                    let text = serde_json::to_string(&Checkpoint::capture(&*agent, &c, None).unwrap()).unwrap();
+                    let mut r = Checkpoint::parse(&text).unwrap().restore(None, None, None, 0).unwrap();
+                    let obs = [0.1, -0.2, 0.03, 0.4];
+                    assert_eq!(r.params(), agent.params(), "{algo} {kind}");
+                    assert_eq!(r.outputs(&obs).unwrap(), agent.outputs(&obs).unwrap(), "{algo} {kind}");
+                    assert_eq!(r.value(&obs).unwrap(), agent.value(&obs).unwrap(), "{algo} {kind}");
+                }
+            }
+            refused
+        });
+        assert!(refused.is_empty(), "{refused:#?}");
+    }
+}

@@ -58,7 +58,7 @@ mod tests {
     /// without a critic output.
     #[test]
     fn declared_groups_are_the_compiled_ones() {
-        for kind in [ModelKind::Vqc, ModelKind::Mlp, ModelKind::SoftmaxPqc, ModelKind::Hqc] {
+        for &kind in ModelKind::ALL {
             let spec = ModelSpec::default_for(kind);
             for (outputs, critic) in [(2, false), (3, true)] {
                 if kind == ModelKind::SoftmaxPqc && critic {
