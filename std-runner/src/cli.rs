@@ -379,16 +379,17 @@ fn q_values_cmd(a: QValuesArgs) -> Result<()> {
     if ck.algo != Algo::Dqn {
         bail!("the checkpoint was trained by {}, whose outputs are a policy: use policy", ck.algo);
     }
-    // One draw of the expectations gives both outputs, so stochastic estimators stay consistent:
-    // Q_a = (⟨O_a⟩ + 1)/2 · w_a.
+    // The VQC's Q-values are its rescaled expectations, Q_a = (⟨O_a⟩ + 1)/2 · w_a, so one draw gives both and
+    // a stochastic estimator stays consistent. Any other quantum model (the HQC's dense head) is asked for
+    // its outputs apart: with a sampled estimator those are a second draw.
     let (e, q) = match agent.expectations(&a.obs)? {
-        Some(e) => {
+        Some(e) if ck.model.spec().0.kind() == ModelKind::Vqc => {
             let flat = ck.flat_params()?;
             let w = &flat[flat.len() - e.len()..];
             let q: Vec<f64> = e.iter().zip(w).map(|(e, w)| (e + 1.0) * 0.5 * w).collect();
             (e, q)
         }
-        None => (vec![], agent.outputs(&a.obs)?),
+        e => (e.unwrap_or_default(), agent.outputs(&a.obs)?),
     };
     let out = serde_json::json!({"expectations": e, "q_values": q});
     println!("{}", serde_json::to_string(&out).unwrap_or_default());

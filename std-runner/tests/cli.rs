@@ -97,6 +97,19 @@ fn train_checkpoint_eval_q_values_round_trip() {
     let q =
         ok(&["q-values", "--checkpoint", m.join("checkpoint.json").to_str().unwrap(), "--obs", "0.01,-0.02,0.03,0.0"]);
     assert!(q.contains("\"q_values\""));
+    // The HQC under DQN: one Q-value per action (its dense head's outputs), next to the four ⟨Z_i⟩.
+    let h = d.join("hqc");
+    let h_args = ["train", "--preset", "seed002-dqn", "--episodes", "2", "--eval-episodes", "1", "--quiet", "--out"];
+    ok(&[&h_args[..], &[h.to_str().unwrap()]].concat());
+    let q: serde_json::Value = serde_json::from_str(&ok(&[
+        "q-values",
+        "--checkpoint",
+        h.join("checkpoint.json").to_str().unwrap(),
+        "--obs",
+        "0.01,-0.02,0.03,0.0",
+    ]))
+    .unwrap();
+    assert_eq!((q["expectations"].as_array().unwrap().len(), q["q_values"].as_array().unwrap().len()), (4, 2), "{q}");
 }
 
 #[test]
