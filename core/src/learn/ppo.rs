@@ -55,7 +55,8 @@ pub struct PpoConfig {
     /// normalised to mean 0, standard deviation 1, and the advantage is that target minus V. It keeps the
     /// value loss on the scale of the surrogate: on raw returns (≈ 100 on the centred CartPole) the value
     /// gradient fills the clipped gradient norm and the policy barely moves. Needs `gae_lambda = 1` (GAE mixes
-    /// V into the targets, which would then be on two scales).
+    /// V into the targets, which would then be on two scales). Meant for whole-episode rollouts: where an
+    /// episode is cut or truncated, its return bootstraps from V, already on the normalised scale (as A2C's).
     pub normalise_returns: bool,
     /// Weight of the surrogate.
     pub actor_weight: f64,

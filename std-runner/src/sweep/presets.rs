@@ -12,11 +12,11 @@ pub const SWEEP_PRESETS: &[(&str, &str)] = &[
     ("seed003", "seed 003's Table 1 and noise study: 4–8-qubit tasks, 20 seeds, v0 → v1 generalisation"),
     (
         "seed002",
-        "seed 002's six policy-gradient agents on centred CartPole-v1, 10 seeds; HQC agents at p = 0–1 % with exact and trajectories:100 (cluster-sized: ≈ 40 core-hours, a noisy cell trains 3–7 min exact, 2–3× that sampled; use --shard)",
+        "seed 002's six policy-gradient agents on centred CartPole-v1, 10 seeds; HQC agents at p = 0–1 % with exact and trajectories:100 (cluster-sized: ≈ 40 core-hours, a noisy cell trains 1–6 min exact, 2–3× that sampled; use --shard)",
     ),
     (
         "pg-vs-dqn",
-        "REINFORCE, PPO and DQN on the same HQC circuit and noise grid (p = 0–1 %, exact), 10 seeds (≈ 12 core-hours; use --shard)",
+        "REINFORCE, PPO and DQN on the same HQC circuit and noise grid (p = 0–1 %, exact), 10 seeds (≈ 10 core-hours; use --shard)",
     ),
     (
         "bias-variance",
