@@ -11,7 +11,6 @@ use crate::learn::adam::{Adam, AdamConfig};
 use crate::learn::categorical::Categorical;
 use crate::learn::pg_loss::LossSpec;
 use crate::learn::policy_agent::PolicyAgent;
-use crate::learn::returns::{discounted_returns, normalise};
 use crate::model::Model;
 use crate::sim::rng::DefaultRng;
 use crate::Real;
@@ -146,24 +145,8 @@ impl<T: Real, Q: Model<T>, const P: usize, const OBS: usize, const CAP: usize> A
 
     /// Returns (critic targets) and advantages `G − V_act`.
     fn prepare(&mut self) -> Result<()> {
-        let a = &mut self.agent;
-        let len = a.rollout.len();
-        let r = &a.rollout;
-        discounted_returns(
-            r.rewards(),
-            r.terminated(),
-            r.truncated(),
-            r.bootstrap(),
-            T::of(self.config.gamma),
-            &mut a.ret[..len],
-        )?;
-        if self.config.normalise_returns {
-            normalise(&mut a.ret[..len], T::of(crate::learn::reinforce::NORMALISE_EPS));
-        }
-        for i in 0..len {
-            a.adv[i] = a.ret[i] - r.values()[i];
-        }
-        a.identity_order();
+        self.agent.monte_carlo_targets(T::of(self.config.gamma), self.config.normalise_returns)?;
+        self.agent.identity_order();
         Ok(())
     }
 

@@ -9,6 +9,7 @@ use crate::learn::adam::{Adam, AdamConfig, MAX_GROUPS};
 use crate::learn::categorical::Categorical;
 use crate::learn::head::{PolicyHead, MAX_ACTION_DIM};
 use crate::learn::pg_loss::{LossSpec, SampleTargets};
+use crate::learn::returns::{discounted_returns, normalise};
 use crate::learn::rollout::{Rollout, RolloutStep};
 use crate::model::{check_observation, Model, ParamGroup, BATCH, MAX_OUTPUTS};
 use crate::sim::rng::{below, seeded, DefaultRng};
@@ -283,6 +284,21 @@ impl<T: Real, Q: Model<T>, const P: usize, const OBS: usize, const CAP: usize, H
         if !self.rollout.is_empty() && !self.rollout.ends_episode() {
             let v = self.value_after_last()?;
             self.rollout.set_last_bootstrap(v);
+        }
+        Ok(())
+    }
+
+    /// The actor-critic's Monte-Carlo targets, shared by A2C and PPO's normalised-return mode: the rollout's
+    /// discounted returns into `ret` (normalised to mean 0, std 1 if asked) and `adv = ret − V_act`.
+    pub(crate) fn monte_carlo_targets(&mut self, gamma: T, normalise_returns: bool) -> Result<()> {
+        let len = self.rollout.len();
+        let r = &self.rollout;
+        discounted_returns(r.rewards(), r.terminated(), r.truncated(), r.bootstrap(), gamma, &mut self.ret[..len])?;
+        if normalise_returns {
+            normalise(&mut self.ret[..len], T::of(crate::learn::reinforce::NORMALISE_EPS));
+        }
+        for i in 0..len {
+            self.adv[i] = self.ret[i] - r.values()[i];
         }
         Ok(())
     }

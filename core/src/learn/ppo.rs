@@ -14,7 +14,7 @@ use crate::learn::categorical::Categorical;
 use crate::learn::head::PolicyHead;
 use crate::learn::pg_loss::LossSpec;
 use crate::learn::policy_agent::PolicyAgent;
-use crate::learn::returns::{discounted_returns, gae, normalise};
+use crate::learn::returns::{gae, normalise};
 use crate::model::Model;
 use crate::sim::rng::DefaultRng;
 use crate::Real;
@@ -273,17 +273,12 @@ impl<T: Real, Q: Model<T>, const P: usize, const OBS: usize, const CAP: usize, H
     /// GAE advantages (normalised if configured) and λ-returns of the rollout, from the act-time values; or,
     /// with normalised returns, those returns and `G − V`.
     pub fn prepare(&mut self) -> Result<()> {
-        let a = &mut self.agent;
-        let len = a.rollout.len();
-        let r = &a.rollout;
         if self.config.normalise_returns {
-            let gamma = T::of(self.config.gamma);
-            discounted_returns(r.rewards(), r.terminated(), r.truncated(), r.bootstrap(), gamma, &mut a.ret[..len])?;
-            normalise(&mut a.ret[..len], T::of(crate::learn::reinforce::NORMALISE_EPS));
-            for i in 0..len {
-                a.adv[i] = a.ret[i] - r.values()[i];
-            }
+            self.agent.monte_carlo_targets(T::of(self.config.gamma), true)?;
         } else {
+            let a = &mut self.agent;
+            let r = &a.rollout;
+            let len = r.len();
             gae(
                 r.rewards(),
                 r.values(),
@@ -297,7 +292,8 @@ impl<T: Real, Q: Model<T>, const P: usize, const OBS: usize, const CAP: usize, H
             )?;
         }
         if self.config.normalise_advantages {
-            normalise(&mut a.adv[..len], T::of(crate::learn::reinforce::NORMALISE_EPS));
+            let len = self.agent.rollout.len();
+            normalise(&mut self.agent.adv[..len], T::of(crate::learn::reinforce::NORMALISE_EPS));
         }
         Ok(())
     }
