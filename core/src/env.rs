@@ -1,7 +1,9 @@
-//! The environment interface the agents train on, in Gymnasium's shapes.
+//! The environment interfaces the agents train on, in Gymnasium's shapes.
 //!
 //! `reset(seed) -> obs` and `step(a) -> (obs, reward, terminated, truncated)`, with the observation written
-//! into a caller-owned slice so nothing allocates and any observation length fits one trait.
+//! into a caller-owned slice so nothing allocates and any observation length fits one trait. Gymnasium's two
+//! action spaces are two traits: [`Environment`] for `Discrete(n)` (an index) and [`ContinuousEnvironment`]
+//! for a `Box` of one bound (a slice), so an agent's action type and its environment's agree at compile time.
 
 pub use crate::error::EnvError;
 use crate::Real;
@@ -29,4 +31,20 @@ pub trait Environment<T: Real> {
     fn reset(&mut self, seed: Option<u64>, obs: &mut [T]) -> Result<(), EnvError>;
     /// Applies `action` and writes the next observation.
     fn step(&mut self, action: usize, obs: &mut [T]) -> Result<Step<T>, EnvError>;
+}
+
+/// A continuous-action environment with Gymnasium's semantics: the action space is `Box(low, high, (dim,))`
+/// with one bound for every dimension (as Pendulum, MountainCarContinuous and LunarLanderContinuous have).
+pub trait ContinuousEnvironment<T: Real> {
+    /// Length of the observation vector.
+    fn observation_len(&self) -> usize;
+    /// Number of action dimensions.
+    fn action_dim(&self) -> usize;
+    /// The action space's `(low, high)`, the same for every dimension.
+    fn action_bounds(&self) -> (f64, f64);
+    /// Starts an episode and writes the first observation, as [`Environment::reset`].
+    fn reset(&mut self, seed: Option<u64>, obs: &mut [T]) -> Result<(), EnvError>;
+    /// Applies `action` (`action_dim` values; what lies outside the bounds is clipped, as Gymnasium's
+    /// environments do) and writes the next observation.
+    fn step(&mut self, action: &[T], obs: &mut [T]) -> Result<Step<T>, EnvError>;
 }

@@ -155,6 +155,15 @@ pub enum EnvError {
     },
     /// `step` was called after the episode ended, before `reset`.
     EpisodeOver,
+    /// A continuous action's length is not the environment's action dimension.
+    ActionLength {
+        /// The length passed.
+        got: usize,
+        /// The environment's action dimension.
+        expected: usize,
+    },
+    /// A continuous action holds a NaN or an infinity.
+    NonFiniteAction,
 }
 
 /// Results of the core.

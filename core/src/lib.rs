@@ -33,7 +33,7 @@ pub mod env;
 // Optimiser, buffers and agents.
 pub mod learn;
 
-pub use env::{EnvError, Environment, Step};
+pub use env::{ContinuousEnvironment, EnvError, Environment, Step};
 pub use error::{Error, Result};
 pub use grad::TrajectoryTape;
 pub use learn::a2c::{A2c, A2cConfig};

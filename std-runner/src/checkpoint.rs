@@ -14,6 +14,7 @@
 use crate::agent::{Agent, AgentSpec, Algo, AlgoSpec, AlgoState};
 use crate::bail;
 use crate::config::TrainConfig;
+use crate::envs::ActionSpace;
 use crate::error::{CliError, Result};
 use crate::model::{ModelRecord, ModelSpec, ParamsRecord};
 use crate::spec::{EstimatorSpec, NoiseSpec, Precision};
@@ -62,8 +63,7 @@ impl Checkpoint {
     /// Captures an agent trained under `cfg`.
     pub fn capture(agent: &dyn Agent, cfg: &TrainConfig, metrics: Option<serde_json::Value>) -> Result<Self> {
         let inputs = cfg.env.observation_len();
-        let actions = cfg.env.action_count();
-        let outputs = cfg.algo_spec().outputs(actions);
+        let outputs = cfg.algo_spec().outputs(cfg.env.action_space().outputs());
         let (model, params) = cfg.model.record(inputs, outputs, &agent.params())?;
         Ok(Checkpoint {
             format: FORMAT.into(),
@@ -112,10 +112,23 @@ impl Checkpoint {
     }
 
     /// (inputs, actions) of the model: its outputs less those the algorithm reads besides actions (a critic's
-    /// value).
+    /// value); for a continuous policy the actions are its action dimensions.
     pub fn io_shape(&self) -> (usize, usize) {
         let (_, inputs, outputs) = self.model.spec();
         (inputs, outputs.saturating_sub(AlgoSpec::default_for(self.algo).outputs(0)))
+    }
+
+    /// The actions of the environment the agent was trained on; without a recorded environment, as many
+    /// discrete actions as the model has policy outputs.
+    pub fn action_space(&self) -> Result<ActionSpace> {
+        let (_, actions) = self.io_shape();
+        let space = self.env.map_or(ActionSpace::Discrete(actions), |e| e.action_space());
+        if space.outputs() != actions {
+            bail!("checkpoint env {} has action space {space}, but its model has {actions} policy outputs", {
+                self.env.map(|e| e.to_string()).unwrap_or_default()
+            });
+        }
+        Ok(space)
     }
 
     /// The parameters in the core's flat layout, after checking every array's shape against the model.
@@ -135,13 +148,13 @@ impl Checkpoint {
         precision: Option<Precision>,
         seed: u64,
     ) -> Result<Box<dyn Agent>> {
-        let (inputs, actions) = self.io_shape();
+        let (inputs, _) = self.io_shape();
         // The algorithm's default hyperparameters: restoring evaluates, it does not resume training.
         let spec = AgentSpec {
             algo: AlgoSpec::default_for(self.algo),
             model: self.model_spec(),
             inputs,
-            actions,
+            action_space: self.action_space()?,
             noise: noise.or(self.noise).unwrap_or(NoiseSpec::NONE),
             estimator: estimator.or(self.estimator).unwrap_or_default().0,
             precision: precision.or(self.precision).unwrap_or_default(),

@@ -5,7 +5,7 @@ use crate::bail;
 use crate::checkpoint::Checkpoint;
 use crate::config::{StopRule, TrainConfig};
 use crate::error::{CliError, Result};
-use crate::eval::evaluate;
+use crate::eval::evaluate_in;
 use crate::model::{ModelFlags, ModelKind, ModelSpec};
 use crate::spec::{ChannelKind, EstimatorSpec, NoiseSpec, Placement, Precision};
 use clap::{Args, Parser, Subcommand};
@@ -201,16 +201,20 @@ pub struct EvalArgs {
     /// Environment (default: the one trained on).
     #[arg(long)]
     pub env: Option<String>,
-    /// Greedy episodes.
+    /// Episodes.
     #[arg(long, default_value_t = 100)]
     pub episodes: usize,
+    /// Draw actions from the policy instead of taking its most probable one (seed 002's evaluation; a DQN
+    /// checkpoint acts greedily either way).
+    #[arg(long)]
+    pub sample: bool,
     /// The noise flags (`--noise`, `--placement`, `--channel`).
     #[command(flatten)]
     pub noise: NoiseArgs,
     /// Estimator.
     #[arg(long)]
     pub estimator: Option<EstimatorSpec>,
-    /// Seed of the environment and of stochastic estimators.
+    /// Seed of the environment, of stochastic estimators and of sampled actions.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
 }
@@ -326,19 +330,22 @@ fn eval_cmd(a: EvalArgs) -> Result<()> {
         Some(e) => e.parse()?,
         None => ck.env.ok_or_else(|| CliError("checkpoint names no environment: pass --env".into()))?,
     };
-    let (inputs, actions) = ck.io_shape();
-    if env_spec.observation_len() != inputs || env_spec.action_count() != actions {
+    let (inputs, _) = ck.io_shape();
+    let space = ck.action_space()?;
+    if env_spec.observation_len() != inputs || env_spec.action_space() != space {
         bail!(
-            "--env {env_spec} has {} observations and {} actions, the checkpoint's model takes {inputs} and {actions}",
+            "--env {env_spec} has {} observations and action space {}, the checkpoint's agent takes {inputs} and {space}",
             env_spec.observation_len(),
-            env_spec.action_count()
+            env_spec.action_space()
         );
     }
     let noise = a.noise.given().then(|| a.noise.apply(ck.noise.unwrap_or(NoiseSpec::NONE)));
     let mut agent = ck.restore(noise, a.estimator, None, a.seed)?;
     let mut env = env_spec.make(crate::seeds::eval_env_seed(a.seed));
-    let report = evaluate(&mut *agent, &mut env, &env_spec, a.episodes)?;
-    let out = serde_json::json!({"env": env_spec.to_string(), "report": report});
+    let mode = if a.sample { crate::agent::Mode::Sample } else { crate::agent::Mode::Greedy };
+    let report = evaluate_in(&mut *agent, &mut env, &env_spec, a.episodes, mode)?;
+    let actions = if a.sample { "sampled" } else { "greedy" };
+    let out = serde_json::json!({"env": env_spec.to_string(), "actions": actions, "report": report});
     println!("{}", serde_json::to_string(&out).unwrap_or_default());
     Ok(())
 }
@@ -366,7 +373,11 @@ fn policy_cmd(a: QValuesArgs) -> Result<()> {
     // With a sampled estimator (trajectories, shots) each of the three is its own draw.
     let e = agent.expectations(&a.obs)?.unwrap_or_default();
     let p = agent.outputs(&a.obs)?;
-    let mut out = serde_json::json!({"expectations": e, "probabilities": p});
+    // A continuous policy answers with its Gaussian over the environment's actions (before clipping).
+    let mut out = match agent.log_std() {
+        Some(log_std) => serde_json::json!({"expectations": e, "mean": p, "log_std": log_std}),
+        None => serde_json::json!({"expectations": e, "probabilities": p}),
+    };
     if let Some(v) = agent.value(&a.obs)? {
         out["value"] = v.into();
     }

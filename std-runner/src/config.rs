@@ -107,9 +107,10 @@ impl TrainConfig {
 
     /// Checks every value that the types do not.
     pub fn validate(&self) -> Result<()> {
-        self.model.validate(self.env.observation_len(), self.algo_spec().outputs(self.env.action_count()))?;
+        self.algo_spec().check_space(&self.env, self.env.action_space())?;
+        self.model.validate(self.env.observation_len(), self.algo_spec().outputs(self.env.action_space().outputs()))?;
         if let Some(e) = &self.eval_env {
-            if e.observation_len() != self.env.observation_len() || e.action_count() != self.env.action_count() {
+            if e.observation_len() != self.env.observation_len() || e.action_space() != self.env.action_space() {
                 bail!("eval_env {e} does not have the observation and action shape of env {}", self.env);
             }
         }
@@ -157,7 +158,7 @@ impl TrainConfig {
             algo: self.algo_spec(),
             model: self.model.clone(),
             inputs: self.env.observation_len(),
-            actions: self.env.action_count(),
+            action_space: self.env.action_space(),
             noise: self.noise,
             estimator: self.estimator.0,
             precision: self.precision,

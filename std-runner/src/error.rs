@@ -51,6 +51,12 @@ impl From<std::io::Error> for CliError {
     }
 }
 
+impl From<crate::envs::ActionKindError> for CliError {
+    fn from(e: crate::envs::ActionKindError) -> Self {
+        CliError(e.to_string())
+    }
+}
+
 impl From<crate::envs::ParseEnvError> for CliError {
     fn from(e: crate::envs::ParseEnvError) -> Self {
         CliError(e.to_string())

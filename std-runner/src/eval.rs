@@ -1,4 +1,4 @@
-//! Greedy evaluation: success rate, mean and spread of returns, path lengths, and seed 002's statistics of
+//! Evaluation (greedy, or sampling a policy): success rate, mean and spread of returns, path lengths, and seed 002's statistics of
 //! the per-step reward.
 
 use crate::agent::{Agent, Mode};
@@ -36,11 +36,23 @@ pub struct EvalReport {
 
 /// Runs `episodes` greedy episodes on `env` (built from `spec`, whose thresholds judge them).
 pub fn evaluate(agent: &mut dyn Agent, env: &mut AnyEnv, spec: &EnvSpec, episodes: usize) -> Result<EvalReport> {
+    evaluate_in(agent, env, spec, episodes, Mode::Greedy)
+}
+
+/// Runs `episodes` episodes acting in `mode`: [`Mode::Greedy`], or [`Mode::Sample`] (actions drawn from a
+/// policy, as seed 002 evaluates; the draws come from the agent's own stream, so only after training).
+pub fn evaluate_in(
+    agent: &mut dyn Agent,
+    env: &mut AnyEnv,
+    spec: &EnvSpec,
+    episodes: usize,
+    mode: Mode,
+) -> Result<EvalReport> {
     let mut returns = Vec::with_capacity(episodes);
     let mut lengths = Vec::with_capacity(episodes);
     let mut rewards = Vec::new();
     for _ in 0..episodes {
-        let (ret, len) = greedy_episode(agent, env, &mut rewards)?;
+        let (ret, len) = eval_episode(agent, env, mode, &mut rewards)?;
         returns.push(ret);
         lengths.push(len as f64);
     }
@@ -51,16 +63,16 @@ pub fn evaluate(agent: &mut dyn Agent, env: &mut AnyEnv, spec: &EnvSpec, episode
     Ok(r)
 }
 
-/// One greedy episode through [`Agent::act`] (the steps `Agent::eval_episode` takes, with every reward kept):
-/// its return and length; the step rewards are appended to `rewards`.
-fn greedy_episode(agent: &mut dyn Agent, env: &mut AnyEnv, rewards: &mut Vec<f64>) -> Result<(f64, usize)> {
+/// One episode through [`Agent::act`] without learning (in greedy mode the steps `Agent::eval_episode`
+/// takes, with every reward kept): its return and length; the step rewards are appended to `rewards`.
+fn eval_episode(agent: &mut dyn Agent, env: &mut AnyEnv, mode: Mode, rewards: &mut Vec<f64>) -> Result<(f64, usize)> {
     let d = env.observation_len();
     let (mut obs, mut next) = (vec![0.0_f64; d], vec![0.0_f64; d]);
     Environment::<f64>::reset(env, None, &mut obs).map_err(decohere_core::Error::from)?;
     let (mut ret, mut len) = (0.0, 0);
     loop {
-        let action = agent.act(&obs, Mode::Greedy)?;
-        let step = env.step(action, &mut next).map_err(decohere_core::Error::from)?;
+        let action = agent.act(&obs, mode)?;
+        let step = env.step_action(&action, &mut next)?.map_err(decohere_core::Error::from)?;
         ret += step.reward;
         len += 1;
         rewards.push(step.reward);

@@ -45,6 +45,10 @@ pub const TRAIN_PRESETS: &[(&str, &str)] = &[
         "seed002-dqn",
         "DQN on seed 002's HQC (linear Q head, 164 parameters), centred CartPole-v1: the pg-vs-dqn sweep's third agent",
     ),
+    (
+        "pendulum-ppo",
+        "continuous PPO (Gaussian policy) on Pendulum-v1: seed 004's network (one hidden layer of 128) and settings",
+    ),
     ("smoke", "a few seconds of FrozenLake-v1 for tests"),
 ];
 
@@ -168,6 +172,15 @@ pub fn train_preset(name: &str) -> Result<TrainConfig> {
             d.adam.learning_rates = [0.001, 0.001, 0.001, 0.1];
             let stop = StopRule::TrainingLength { window: 100, above: 475.0 };
             base("CartPole-v1:centre-reward", HqcSpec::default().into(), d, 2000, stop)
+        }
+        "pendulum-ppo" => {
+            // Seed 004's continuous PPO (lr 0.001, γ 0.9, ε 0.2, GAE λ 0.95; actor and critic MLPs of one
+            // 128-unit hidden layer) on CleanRL's loop; here actor and critic share the hidden layer.
+            let model: ModelSpec = MlpSpec { hidden: vec![128], activation: Activation::Tanh }.into();
+            let stop = StopRule::TrainingMean { window: 100, at_least: -200.0 };
+            let mut c = base("Pendulum-v1", model, DqnConfig::TFQ, 2000, stop);
+            c.set_algo_spec(AlgoSpec::Ppo(PpoConfig::SEED004_CONTINUOUS));
+            c
         }
         "smoke" => {
             let mut c = base("FrozenLake-v1", ModelSpec::vqc(), discrete_dqn(), 20, StopRule::Never);

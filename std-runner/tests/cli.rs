@@ -253,3 +253,65 @@ fn killed_sweep_resumes_to_the_same_results() {
     assert_eq!(runs(&killed), runs(&whole));
     assert!(done_before >= 1);
 }
+
+/// Policy-gradient checkpoints through the binary: a softmax policy prints probabilities, a Gaussian one
+/// (continuous PPO on Pendulum-v1) its mean and log-std over the environment's torques, both restore for
+/// `eval`; and the policy-gradient bad inputs are one line, exit 2.
+#[test]
+fn policy_checkpoints_round_trip_and_bad_policy_input_is_refused() {
+    let d = tmp("policy");
+    let short = ["--episodes", "2", "--eval-episodes", "1", "--quiet", "--out"];
+    let r = d.join("reinforce");
+    ok(&[&["train", "--preset", "seed002-reinforce-mlp"], &short[..], &[r.to_str().unwrap()]].concat());
+    let rc = r.join("checkpoint.json");
+    let p: serde_json::Value =
+        serde_json::from_str(&ok(&["policy", "--checkpoint", rc.to_str().unwrap(), "--obs", "0.01,-0.02,0.03,0"]))
+            .unwrap();
+    let probs: Vec<f64> = p["probabilities"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+    assert_eq!(probs.len(), 2, "{p}");
+    assert!((probs.iter().sum::<f64>() - 1.0).abs() < 1e-12, "{p}");
+    assert!(p.get("value").is_none() && p.get("mean").is_none(), "REINFORCE has no critic: {p}");
+    // Seed 002 evaluates by sampling the policy: `--sample`, reproducible by its seed.
+    let sampled = ["eval", "--checkpoint", rc.to_str().unwrap(), "--episodes", "3", "--sample", "--seed", "2"];
+    let e: serde_json::Value = serde_json::from_str(&ok(&sampled)).unwrap();
+    assert_eq!(e["actions"], "sampled", "{e}");
+    assert_eq!(ok(&sampled), ok(&sampled));
+
+    let g = d.join("pendulum");
+    ok(&[&["train", "--preset", "pendulum-ppo"], &short[..], &[g.to_str().unwrap()]].concat());
+    let gc = g.join("checkpoint.json");
+    let c: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&gc).unwrap()).unwrap();
+    let stored = c["algo_state"]["log_std"].as_array().unwrap()[0].as_f64().unwrap();
+    let p: serde_json::Value =
+        serde_json::from_str(&ok(&["policy", "--checkpoint", gc.to_str().unwrap(), "--obs", "1,0,0"])).unwrap();
+    assert_eq!(p["mean"].as_array().unwrap().len(), 1, "{p}");
+    assert!(p.get("probabilities").is_none() && p["value"].is_number(), "{p}");
+    // The policy acts in [−1, 1], mapped onto Pendulum's ±2: σ doubles, log σ gains ln 2.
+    let log_std = p["log_std"].as_array().unwrap()[0].as_f64().unwrap();
+    assert!((log_std - (stored + std::f64::consts::LN_2)).abs() < 1e-12, "{p} vs stored {stored}");
+    let e: serde_json::Value =
+        serde_json::from_str(&ok(&["eval", "--checkpoint", gc.to_str().unwrap(), "--episodes", "2"])).unwrap();
+    assert_eq!(e["report"]["mean_length"], 200.0, "Pendulum never terminates: {e}");
+
+    let o = d.join("never");
+    let o = o.to_str().unwrap();
+    for algo in ["dqn", "reinforce", "a2c"] {
+        fails(
+            &["train", "--env", "Pendulum-v1", "--algo", algo, "--out", o],
+            &format!("--algo {algo} learns discrete actions, but Pendulum-v1 has action space Box(-2, 2, (1,))"),
+        );
+    }
+    fails(&["train", "--preset", "pendulum-ppo", "--epochs", "0", "--out", o], "epochs");
+    fails(&["train", "--preset", "pendulum-ppo", "--n-steps", "5001", "--out", o], "n_steps = 5001");
+    fails(&["train", "--preset", "pendulum-ppo", "--algo", "ppo2", "--out", o], "unknown algorithm 'ppo2'");
+    fails(&["eval", "--checkpoint", gc.to_str().unwrap(), "--env", "CartPole-v1"], "action space");
+    fails(&["eval", "--checkpoint", rc.to_str().unwrap(), "--env", "Pendulum-v1"], "action space");
+    fails(&["policy", "--checkpoint", gc.to_str().unwrap(), "--obs", "1,0"], "--obs has 2 values");
+    // A tampered log-std is named.
+    let mut v = c.clone();
+    v["algo_state"]["log_std"] = serde_json::json!([0.1, 0.2]);
+    let bad = d.join("bad.json");
+    std::fs::write(&bad, v.to_string()).unwrap();
+    fails(&["policy", "--checkpoint", bad.to_str().unwrap(), "--obs", "1,0,0"], "log_std has 2 values");
+    assert!(!Path::new(o).exists(), "a failed run must not leave files");
+}

@@ -15,6 +15,11 @@ controllers evaluated here on the returned observation (recorded, so Rust need n
 the record covers termination by angle, by cart position, by the Acrobot's height, by hole and goal, and
 truncation by the time limit.
 
+Pendulum-v1's actions are floats, recorded as given (before Gymnasium clips them to [-2, 2]) and also as bit
+patterns. Its arithmetic on the torque happens in the action array's dtype (NumPy 2 promotes `0.001 * u**2`
+and `3.0 * u` to float32 for a float32 action), so each episode says which dtype it passed: the float64
+episodes are replayed by the Rust side in f64, the float32 ones in f32.
+
 For slippery FrozenLake only the transition table `env.unwrapped.P` is recorded: sampled slips come from
 numpy's generator and cannot be replayed, but the probabilities must match exactly.
 
@@ -80,6 +85,69 @@ def scripted(actions):
 def acrobot_pump(obs, rng):
     """Torque along the second joint's velocity: pumps energy in and swings the tip up within ~150 steps."""
     return 2 if obs[5] > 0.0 else 0
+
+
+def pendulum_swing_up(obs, rng):
+    """Pumps energy E = θ̇²/2 + 15(cos θ − 1) towards the upright's 0, then balances with a PD law near the top
+    (whose torque may exceed 2 and is clipped by Gymnasium)."""
+    c, s, w = (float(v) for v in obs)
+    if c > 0.85:
+        return -(12.0 * float(np.arctan2(s, c)) + 2.5 * w)
+    energy = 0.5 * w * w + 15.0 * (c - 1.0)
+    return float(np.clip(-0.5 * energy * w, -2.0, 2.0)) if abs(w) > 1e-3 else 1.0
+
+
+def pendulum_bang_bang(obs, rng):
+    """Torque 3 (clipped to 2) along the angular velocity: spins faster and faster, into the ±8 speed bound."""
+    return 3.0 if obs[2] >= 0.0 else -3.0
+
+
+def uniform_policy(low, high):
+    return lambda obs, rng: float(rng.uniform(low, high))
+
+
+def record_pendulum(env_id, episodes):
+    """Pendulum: float64 unwrapped state `[θ, θ̇]` and float32 observation after every step; float actions."""
+    env = gym.make(env_id)
+    out = []
+    for ep in episodes:
+        dtype = np.dtype(ep["action_dtype"])
+        obs, _ = env.reset(seed=ep["seed"])
+        start = np.asarray(env.unwrapped.state, dtype=np.float64)
+        reset_obs = [float(v) for v in obs]
+        rng = np.random.default_rng(ep["action_seed"])
+        policy = ep["policy"]
+        actions, states, observations, rewards, terminated, truncated = [], [], [], [], [], []
+        while True:
+            a = np.array([policy(obs, rng)], dtype=dtype)
+            obs, r, te, tr, _ = env.step(a)
+            actions.append(float(a[0]))
+            states.append(np.asarray(env.unwrapped.state, dtype=np.float64).tolist())
+            observations.append([float(v) for v in obs])
+            rewards.append(float(r))
+            terminated.append(bool(te))
+            truncated.append(bool(tr))
+            if te or tr:
+                break
+        out.append(
+            {
+                "description": ep["description"],
+                "reset_seed": ep["seed"],
+                "action_dtype": dtype.name,
+                "start_state": start.tolist(),
+                "start_state_bits": f64_bits(start),
+                "reset_obs": reset_obs,
+                "actions": actions,
+                "action_bits": f64_bits(actions),
+                "states": states,
+                "observations": observations,
+                "rewards": rewards,
+                "terminated": terminated,
+                "truncated": truncated,
+            }
+        )
+    env.close()
+    return {"env": env_id, "max_episode_steps": env.spec.max_episode_steps, "episodes": out}
 
 
 def record_continuous(env_id, episodes):
@@ -236,6 +304,23 @@ def main():
         {"description": "into the wall until truncated at 200", "seed": 4, "action_seed": 404, "policy": constant(up)},
     ]
 
+    pendulum = [
+        {"description": "random torque in [-3, 3]", "seed": 0, "action_seed": 500, "action_dtype": "float64",
+         "policy": uniform_policy(-3.0, 3.0)},
+        {"description": "swing-up and balance, reaching the speed bound", "seed": 0, "action_seed": 501,
+         "action_dtype": "float64", "policy": pendulum_swing_up},
+        {"description": "balance from near the top, clipped PD torque", "seed": 1, "action_seed": 502,
+         "action_dtype": "float64", "policy": pendulum_swing_up},
+        {"description": "constant maximum torque 2", "seed": 2, "action_seed": 503, "action_dtype": "float64",
+         "policy": constant(2.0)},
+        {"description": "bang-bang torque 3 along the velocity, spinning at the speed bound", "seed": 4,
+         "action_seed": 504, "action_dtype": "float64", "policy": pendulum_bang_bang},
+        {"description": "random float32 torque in [-3, 3]", "seed": 5, "action_seed": 505, "action_dtype": "float32",
+         "policy": uniform_policy(-3.0, 3.0)},
+        {"description": "float32 swing-up and balance", "seed": 7, "action_seed": 506, "action_dtype": "float32",
+         "policy": pendulum_swing_up},
+    ]
+
     golden = {
         "generator": "tests/golden/gen_envs.py",
         "versions": {
@@ -249,6 +334,7 @@ def main():
             record_continuous("Acrobot-v1", acrobot),
             record_lake("FrozenLake-v1", lake_4x4),
             record_lake("FrozenLake8x8-v1", lake_8x8),
+            record_pendulum("Pendulum-v1", pendulum),
         ],
         "transition_tables": [record_table("FrozenLake-v1"), record_table("FrozenLake8x8-v1")],
     }

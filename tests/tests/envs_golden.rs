@@ -1,10 +1,13 @@
 //! Replays trajectories recorded from gymnasium 1.4.0 (`tests/golden/gen_envs.py` → `envs.json`) through
 //! decohere's environments: same start state, same actions, and then per step the same state (within 1e-9
 //! of Gymnasium's float64 state, and within 1e-6 of its float32 observation), reward, `terminated` and
-//! `truncated`. For slippery FrozenLake, the transition table must equal Gymnasium's `P` exactly.
+//! `truncated`. For slippery FrozenLake, the transition table must equal Gymnasium's `P` exactly. Pendulum's
+//! float actions are replayed from their bit patterns, in f64 or f32 as the recorded action dtype says.
 
-use decohere::envs::{Acrobot, AnyEnv, CartPole, CartPoleVersion, EnvSpec, FrozenLake, LakeMap, Tile, Transition};
-use decohere_core::{EnvError, Environment, Step};
+use decohere::envs::{
+    Acrobot, ActionSpace, AnyEnv, CartPole, CartPoleVersion, EnvSpec, FrozenLake, LakeMap, Pendulum, Tile, Transition,
+};
+use decohere_core::{ContinuousEnvironment, EnvError, Environment, Step};
 use serde::Deserialize;
 
 /// Tolerance against Gymnasium's float64 state. On x86-64 Linux (glibc) the replay is bit-identical to the
@@ -44,6 +47,23 @@ struct ContinuousEpisode {
     reset_obs: Vec<f64>,
     actions: Vec<usize>,
     states: Vec<[f64; 4]>,
+    observations: Vec<Vec<f64>>,
+    rewards: Vec<f64>,
+    terminated: Vec<bool>,
+    truncated: Vec<bool>,
+}
+
+/// A Pendulum episode: the torque as passed to Gymnasium (before its clipping), in `action_dtype`
+/// ("float64" or "float32", whose arithmetic on the torque NumPy does in that type), and the state `[θ, θ̇]`.
+#[derive(Deserialize)]
+struct PendulumEpisode {
+    description: String,
+    action_dtype: String,
+    start_state_bits: [u64; 2],
+    reset_obs: Vec<f64>,
+    actions: Vec<f64>,
+    action_bits: Vec<u64>,
+    states: Vec<[f64; 2]>,
     observations: Vec<Vec<f64>>,
     rewards: Vec<f64>,
     terminated: Vec<bool>,
@@ -190,7 +210,7 @@ fn records_come_from_the_pinned_gymnasium() {
     assert_eq!(golden.versions.gymnasium, "1.4.0");
     let mut envs: Vec<&str> = golden.trajectories.iter().map(|t| t.env.as_str()).collect();
     envs.sort_unstable();
-    assert_eq!(envs, ["Acrobot-v1", "CartPole-v0", "CartPole-v1", "FrozenLake-v1", "FrozenLake8x8-v1"]);
+    assert_eq!(envs, ["Acrobot-v1", "CartPole-v0", "CartPole-v1", "FrozenLake-v1", "FrozenLake8x8-v1", "Pendulum-v1"]);
 }
 
 #[test]
@@ -214,6 +234,88 @@ fn acrobot_matches_gymnasium() {
     assert_eq!(t.max_episode_steps, 500);
     let worst = replay_continuous(|| Acrobot::new(0), t, |e, o| e.observe(o));
     eprintln!("Acrobot-v1: largest state deviation from Gymnasium {worst:e}");
+}
+
+/// Gymnasium's float64 reward, within 1e-9 relative (or absolute, below 1).
+fn assert_reward(got: f64, want: f64, tolerance: f64, what: &str) {
+    assert!((got - want).abs() <= tolerance * want.abs().max(1.0), "{what}: got {got:e}, Gymnasium {want:e}");
+}
+
+#[test]
+fn pendulum_matches_gymnasium() {
+    let golden = golden();
+    let t = trajectories(&golden, "Pendulum-v1");
+    let eps = episodes::<PendulumEpisode>(t);
+    assert_eq!(t.max_episode_steps, 200);
+    // What the record covers: clipped torques, the speed bound, angles beyond ±π, both action dtypes.
+    assert!(eps.iter().any(|e| e.actions.iter().any(|a| a.abs() > 2.0)), "clipping of u");
+    assert!(eps.iter().any(|e| e.states.iter().any(|s| s[1].abs() == 8.0)), "clipping of θ̇");
+    assert!(eps.iter().any(|e| e.states.iter().any(|s| s[0].abs() > 2.0 * std::f64::consts::PI)), "wrap-around");
+    for dtype in ["float64", "float32"] {
+        assert!(eps.iter().any(|e| e.action_dtype == dtype), "{dtype} actions");
+    }
+    let (mut worst, mut f32_steps) = (0.0_f64, 0);
+    for (n, ep) in eps.iter().enumerate() {
+        let what = format!("Pendulum-v1 episode {n} ({})", ep.description);
+        let steps = ep.actions.len();
+        for list in [ep.action_bits.len(), ep.states.len(), ep.observations.len(), ep.rewards.len()] {
+            assert_eq!(list, steps, "{what}: record lengths");
+        }
+        assert_eq!(steps, t.max_episode_steps, "{what}: never terminates, truncated at the limit");
+        assert!(ep.terminated.iter().all(|&te| !te));
+        assert!(ep.truncated[..steps - 1].iter().all(|&tr| !tr) && ep.truncated[steps - 1]);
+        let actions: Vec<f64> = ep.action_bits.iter().map(|&b| f64::from_bits(b)).collect();
+        assert_close(&actions, &ep.actions, 1e-15 * 3.0, &format!("{what} action bits"));
+
+        let mut env = Pendulum::new(0);
+        env.set_state(ep.start_state_bits.map(f64::from_bits));
+        let mut reset32 = [0.0_f32; 3];
+        env.observe(&mut reset32).unwrap();
+        assert_close(&reset32.map(f64::from), &ep.reset_obs, OBS_TOLERANCE, &format!("{what} reset obs"));
+        for (i, &action) in actions.iter().enumerate() {
+            let at = format!("{what} step {i}");
+            // Gymnasium received a float64 or a float32 array; decohere's scalar type plays that dtype.
+            let (obs, reward, flags) = match ep.action_dtype.as_str() {
+                "float64" => {
+                    let mut obs = [0.0_f64; 3];
+                    let step = ContinuousEnvironment::<f64>::step(&mut env, &[action], &mut obs)
+                        .unwrap_or_else(|e| panic!("{at}: {e:?}"));
+                    assert_reward(step.reward, ep.rewards[i], 1e-9, &format!("{at} reward"));
+                    (obs, step.reward, (step.terminated, step.truncated))
+                }
+                "float32" => {
+                    let action32 = action as f32;
+                    assert_eq!(f64::from(action32), action, "{at}: a float32 action");
+                    let mut obs = [0.0_f32; 3];
+                    let step = ContinuousEnvironment::<f32>::step(&mut env, &[action32], &mut obs)
+                        .unwrap_or_else(|e| panic!("{at}: {e:?}"));
+                    // The f32 reward is Gymnasium's float64 one rounded.
+                    assert_eq!(step.reward, ep.rewards[i] as f32, "{at} reward (f32)");
+                    f32_steps += 1;
+                    (obs.map(f64::from), f64::from(step.reward), (step.terminated, step.truncated))
+                }
+                other => panic!("{what}: unknown action dtype {other:?}"),
+            };
+            let state = env.state();
+            assert_close(&state, &ep.states[i], STATE_TOLERANCE, &format!("{at} state"));
+            for (g, w) in state.iter().zip(&ep.states[i]) {
+                worst = worst.max((g - w).abs());
+            }
+            assert_close(&obs, &ep.observations[i], OBS_TOLERANCE, &format!("{at} obs"));
+            assert_reward(reward, ep.rewards[i], 1e-6, &format!("{at} reward"));
+            assert_eq!(flags, (ep.terminated[i], ep.truncated[i]), "{at} terminated, truncated");
+        }
+        let over = ContinuousEnvironment::<f64>::step(&mut env, &[0.0], &mut [0.0; 3]);
+        assert_eq!(over, Err(EnvError::EpisodeOver), "{what}: after the end");
+    }
+    assert!(f32_steps >= 200, "the f32 path replays at least one episode");
+    eprintln!("Pendulum-v1: largest state deviation from Gymnasium {worst:e}");
+
+    let spec: EnvSpec = "Pendulum-v1".parse().unwrap();
+    let env = spec.make(0);
+    assert_eq!(env.name(), "Pendulum-v1");
+    assert_eq!((env.observation_len(), env.max_episode_steps()), (3, 200));
+    assert_eq!(env.action_space(), ActionSpace::Continuous { dim: 1, low: -2.0, high: 2.0 });
 }
 
 /// Decodes the binary observation (most significant bit first) back to a position.

@@ -94,7 +94,8 @@ impl<T: Real> PolicyHead<T> for Categorical<T> {
 
 /// The diagonal Gaussian head of `dim` action dimensions; its parameters are the `dim` log-stds, initialised
 /// to `log_std_init` (CleanRL: 0). They form one Adam group after the model's, so their learning rate is
-/// `learning_rates[model.groups().len()]` (index 1 after an MLP, 3 after a VQC).
+/// `learning_rates[model.groups().len()]` (index 1 after an MLP, 3 after a VQC); after a model that takes
+/// every group (the HQC's four) they join its last group (the HQC's dense head) and train at its rate.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct GaussianHead {
     dim: usize,

@@ -107,14 +107,21 @@ impl<T: Real, Q: Model<T>, const P: usize, const OBS: usize, const CAP: usize, H
         }
         head.check_outputs(k - extra)?;
         let model_groups = model.groups();
-        let group_count = model_groups.len() + usize::from(m > n);
-        if group_count > MAX_GROUPS {
+        if model_groups.len() > MAX_GROUPS {
             return Err(Error::CapacityExceeded { capacity: MAX_GROUPS });
         }
         let mut groups = [ParamGroup { name: "", start: 0, end: 0 }; MAX_GROUPS];
         groups[..model_groups.len()].copy_from_slice(model_groups);
+        let mut group_count = model_groups.len();
         if m > n {
-            groups[model_groups.len()] = ParamGroup { name: "log_std", start: n, end: m };
+            if group_count < MAX_GROUPS {
+                groups[group_count] = ParamGroup { name: "log_std", start: n, end: m };
+                group_count += 1;
+            } else if let Some(last) = groups[..group_count].last_mut() {
+                // Every group is taken (the HQC's λ, φ, θ, head): the head's parameters, which follow the
+                // model's, join its last group and train at its rate.
+                last.end = m;
+            }
         }
         let mut rng = seeded(seed);
         let mut params = [T::zero(); P];

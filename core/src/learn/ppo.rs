@@ -11,7 +11,7 @@
 use crate::error::{Error, Result};
 use crate::learn::adam::{Adam, AdamConfig};
 use crate::learn::categorical::Categorical;
-use crate::learn::head::PolicyHead;
+use crate::learn::head::{GaussianHead, PolicyHead};
 use crate::learn::pg_loss::LossSpec;
 use crate::learn::policy_agent::PolicyAgent;
 use crate::learn::returns::{gae, normalise};
@@ -64,8 +64,11 @@ pub struct PpoConfig {
     pub critic_weight: f64,
     /// Entropy bonus coefficient.
     pub entropy: f64,
-    /// The policy's inverse temperature β.
+    /// The policy's inverse temperature β (the softmax head of discrete actions).
     pub beta: f64,
+    /// The initial log standard deviation of every action dimension (the Gaussian head of continuous actions,
+    /// [`Ppo::gaussian`]; CleanRL: 0).
+    pub log_std_init: f64,
     /// The optimiser; `clip_norm` is the gradient-norm clipping.
     pub adam: AdamConfig,
 }
@@ -88,6 +91,7 @@ impl PpoConfig {
         critic_weight: 0.25,
         entropy: 0.01,
         beta: 1.0,
+        log_std_init: 0.0,
         adam: AdamConfig {
             learning_rates: [2.5e-4; 4],
             beta1: 0.9,
@@ -117,6 +121,7 @@ impl PpoConfig {
         critic_weight: 1.0,
         entropy: 0.001,
         beta: 1.0,
+        log_std_init: 0.0,
         adam: AdamConfig {
             learning_rates: [0.01; 4],
             beta1: 0.9,
@@ -134,6 +139,20 @@ impl PpoConfig {
         critic_weight: 0.9,
         adam: AdamConfig { learning_rates: [0.005; 4], ..PpoConfig::SEED002_CLASSICAL.adam },
         ..PpoConfig::SEED002_CLASSICAL
+    };
+
+    /// CleanRL's `ppo_continuous_action.py` (2048 steps, 10 epochs of 32 minibatches, no entropy bonus, value
+    /// clip 0.2, value weight 0.25, gradient norm 0.5, log-std 0) with seed 004's lr 0.001, γ 0.9, ε 0.2 and GAE
+    /// λ 0.95.
+    pub const SEED004_CONTINUOUS: PpoConfig = PpoConfig {
+        gamma: 0.9,
+        gae_lambda: 0.95,
+        horizon: Horizon::Steps(2048),
+        epochs: 10,
+        minibatches: 32,
+        entropy: 0.0,
+        adam: AdamConfig { learning_rates: [1e-3; 4], ..PpoConfig::CLEANRL.adam },
+        ..PpoConfig::CLEANRL
     };
 
     /// Checks every value's range (the rollout capacity is checked by [`Ppo::new`]).
@@ -176,6 +195,9 @@ impl PpoConfig {
         if !self.beta.is_finite() {
             return bad("beta", self.beta, "finite");
         }
+        if !self.log_std_init.is_finite() {
+            return bad("log_std_init", self.log_std_init, "finite");
+        }
         self.adam.validate()
     }
 }
@@ -204,6 +226,19 @@ impl<T: Real, Q: Model<T>, const P: usize, const OBS: usize, const CAP: usize> P
     /// π(·|obs) into `out`.
     pub fn probabilities(&mut self, obs: &[T], out: &mut [T]) -> Result<()> {
         self.agent.probabilities(obs, out)
+    }
+}
+
+impl<T: Real, Q: Model<T>, const P: usize, const OBS: usize, const CAP: usize> Ppo<T, Q, P, OBS, CAP, GaussianHead> {
+    /// A continuous-action agent: a diagonal Gaussian over the model's first `dim` outputs with log-stds
+    /// starting at the config's `log_std_init`.
+    pub fn gaussian(model: Q, dim: usize, config: PpoConfig, seed: u64) -> Result<Self> {
+        Self::with_head(model, GaussianHead::new(dim, config.log_std_init)?, config, seed)
+    }
+
+    /// The Gaussian's log standard deviations (the head's parameters).
+    pub fn log_std(&self) -> &[T] {
+        &self.params()[self.agent.n..self.agent.m]
     }
 }
 

@@ -4,6 +4,7 @@
 use super::flags::set;
 use super::policy::{PolicyAgent, ROLLOUT_CAPACITY};
 use super::{Agent, Algo, AlgoFamily, AlgoFlags};
+use crate::envs::ActionSpace;
 use crate::error::{CliError, Result};
 use crate::model::ModelOps;
 use decohere_core::{A2c, A2cConfig, Real};
@@ -41,13 +42,13 @@ impl AlgoFamily for A2cConfig {
     fn boxed<T: Real, Q: ModelOps<T> + 'static, const P: usize, const O: usize>(
         &self,
         q: Q,
+        space: ActionSpace,
         seed: u64,
     ) -> Result<Box<dyn Agent>> {
-        let actions = q.output_len() - 1;
         let core = Box::new(
             A2c::<T, Q, P, O, ROLLOUT_CAPACITY>::new(q, *self, seed)
                 .map_err(|e| CliError(format!("invalid A2C configuration: {e}")))?,
         );
-        Ok(PolicyAgent::boxed(Algo::A2c, core, actions, seed))
+        Ok(PolicyAgent::boxed(Algo::A2c, core, space, seed))
     }
 }

@@ -7,8 +7,9 @@
 //! the core's algorithm (see `dqn.rs`), add `mod <algo>;` and one table line to `agent/mod.rs`, and its
 //! hyperparameter section to `TrainConfig` (`config.rs`).
 
-use super::{Agent, Algo, AlgoFlags};
+use super::{Agent, Algo, AlgoFlags, AlgoSpec};
 use crate::bail;
+use crate::envs::ActionSpace;
 use crate::error::{CliError, Result};
 use crate::model::ModelOps;
 use decohere_core::Real;
@@ -25,14 +26,21 @@ pub trait AlgoFamily: Copy + fmt::Debug + PartialEq + Send + Sync + 'static {
     /// Applies the command line's hyperparameter flags: the shared ones and this algorithm's own, refusing
     /// another algorithm's by name.
     fn apply_flags(&mut self, flags: &AlgoFlags) -> Result<()>;
-    /// How many outputs the model must have for `actions` actions (a critic adds one).
+    /// How many outputs the model must have for `actions` policy outputs (actions, or action dimensions; a
+    /// critic adds one).
     fn outputs(&self, actions: usize) -> usize {
         actions
     }
-    /// The agent over a compiled model: `P` parameters, observations of up to `O` values.
+    /// Whether it learns continuous actions (a Gaussian policy); discrete ones every algorithm learns.
+    fn continuous(&self) -> bool {
+        false
+    }
+    /// The agent over a compiled model (`P` parameters, observations of up to `O` values) for an environment
+    /// whose actions are `space`.
     fn boxed<T: Real, Q: ModelOps<T> + 'static, const P: usize, const O: usize>(
         &self,
         model: Q,
+        space: ActionSpace,
         seed: u64,
     ) -> Result<Box<dyn Agent>>;
 }
@@ -101,14 +109,22 @@ macro_rules! algos {
                 }
             }
 
+            /// Whether it learns continuous actions.
+            pub fn continuous(&self) -> bool {
+                match self {
+                    $(AlgoSpec::$variant(c) => <$cfg as $crate::agent::AlgoFamily>::continuous(c),)+
+                }
+            }
+
             /// The agent over a compiled model.
             pub fn boxed<T: decohere_core::Real, Q: $crate::model::ModelOps<T> + 'static, const P: usize, const O: usize>(
                 &self,
                 model: Q,
+                space: $crate::envs::ActionSpace,
                 seed: u64,
             ) -> $crate::error::Result<Box<dyn $crate::agent::Agent>> {
                 match self {
-                    $(AlgoSpec::$variant(c) => <$cfg as $crate::agent::AlgoFamily>::boxed::<T, Q, P, O>(c, model, seed),)+
+                    $(AlgoSpec::$variant(c) => <$cfg as $crate::agent::AlgoFamily>::boxed::<T, Q, P, O>(c, model, space, seed),)+
                 }
             }
         }
@@ -127,6 +143,26 @@ impl Algo {
     /// The names, comma-separated, for error messages.
     pub fn allowed() -> String {
         Algo::ALL.iter().map(|a| a.name()).collect::<Vec<_>>().join(", ")
+    }
+
+    /// The names of the algorithms that learn continuous actions, comma-separated.
+    pub fn allowed_continuous() -> String {
+        let names = Algo::ALL.iter().filter(|&&a| AlgoSpec::default_for(a).continuous()).map(|a| a.name());
+        names.collect::<Vec<_>>().join(", ")
+    }
+}
+
+impl AlgoSpec {
+    /// Refuses an environment whose action space the algorithm cannot learn, naming the algorithms that can.
+    pub fn check_space(&self, env: &dyn fmt::Display, space: ActionSpace) -> Result<()> {
+        if space.is_continuous() && !self.continuous() {
+            bail!(
+                "--algo {} learns discrete actions, but {env} has action space {space}: allowed for it are {}",
+                self.algo(),
+                Algo::allowed_continuous()
+            );
+        }
+        Ok(())
     }
 }
 
@@ -161,7 +197,6 @@ impl<'de> Deserialize<'de> for Algo {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::agent::AlgoSpec;
 
     #[test]
     fn names_round_trip_and_bad_names_list_the_allowed() {

@@ -15,19 +15,21 @@ struct AlgoVisitor<'a> {
 impl ModelVisitor for AlgoVisitor<'_> {
     type Output = Box<dyn Agent>;
     fn visit<T: Real, Q: ModelOps<T> + 'static, const P: usize, const O: usize>(self, q: Q) -> Result<Box<dyn Agent>> {
-        self.spec.algo.boxed::<T, Q, P, O>(q, self.spec.seed)
+        self.spec.algo.boxed::<T, Q, P, O>(q, self.spec.action_space, self.spec.seed)
     }
 }
 
 /// Builds the agent a spec describes.
 pub fn build(spec: &AgentSpec) -> Result<Box<dyn Agent>> {
-    let outputs = spec.algo.outputs(spec.actions);
+    spec.algo.check_space(&"the environment", spec.action_space)?;
+    let actions = spec.action_space.outputs();
+    let outputs = spec.algo.outputs(actions);
     spec.model.validate(spec.inputs, outputs)?;
     spec.noise.validate()?;
     let ctx = BuildContext {
         inputs: spec.inputs,
         outputs,
-        critic: outputs > spec.actions,
+        critic: outputs > actions,
         noise: &spec.noise,
         estimator: spec.estimator,
         precision: spec.precision,

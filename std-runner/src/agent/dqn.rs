@@ -4,7 +4,7 @@
 use super::flags::set;
 use super::{Agent, Algo, AlgoFamily, AlgoFlags, AlgoStats, Mode, Transition};
 use crate::bail;
-use crate::envs::AnyEnv;
+use crate::envs::{Action, ActionSpace, AnyEnv};
 use crate::error::{CliError, Result};
 use crate::model::ModelOps;
 use crate::spec::NoiseSpec;
@@ -69,6 +69,7 @@ impl AlgoFamily for DqnConfig {
     fn boxed<T: Real, Q: ModelOps<T> + 'static, const P: usize, const O: usize>(
         &self,
         q: Q,
+        _space: ActionSpace,
         seed: u64,
     ) -> Result<Box<dyn Agent>> {
         boxed::<T, Q, P, O>(q, self, seed)
@@ -104,16 +105,16 @@ impl<T: Real, Q: ModelOps<T>, const P: usize, const O: usize> Agent for DqnAgent
     fn algo(&self) -> Algo {
         Algo::Dqn
     }
-    fn act(&mut self, obs: &[f64], mode: Mode) -> Result<usize> {
+    fn act(&mut self, obs: &[f64], mode: Mode) -> Result<Action> {
         let obs = to_t::<T>(obs);
-        Ok(match mode {
+        Ok(Action::Discrete(match mode {
             Mode::Train => self.dqn.act(&obs)?,
-            Mode::Greedy => self.dqn.greedy(&obs)?,
-        })
+            Mode::Greedy | Mode::Sample => self.dqn.greedy(&obs)?,
+        }))
     }
     fn observe(&mut self, t: &Transition<'_>) -> Result<Option<f64>> {
         let (obs, next) = (to_t::<T>(t.obs), to_t::<T>(t.next_obs));
-        let loss = self.dqn.observe(&obs, t.action, T::of(t.reward), &next, t.terminated)?;
+        let loss = self.dqn.observe(&obs, t.index()?, T::of(t.reward), &next, t.terminated)?;
         Ok(loss.map(|l| l.as_f64()))
     }
     fn end_episode(&mut self) -> Result<Option<f64>> {
@@ -193,7 +194,7 @@ mod tests {
             algo: AlgoSpec::Dqn(cfg),
             model,
             inputs: env.observation_len(),
-            actions: env.action_count(),
+            action_space: env.action_space(),
             noise: NoiseSpec { p: 0.01, ..NoiseSpec::NONE },
             estimator: Estimator::Exact,
             precision,

@@ -8,7 +8,7 @@
 
 use super::Algo;
 use crate::bail;
-use crate::envs::AnyEnv;
+use crate::envs::{Action, AnyEnv};
 use crate::error::Result;
 use crate::spec::NoiseSpec;
 use decohere_core::{Environment, EpisodeStats, Estimator};
@@ -21,6 +21,9 @@ pub enum Mode {
     Train,
     /// While evaluating: the best action (greedy, or the policy's mode), without learning.
     Greedy,
+    /// While evaluating: an action drawn from the policy, without learning (seed 002's evaluation); a
+    /// value-based agent acts greedily. The draws advance the agent's training stream.
+    Sample,
 }
 
 /// One environment step as an algorithm learns from it.
@@ -29,7 +32,7 @@ pub struct Transition<'a> {
     /// Observation the action was chosen on.
     pub obs: &'a [f64],
     /// The action taken.
-    pub action: usize,
+    pub action: &'a Action,
     /// The reward it earned.
     pub reward: f64,
     /// The observation after it.
@@ -38,6 +41,16 @@ pub struct Transition<'a> {
     pub terminated: bool,
     /// The episode was cut by a time limit (bootstrapping continues; on-policy returns are cut here).
     pub truncated: bool,
+}
+
+impl Transition<'_> {
+    /// The action's index, for a discrete-action algorithm (a continuous action is refused).
+    pub fn index(&self) -> Result<usize> {
+        match self.action.index() {
+            Some(a) => Ok(a),
+            None => bail!("a continuous action {} was passed to a discrete-action agent", self.action),
+        }
+    }
 }
 
 /// Algorithm-specific numbers after an episode, by name (DQN: `epsilon`), for curves and progress bars.
@@ -53,8 +66,9 @@ pub trait Agent: Send {
     /// Which algorithm this is.
     fn algo(&self) -> Algo;
 
-    /// Chooses an action for `obs`.
-    fn act(&mut self, obs: &[f64], mode: Mode) -> Result<usize>;
+    /// Chooses an action for `obs`: an index for a discrete policy, a point of the environment's box for a
+    /// continuous one.
+    fn act(&mut self, obs: &[f64], mode: Mode) -> Result<Action>;
 
     /// Records one training transition and learns if the algorithm's schedule says so now; the loss of the
     /// update it made, if any.
@@ -77,8 +91,14 @@ pub trait Agent: Send {
     /// Algorithm-specific numbers (DQN: the current ε).
     fn stats(&self) -> AlgoStats;
 
-    /// The model's answer for `obs`: Q-values for a value-based algorithm, π(·|obs) for a policy.
+    /// The model's answer for `obs`: Q-values for a value-based algorithm, π(·|obs) for a discrete policy, the
+    /// mean action (in the environment's units) for a continuous one.
     fn outputs(&mut self, obs: &[f64]) -> Result<Vec<f64>>;
+
+    /// A continuous policy's log standard deviations (in the environment's units); `None` for any other.
+    fn log_std(&self) -> Option<Vec<f64>> {
+        None
+    }
 
     /// The critic's V(obs), where the algorithm has one.
     fn value(&mut self, _obs: &[f64]) -> Result<Option<f64>> {
@@ -136,13 +156,13 @@ pub fn run_episode<A: Agent + ?Sized>(agent: &mut A, env: &mut AnyEnv, mode: Mod
     };
     loop {
         let action = agent.act(&obs, mode)?;
-        let step = env.step(action, &mut next).map_err(decohere_core::Error::from)?;
+        let step = env.step_action(&action, &mut next)?.map_err(decohere_core::Error::from)?;
         stats.episode_return += step.reward;
         stats.steps += 1;
         if mode == Mode::Train {
             let t = Transition {
                 obs: &obs,
-                action,
+                action: &action,
                 reward: step.reward,
                 next_obs: &next,
                 terminated: step.terminated,

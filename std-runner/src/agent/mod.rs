@@ -87,4 +87,50 @@ mod tests {
         });
         assert!(refused.is_empty(), "{refused:#?}");
     }
+
+    /// The continuous path: PPO's Gaussian policy trains every model kind on noisy Pendulum-v1 and its
+    /// checkpoint restores the same parameters, log-stds, means and value; every discrete-only algorithm is
+    /// refused with one line naming the one that can.
+    #[test]
+    fn ppo_trains_every_model_on_pendulum_and_restores() {
+        super::with_agent_stack(|| {
+            for &kind in ModelKind::ALL {
+                let mut c = crate::presets::train_preset("pendulum-ppo").unwrap();
+                c.model = ModelSpec::default_for(kind);
+                c.noise.p = 0.01;
+                if let AlgoSpec::Ppo(p) = &mut c.algo_spec() {
+                    p.horizon = decohere_core::Horizon::Steps(64);
+                    p.minibatches = 4;
+                    c.set_algo_spec(AlgoSpec::Ppo(*p));
+                }
+                c.validate().unwrap_or_else(|e| panic!("{kind}: {e}"));
+                let mut agent = super::build(&c.agent_spec()).unwrap_or_else(|e| panic!("{kind}: {e}"));
+                let mut env = c.make_env();
+                let before = agent.log_std().unwrap();
+                agent.train_episode(&mut env).unwrap();
+                assert_ne!(agent.log_std().unwrap(), before, "{kind}: the log-std trains");
+                let text = serde_json::to_string(&Checkpoint::capture(&*agent, &c, None).unwrap()).unwrap();
+                let mut r = Checkpoint::parse(&text).unwrap().restore(None, None, None, 0).unwrap();
+                let obs = [0.6, -0.8, 1.5];
+                assert_eq!(r.params(), agent.params(), "{kind}");
+                assert_eq!(r.log_std(), agent.log_std(), "{kind}");
+                assert_eq!(r.outputs(&obs).unwrap(), agent.outputs(&obs).unwrap(), "{kind}");
+                assert_eq!(r.value(&obs).unwrap(), agent.value(&obs).unwrap(), "{kind}");
+                let a = agent.act(&obs, super::Mode::Greedy).unwrap();
+                assert_eq!(a.values().unwrap(), &agent.outputs(&obs).unwrap()[..], "{kind}: greedy acts the mean");
+            }
+            for &algo in Algo::ALL.iter().filter(|&&a| a != Algo::Ppo) {
+                let mut c = crate::presets::train_preset("pendulum-ppo").unwrap();
+                c.set_algo_spec(AlgoSpec::default_for(algo));
+                let e = c.validate().unwrap_err();
+                assert_eq!(
+                    e.0,
+                    format!(
+                        "--algo {algo} learns discrete actions, but Pendulum-v1 has action space Box(-2, 2, (1,)): \
+                         allowed for it are ppo"
+                    )
+                );
+            }
+        });
+    }
 }

@@ -1,29 +1,38 @@
 //! Policy-gradient agents behind the [`Agent`] trait: one implementation over the core's REINFORCE, A2C and
-//! PPO (softmax policies), which share their interface. The algorithm files (`reinforce.rs`, `a2c.rs`,
-//! `ppo.rs`) only say how their hyperparameters are checked, set from flags and built.
+//! PPO (softmax policies) and PPO's Gaussian policy (continuous actions), which share their interface. The
+//! algorithm files (`reinforce.rs`, `a2c.rs`, `ppo.rs`) only say how their hyperparameters are checked, set
+//! from flags and built.
 
-use super::{Agent, Algo, AlgoStats, Mode, Transition};
+use super::{Agent, Algo, AlgoState, AlgoStats, Mode, Transition};
+use crate::bail;
+use crate::envs::{Action, ActionSpace};
 use crate::error::Result;
 use crate::model::ModelOps;
 use crate::spec::NoiseSpec;
 use decohere_core::sim::rng::{seeded, DefaultRng};
-use decohere_core::{A2c, Estimator, Ppo, Real, Reinforce};
+use decohere_core::{A2c, Estimator, GaussianHead, Ppo, Real, Reinforce};
 
 /// Rollout capacity compiled in: ten 500-step episodes (the TFQ tutorial's REINFORCE batch on CartPole-v1).
 pub const ROLLOUT_CAPACITY: usize = 5_000;
 
-/// What the runner needs of a core policy-gradient agent; the three implement it identically (below).
+/// The largest action dimension of a continuous policy (the core's Gaussian head).
+const MAX_DIM: usize = decohere_core::learn::head::MAX_ACTION_DIM;
+
+/// What the runner needs of a core policy-gradient agent; REINFORCE, A2C and the two PPOs implement it
+/// identically (below), with the core's action type: an index, or a vector of the Gaussian head.
 pub trait PolicyCore<T: Real, Q>: Send {
+    /// The core's action.
+    type Action: CoreAction<T>;
     /// A sampled action.
-    fn act(&mut self, obs: &[T]) -> decohere_core::Result<usize>;
+    fn act(&mut self, obs: &[T]) -> decohere_core::Result<Self::Action>;
     /// The most probable action.
-    fn greedy(&mut self, obs: &[T]) -> decohere_core::Result<usize>;
+    fn greedy(&mut self, obs: &[T]) -> decohere_core::Result<Self::Action>;
     /// Records a step; the loss of an update it made.
     #[allow(clippy::too_many_arguments)]
     fn observe(
         &mut self,
         obs: &[T],
-        action: usize,
+        action: Self::Action,
         reward: T,
         next_obs: &[T],
         terminated: bool,
@@ -31,11 +40,15 @@ pub trait PolicyCore<T: Real, Q>: Send {
     ) -> decohere_core::Result<Option<T>>;
     /// Ends an episode; the loss of an update it made.
     fn end_episode(&mut self) -> decohere_core::Result<Option<T>>;
-    /// π(·|obs).
-    fn probabilities(&mut self, obs: &[T], out: &mut [T]) -> decohere_core::Result<()>;
+    /// The policy's answer for obs: π(·|obs), or the Gaussian's mean.
+    fn outputs(&mut self, obs: &[T], out: &mut [T]) -> decohere_core::Result<()>;
+    /// The policy head's parameters (the Gaussian's log-stds; none for the softmax).
+    fn head_params(&self) -> &[T] {
+        &[]
+    }
     /// The critic's V(obs), `None` without one.
     fn value(&mut self, obs: &[T]) -> decohere_core::Result<Option<T>>;
-    /// The parameters.
+    /// The parameters: the model's, then the head's.
     fn params(&self) -> &[T];
     /// Replaces the parameters.
     fn set_params(&mut self, params: &[T]) -> decohere_core::Result<()>;
@@ -45,21 +58,71 @@ pub trait PolicyCore<T: Real, Q>: Send {
     fn steps(&self) -> u64;
 }
 
+/// A core action and the runner's [`Action`], both ways. A continuous policy acts in `[−1, 1]` per
+/// dimension, mapped affinely onto the environment's box (Gymnasium's `RescaleAction`): a VQC's mean, an
+/// expectation, can then reach every torque, and an MLP's is only rescaled. The map is exact when the box's
+/// half-width is a power of two (Pendulum ±2, LunarLanderContinuous ±1).
+pub trait CoreAction<T>: Copy + Send {
+    /// The runner's action for `space`.
+    fn to_action(self, space: ActionSpace) -> Action;
+    /// The core's action from the runner's (refusing the other kind).
+    fn from_action(action: &Action, space: ActionSpace) -> Result<Self>;
+}
+
+impl<T> CoreAction<T> for usize {
+    fn to_action(self, _space: ActionSpace) -> Action {
+        Action::Discrete(self)
+    }
+    fn from_action(action: &Action, _space: ActionSpace) -> Result<Self> {
+        match action {
+            Action::Discrete(a) => Ok(*a),
+            Action::Continuous(_) => bail!("a continuous action {action} was passed to a discrete policy"),
+        }
+    }
+}
+
+/// The centre and half-width of a continuous space's box (0 and 1 for a discrete one).
+fn affine(space: ActionSpace) -> (f64, f64, usize) {
+    match space {
+        ActionSpace::Continuous { dim, low, high } => ((high + low) / 2.0, (high - low) / 2.0, dim),
+        ActionSpace::Discrete(_) => (0.0, 1.0, 0),
+    }
+}
+
+impl<T: Real> CoreAction<T> for [T; MAX_DIM] {
+    fn to_action(self, space: ActionSpace) -> Action {
+        let (c, h, dim) = affine(space);
+        Action::Continuous(self[..dim].iter().map(|a| c + h * a.as_f64()).collect())
+    }
+    fn from_action(action: &Action, space: ActionSpace) -> Result<Self> {
+        let (c, h, dim) = affine(space);
+        match action {
+            Action::Continuous(v) if v.len() == dim => {
+                let mut a = [T::zero(); MAX_DIM];
+                a[..dim].iter_mut().zip(v).for_each(|(a, &v)| *a = T::of((v - c) / h));
+                Ok(a)
+            }
+            _ => bail!("action {action} is not a point of the policy's action space {space}"),
+        }
+    }
+}
+
 macro_rules! policy_core {
-    ($($agent:ident),+) => {$(
+    ($($agent:ident$(<$head:ty>)? => $action:ty, $outputs:ident $(, $head_params:ident)?;)+) => {$(
         impl<T: Real, Q: ModelOps<T>, const P: usize, const O: usize, const C: usize> PolicyCore<T, Q>
-            for $agent<T, Q, P, O, C>
+            for $agent<T, Q, P, O, C $(, $head)?>
         {
-            fn act(&mut self, obs: &[T]) -> decohere_core::Result<usize> {
+            type Action = $action;
+            fn act(&mut self, obs: &[T]) -> decohere_core::Result<$action> {
                 $agent::act(self, obs)
             }
-            fn greedy(&mut self, obs: &[T]) -> decohere_core::Result<usize> {
+            fn greedy(&mut self, obs: &[T]) -> decohere_core::Result<$action> {
                 $agent::greedy(self, obs)
             }
             fn observe(
                 &mut self,
                 obs: &[T],
-                action: usize,
+                action: $action,
                 reward: T,
                 next_obs: &[T],
                 terminated: bool,
@@ -70,9 +133,14 @@ macro_rules! policy_core {
             fn end_episode(&mut self) -> decohere_core::Result<Option<T>> {
                 $agent::end_episode(self)
             }
-            fn probabilities(&mut self, obs: &[T], out: &mut [T]) -> decohere_core::Result<()> {
-                $agent::probabilities(self, obs, out)
+            fn outputs(&mut self, obs: &[T], out: &mut [T]) -> decohere_core::Result<()> {
+                $agent::$outputs(self, obs, out)
             }
+            $(
+                fn head_params(&self) -> &[T] {
+                    $agent::$head_params(self)
+                }
+            )?
             fn value(&mut self, obs: &[T]) -> decohere_core::Result<Option<T>> {
                 $agent::value(self, obs)
             }
@@ -91,24 +159,35 @@ macro_rules! policy_core {
         }
     )+};
 }
-policy_core!(Reinforce, A2c, Ppo);
+policy_core! {
+    Reinforce => usize, probabilities;
+    A2c => usize, probabilities;
+    Ppo => usize, probabilities;
+    Ppo<GaussianHead> => [T; MAX_DIM], policy_outputs, log_std;
+}
+
+/// The name of a continuous policy's log-stds in a checkpoint's `algo_state`.
+const LOG_STD: &str = "log_std";
 
 /// A core policy-gradient agent `A` over model `Q` at the runner's f64 boundary.
 pub struct PolicyAgent<T, Q, A> {
     algo: Algo,
     core: Box<A>,
-    /// Action count (the model's outputs minus a critic's).
-    actions: usize,
+    /// The environment's actions.
+    space: ActionSpace,
+    /// The model's parameters: the core's first `n` (the head's follow).
+    n: usize,
     /// Draws of one-off queries (expectations), apart from the stream training and evaluation use.
     query_rng: DefaultRng,
     _model: std::marker::PhantomData<fn() -> (T, Q)>,
 }
 
 impl<T: Real, Q: ModelOps<T> + 'static, A: PolicyCore<T, Q> + 'static> PolicyAgent<T, Q, A> {
-    /// Wraps a built core agent.
-    pub fn boxed(algo: Algo, core: Box<A>, actions: usize, seed: u64) -> Box<dyn Agent> {
+    /// Wraps a built core agent for an environment with actions `space`.
+    pub fn boxed(algo: Algo, core: Box<A>, space: ActionSpace, seed: u64) -> Box<dyn Agent> {
         let query_rng = seeded(crate::seeds::query_rng_seed(seed));
-        Box::new(PolicyAgent { algo, core, actions, query_rng, _model: std::marker::PhantomData })
+        let n = core.params().len() - core.head_params().len();
+        Box::new(PolicyAgent { algo, core, space, n, query_rng, _model: std::marker::PhantomData })
     }
 }
 
@@ -120,16 +199,18 @@ impl<T: Real, Q: ModelOps<T> + 'static, A: PolicyCore<T, Q> + 'static> Agent for
     fn algo(&self) -> Algo {
         self.algo
     }
-    fn act(&mut self, obs: &[f64], mode: Mode) -> Result<usize> {
+    fn act(&mut self, obs: &[f64], mode: Mode) -> Result<Action> {
         let obs = to_t::<T>(obs);
-        Ok(match mode {
-            Mode::Train => self.core.act(&obs)?,
+        let a = match mode {
+            Mode::Train | Mode::Sample => self.core.act(&obs)?,
             Mode::Greedy => self.core.greedy(&obs)?,
-        })
+        };
+        Ok(a.to_action(self.space))
     }
     fn observe(&mut self, t: &Transition<'_>) -> Result<Option<f64>> {
         let (obs, next) = (to_t::<T>(t.obs), to_t::<T>(t.next_obs));
-        let loss = self.core.observe(&obs, t.action, T::of(t.reward), &next, t.terminated, t.truncated)?;
+        let action = A::Action::from_action(t.action, self.space)?;
+        let loss = self.core.observe(&obs, action, T::of(t.reward), &next, t.terminated, t.truncated)?;
         Ok(loss.map(|l| l.as_f64()))
     }
     fn end_episode(&mut self) -> Result<Option<f64>> {
@@ -139,23 +220,58 @@ impl<T: Real, Q: ModelOps<T> + 'static, A: PolicyCore<T, Q> + 'static> Agent for
         vec![]
     }
     fn outputs(&mut self, obs: &[f64]) -> Result<Vec<f64>> {
-        let mut out = vec![T::zero(); self.actions];
-        self.core.probabilities(&to_t::<T>(obs), &mut out)?;
-        Ok(out.iter().map(|v| v.as_f64()).collect())
+        let mut out = vec![T::zero(); self.space.outputs()];
+        self.core.outputs(&to_t::<T>(obs), &mut out)?;
+        let (c, h, _) = affine(self.space);
+        Ok(out.iter().map(|v| c + h * v.as_f64()).collect())
+    }
+    fn log_std(&self) -> Option<Vec<f64>> {
+        let (_, h, _) = affine(self.space);
+        let l = self.core.head_params();
+        (!l.is_empty()).then(|| l.iter().map(|l| l.as_f64() + h.ln()).collect())
     }
     fn value(&mut self, obs: &[f64]) -> Result<Option<f64>> {
         Ok(self.core.value(&to_t::<T>(obs))?.map(|v| v.as_f64()))
     }
     fn expectations(&mut self, obs: &[f64]) -> Result<Option<Vec<f64>>> {
-        let params = self.core.params().to_vec();
+        let params = self.core.params()[..self.n].to_vec();
         let e = self.core.model_mut().expectations(&params, &to_t::<T>(obs), &mut self.query_rng)?;
         Ok(e.map(|v| v.iter().map(|x| x.as_f64()).collect()))
     }
     fn params(&self) -> Vec<f64> {
-        self.core.params().iter().map(|p| p.as_f64()).collect()
+        self.core.params()[..self.n].iter().map(|p| p.as_f64()).collect()
     }
     fn set_params(&mut self, params: &[f64]) -> Result<()> {
-        Ok(self.core.set_params(&to_t::<T>(params))?)
+        let mut all = to_t::<T>(params);
+        all.extend_from_slice(self.core.head_params());
+        Ok(self.core.set_params(&all)?)
+    }
+    /// A continuous policy's log-stds, in the core's units (the policy's `[−1, 1]` scale).
+    fn algo_state(&self) -> AlgoState {
+        let l = self.core.head_params();
+        let mut state = AlgoState::new();
+        if !l.is_empty() {
+            state.insert(LOG_STD.into(), l.iter().map(|v| v.as_f64()).collect());
+        }
+        state
+    }
+    fn set_algo_state(&mut self, state: &AlgoState) -> Result<()> {
+        let head = self.core.head_params().len();
+        for (name, values) in state {
+            if name != LOG_STD || head == 0 {
+                bail!("checkpoint algo_state has '{name}', which {} over this policy does not keep", self.algo);
+            }
+            if values.len() != head {
+                bail!("checkpoint log_std has {} values, the policy has {head} action dimensions", values.len());
+            }
+            if values.iter().any(|v| !v.is_finite()) {
+                bail!("checkpoint log_std contains a non-finite value");
+            }
+            let mut all = self.core.params().to_vec();
+            all[self.n..].iter_mut().zip(values).for_each(|(p, &v)| *p = T::of(v));
+            self.core.set_params(&all)?;
+        }
+        Ok(())
     }
     fn set_noise(&mut self, noise: &NoiseSpec) -> Result<()> {
         let m = noise.model::<T>()?;

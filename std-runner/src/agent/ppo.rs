@@ -1,13 +1,15 @@
-//! PPO (discrete actions) behind the [`Agent`] trait: its hyperparameters' checks and flags, and its build
-//! over any model with one output more than actions (the critic's V).
+//! PPO behind the [`Agent`] trait: its hyperparameters' checks and flags, and its build over any model with
+//! one output more than actions (the critic's V): a softmax policy for discrete actions, a Gaussian one (the
+//! mean from the model, trained state-independent log-stds) for continuous actions.
 
 use super::flags::set;
 use super::policy::{PolicyAgent, ROLLOUT_CAPACITY};
 use super::{Agent, Algo, AlgoFamily, AlgoFlags};
 use crate::bail;
+use crate::envs::ActionSpace;
 use crate::error::{CliError, Result};
 use crate::model::ModelOps;
-use decohere_core::{Horizon, Ppo, PpoConfig, Real};
+use decohere_core::{GaussianHead, Horizon, Ppo, PpoConfig, Real};
 
 /// PPO's own flags (besides the shared optimiser and discount ones).
 const OWN_FLAGS: &[&str] = &[
@@ -71,16 +73,29 @@ impl AlgoFamily for PpoConfig {
         actions + 1
     }
 
+    fn continuous(&self) -> bool {
+        true
+    }
+
     fn boxed<T: Real, Q: ModelOps<T> + 'static, const P: usize, const O: usize>(
         &self,
         q: Q,
+        space: ActionSpace,
         seed: u64,
     ) -> Result<Box<dyn Agent>> {
-        let actions = q.output_len() - 1;
-        let core = Box::new(
-            Ppo::<T, Q, P, O, ROLLOUT_CAPACITY>::new(q, *self, seed)
-                .map_err(|e| CliError(format!("invalid PPO configuration: {e}")))?,
-        );
-        Ok(PolicyAgent::boxed(Algo::Ppo, core, actions, seed))
+        let invalid = |e| CliError(format!("invalid PPO configuration: {e}"));
+        Ok(match space {
+            ActionSpace::Discrete(_) => {
+                let core = Box::new(Ppo::<T, Q, P, O, ROLLOUT_CAPACITY>::new(q, *self, seed).map_err(invalid)?);
+                PolicyAgent::boxed(Algo::Ppo, core, space, seed)
+            }
+            ActionSpace::Continuous { dim, .. } => {
+                let core = Box::new(
+                    Ppo::<T, Q, P, O, ROLLOUT_CAPACITY, GaussianHead>::gaussian(q, dim, *self, seed)
+                        .map_err(invalid)?,
+                );
+                PolicyAgent::boxed(Algo::Ppo, core, space, seed)
+            }
+        })
     }
 }

@@ -3,6 +3,7 @@
 use super::flags::set;
 use super::policy::{PolicyAgent, ROLLOUT_CAPACITY};
 use super::{Agent, Algo, AlgoFamily, AlgoFlags};
+use crate::envs::ActionSpace;
 use crate::error::{CliError, Result};
 use crate::model::ModelOps;
 use decohere_core::{Real, Reinforce, ReinforceConfig};
@@ -33,13 +34,13 @@ impl AlgoFamily for ReinforceConfig {
     fn boxed<T: Real, Q: ModelOps<T> + 'static, const P: usize, const O: usize>(
         &self,
         q: Q,
+        space: ActionSpace,
         seed: u64,
     ) -> Result<Box<dyn Agent>> {
-        let actions = q.output_len();
         let core = Box::new(
             Reinforce::<T, Q, P, O, ROLLOUT_CAPACITY>::new(q, *self, seed)
                 .map_err(|e| CliError(format!("invalid REINFORCE configuration: {e}")))?,
         );
-        Ok(PolicyAgent::boxed(Algo::Reinforce, core, actions, seed))
+        Ok(PolicyAgent::boxed(Algo::Reinforce, core, space, seed))
     }
 }

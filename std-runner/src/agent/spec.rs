@@ -1,6 +1,7 @@
 //! Everything needed to build an agent, in run-time values.
 
 use super::AlgoSpec;
+use crate::envs::ActionSpace;
 use crate::model::ModelSpec;
 use crate::spec::{NoiseSpec, Precision};
 use decohere_core::Estimator;
@@ -14,8 +15,8 @@ pub struct AgentSpec {
     pub model: ModelSpec,
     /// Observation length.
     pub inputs: usize,
-    /// Number of actions.
-    pub actions: usize,
+    /// The environment's actions.
+    pub action_space: ActionSpace,
     /// Noise a quantum model trains under.
     pub noise: NoiseSpec,
     /// Estimator of expectations.

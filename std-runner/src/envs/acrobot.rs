@@ -15,7 +15,7 @@ use rand_core::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 
 use super::{check_action, check_obs_len, uniform, SolvedCriterion};
-use super::{AnyEnv, EnvKind, ParseEnvError};
+use super::{ActionSpace, AnyEnv, EnvKind, ParseEnvError};
 
 /// Integration time step (s).
 pub const DT: f64 = 0.2;
@@ -283,8 +283,8 @@ impl EnvKind for AcrobotSpec {
     fn observation_len(&self) -> usize {
         Acrobot::OBSERVATION_LEN
     }
-    fn action_count(&self) -> usize {
-        Acrobot::ACTION_COUNT
+    fn action_space(&self) -> ActionSpace {
+        ActionSpace::Discrete(Acrobot::ACTION_COUNT)
     }
     fn max_episode_steps(&self) -> usize {
         MAX_EPISODE_STEPS

@@ -16,7 +16,7 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 use serde::{Deserialize, Serialize};
 
 use super::{check_action, check_obs_len, uniform, SolvedCriterion};
-use super::{AnyEnv, EnvKind, ParseEnvError};
+use super::{ActionSpace, AnyEnv, EnvKind, ParseEnvError};
 
 /// Gravitational acceleration (m/s²).
 pub const GRAVITY: f64 = 9.8;
@@ -289,8 +289,8 @@ impl EnvKind for CartPoleSpec {
     fn observation_len(&self) -> usize {
         CartPole::OBSERVATION_LEN
     }
-    fn action_count(&self) -> usize {
-        CartPole::ACTION_COUNT
+    fn action_space(&self) -> ActionSpace {
+        ActionSpace::Discrete(CartPole::ACTION_COUNT)
     }
     fn max_episode_steps(&self) -> usize {
         self.version.max_episode_steps()

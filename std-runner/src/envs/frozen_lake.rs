@@ -22,7 +22,7 @@ use serde::{Deserialize, Serialize};
 
 use super::kind::{encoding_suffix, parse_options};
 use super::{check_action, check_obs_len, unit_interval, SolvedCriterion};
-use super::{AnyEnv, EnvKind, ParseEnvError};
+use super::{ActionSpace, AnyEnv, EnvKind, ParseEnvError};
 
 /// Move left (decrease the column).
 pub const LEFT: usize = 0;
@@ -646,8 +646,8 @@ impl EnvKind for FrozenLakeSpec {
         let rows = self.map.rows();
         self.encoding.len(rows.len() * rows[0].len())
     }
-    fn action_count(&self) -> usize {
-        FrozenLake::ACTION_COUNT
+    fn action_space(&self) -> ActionSpace {
+        ActionSpace::Discrete(FrozenLake::ACTION_COUNT)
     }
     fn max_episode_steps(&self) -> usize {
         self.map.max_episode_steps()

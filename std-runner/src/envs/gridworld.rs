@@ -12,7 +12,7 @@ use serde::{Deserialize, Serialize};
 use super::frozen_lake::{Encoding, FrozenLake, Tile};
 use super::kind::{encoding_suffix, parse_options};
 use super::SolvedCriterion;
-use super::{AnyEnv, EnvKind, ParseEnvError};
+use super::{ActionSpace, AnyEnv, EnvKind, ParseEnvError};
 
 /// Time limit per cell: an episode is truncated after `GRID_WORLD_STEPS_PER_CELL · l²` steps. The optimal
 /// path takes 2(l − 1) steps; a limit that grows with the area rather than the side leaves an untrained,
@@ -229,8 +229,8 @@ impl EnvKind for GridWorldSpec {
     fn observation_len(&self) -> usize {
         self.encoding.len(self.size.get() * self.size.get())
     }
-    fn action_count(&self) -> usize {
-        FrozenLake::ACTION_COUNT
+    fn action_space(&self) -> ActionSpace {
+        ActionSpace::Discrete(FrozenLake::ACTION_COUNT)
     }
     fn max_episode_steps(&self) -> usize {
         GRID_WORLD_STEPS_PER_CELL * self.size.get() * self.size.get()

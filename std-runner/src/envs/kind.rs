@@ -4,7 +4,7 @@
 
 use core::fmt;
 
-use super::{AnyEnv, Encoding, ParseEnvError};
+use super::{ActionSpace, AnyEnv, Encoding, ParseEnvError};
 
 /// One registered environment family, described by a small `Copy` spec (its options: a version, a map, a
 /// size, an encoding). Object-safe apart from the three constructors, so [`super::EnvSpec`] answers every
@@ -32,8 +32,8 @@ pub trait EnvKind: fmt::Display + fmt::Debug {
     /// Length of the observation vector of the environment [`make`](Self::make) builds.
     fn observation_len(&self) -> usize;
 
-    /// Number of discrete actions.
-    fn action_count(&self) -> usize;
+    /// What the environment's `step` takes.
+    fn action_space(&self) -> ActionSpace;
 
     /// Steps after which an episode is truncated (Gymnasium's `TimeLimit`).
     fn max_episode_steps(&self) -> usize;

@@ -1,5 +1,7 @@
 //! Gymnasium-compatible environments: CartPole-v0/v1, FrozenLake-v1 (4×4 and 8×8), the seed-003 GridWorld
-//! and Acrobot-v1, each implementing [`Environment<T>`] for every [`Real`] `T`.
+//! and Acrobot-v1, each implementing [`Environment<T>`] (discrete actions) for every [`Real`] `T`, and
+//! Pendulum-v1, implementing [`ContinuousEnvironment<T>`](decohere_core::ContinuousEnvironment). [`AnyEnv`]
+//! holds any of them and steps an [`Action`] of either kind.
 //!
 //! Dynamics, constants, rewards, termination and `TimeLimit` truncation follow gymnasium 1.4.0 and are
 //! checked against trajectories recorded from it (`tests/golden/gen_envs.py`). Internal state is f64 whatever
@@ -22,11 +24,13 @@
 #![deny(missing_docs)]
 
 pub mod acrobot;
+mod action;
 pub mod cartpole;
 pub mod frozen_lake;
 pub mod gridworld;
 mod kind;
 mod parse_error;
+pub mod pendulum;
 mod registry;
 mod solved;
 
@@ -37,11 +41,13 @@ use decohere_core::EnvError;
 use rand_core::Rng;
 
 pub use acrobot::{Acrobot, AcrobotSpec};
+pub use action::{Action, ActionKindError, ActionSpace};
 pub use cartpole::{CartPole, CartPoleSpec, CartPoleVersion};
 pub use frozen_lake::{Encoding, FrozenLake, FrozenLakeSpec, LakeMap, MapError, Tile, Transition};
 pub use gridworld::{GridSize, GridSizeError, GridWorld, GridWorldSpec};
 pub use kind::{encoding_suffix, parse_options, EnvKind, EnvOptions};
 pub use parse_error::ParseEnvError;
+pub use pendulum::{Pendulum, PendulumSpec};
 pub use registry::{AnyEnv, EnvSpec};
 pub use solved::SolvedCriterion;
 
@@ -56,9 +62,9 @@ impl EnvSpec {
         self.kind().observation_len()
     }
 
-    /// Number of discrete actions.
-    pub fn action_count(&self) -> usize {
-        self.kind().action_count()
+    /// What the environment's `step` takes.
+    pub fn action_space(&self) -> ActionSpace {
+        self.kind().action_space()
     }
 
     /// Steps after which an episode is truncated.
@@ -164,7 +170,7 @@ mod tests {
             ]
             .map(String::from),
         );
-        assert_eq!(EnvSpec::all_names().len(), 4 + 14 + 1);
+        assert_eq!(EnvSpec::all_names().len(), 4 + 14 + 1 + 1);
         for name in names {
             let spec: EnvSpec = name.parse().unwrap();
             assert_eq!(spec.to_string(), name);
@@ -174,7 +180,7 @@ mod tests {
             let env = spec.make(1);
             assert_eq!(env.name(), name);
             assert_eq!(env.observation_len(), spec.observation_len());
-            assert_eq!(env.action_count(), spec.action_count());
+            assert_eq!(env.action_space(), spec.action_space());
             assert_eq!(env.max_episode_steps(), spec.max_episode_steps());
             assert_eq!(env.reward_threshold(), spec.reward_threshold());
             assert_eq!(env.solved_criterion(), spec.solved_criterion());
@@ -274,15 +280,27 @@ mod tests {
                 assert_eq!(*a, *b as f32);
             }
             let mut steps = 0;
+            let action = |steps: usize| match spec.action_space() {
+                ActionSpace::Discrete(n) => Action::Discrete(steps % n),
+                ActionSpace::Continuous { dim, low, high } => Action::Continuous(vec![[low, high][steps % 2]; dim]),
+            };
             loop {
-                let step = env.step(steps % env.action_count(), &mut obs64).unwrap();
+                let step = env.step_action(&action(steps), &mut obs64).unwrap().unwrap();
                 steps += 1;
                 if step.terminated || step.truncated {
                     break;
                 }
             }
             assert!(steps <= spec.max_episode_steps());
-            assert_eq!(env.step(0, &mut obs64), Err(EnvError::EpisodeOver));
+            assert_eq!(env.step_action(&action(0), &mut obs64).unwrap(), Err(EnvError::EpisodeOver));
+            // The other kind of action is refused before the environment sees it.
+            let other = match spec.action_space() {
+                ActionSpace::Discrete(_) => Action::Continuous(vec![0.0]),
+                ActionSpace::Continuous { .. } => Action::Discrete(0),
+            };
+            let err = env.step_action(&other, &mut obs64).unwrap_err();
+            assert_eq!(err.space, spec.action_space());
+            assert!(err.to_string().starts_with(&format!("{name} has action space ")), "{err}");
         }
     }
 

@@ -3,25 +3,41 @@
 //! every dispatch between the two generated here, once.
 //!
 //! To add an environment (say a Gymnasium classic-control task), write `envs/<name>.rs` with
-//! - the environment type: `impl<T: Real> Environment<T>`, and inherent `name`, `observation_len`,
-//!   `action_count`, `max_episode_steps`, `reward_threshold`, `solved_criterion` and `observe<T>`
-//!   (see `acrobot.rs`, the smallest), and
+//! - the environment type: `impl<T: Real> Environment<T>` (discrete actions) or
+//!   `impl<T: Real> ContinuousEnvironment<T>` (a `Box` of actions), and inherent `name`, `observation_len`,
+//!   `max_episode_steps`, `reward_threshold`, `solved_criterion`, `observe<T>` and, for a discrete one,
+//!   `action_count` (see `acrobot.rs` and `pendulum.rs`, the smallest), and
 //! - its spec type (`Copy + Eq + Hash`) implementing [`EnvKind`](super::EnvKind),
 //!
-//! then add `pub mod <name>;` to `envs/mod.rs` and one line to the table below.
+//! then add `pub mod <name>;` to `envs/mod.rs` and one line to the table below, in the list of its kind.
 
-use decohere_core::{EnvError, Environment, Real, Step};
+use decohere_core::{ContinuousEnvironment, EnvError, Environment, Real, Step};
 use serde::{Deserialize, Serialize};
 
 use super::acrobot::{Acrobot, AcrobotSpec};
 use super::cartpole::{CartPole, CartPoleSpec};
 use super::frozen_lake::{FrozenLake, FrozenLakeSpec};
 use super::gridworld::{GridWorld, GridWorldSpec};
-use super::{EnvKind, ParseEnvError, SolvedCriterion};
+use super::pendulum::{Pendulum, PendulumSpec};
+use super::{Action, ActionKindError, ActionSpace, EnvKind, ParseEnvError, SolvedCriterion};
 
 /// Generates [`EnvSpec`], [`AnyEnv`] and their dispatch from `Variant(SpecType) => EnvType` entries.
 macro_rules! registry {
-    ($($(#[$doc:meta])* $variant:ident($spec:ty) => $env:ty,)+) => {
+    (
+        discrete { $($(#[$ddoc:meta])* $dvariant:ident($dspec:ty) => $denv:ty,)+ }
+        continuous { $($(#[$cdoc:meta])* $cvariant:ident($cspec:ty) => $cenv:ty,)+ }
+    ) => {
+        registry!(@all
+            [$($(#[$ddoc])* $dvariant($dspec) => $denv,)+ $($(#[$cdoc])* $cvariant($cspec) => $cenv,)+]
+            [$($dvariant => $denv,)+]
+            [$($cvariant => $cenv,)+]
+        );
+    };
+    (@all
+        [$($(#[$doc:meta])* $variant:ident($spec:ty) => $env:ty,)+]
+        [$($dvariant:ident => $denv:ty,)+]
+        [$($cvariant:ident => $cenv:ty,)+]
+    ) => {
         /// Which environment to build, by Gymnasium id plus options; parsed from and (de)serialised as its name,
         /// e.g. `"CartPole-v1"`, `"FrozenLake8x8-v1:slippery"`, `"GridWorld-5x5:onehot"` (see
         /// [`EnvSpec::name_patterns`]), so configuration files and results say what a user would type.
@@ -101,10 +117,39 @@ macro_rules! registry {
                 }
             }
 
-            /// Number of discrete actions.
-            pub fn action_count(&self) -> usize {
+            /// What `step` takes.
+            pub fn action_space(&self) -> ActionSpace {
                 match self {
-                    $(AnyEnv::$variant(env) => env.action_count(),)+
+                    $(AnyEnv::$dvariant(env) => ActionSpace::Discrete(env.action_count()),)+
+                    $(AnyEnv::$cvariant(env) => {
+                        let (low, high) = ContinuousEnvironment::<f64>::action_bounds(env);
+                        ActionSpace::Continuous { dim: ContinuousEnvironment::<f64>::action_dim(env), low, high }
+                    })+
+                }
+            }
+
+            /// Number of discrete actions; 0 for a continuous environment.
+            pub fn action_count(&self) -> usize {
+                match self.action_space() {
+                    ActionSpace::Discrete(n) => n,
+                    ActionSpace::Continuous { .. } => 0,
+                }
+            }
+
+            /// Applies an action of either kind; an action of the other kind than the environment's space is an
+            /// [`ActionKindError`] (the outer error), a refusal by the environment the inner one.
+            pub fn step_action<T: Real>(
+                &mut self,
+                action: &Action,
+                obs: &mut [T],
+            ) -> Result<Result<Step<T>, EnvError>, ActionKindError> {
+                match (self, action) {
+                    $((AnyEnv::$dvariant(env), Action::Discrete(a)) => Ok(Environment::<T>::step(env, *a, obs)),)+
+                    $((AnyEnv::$cvariant(env), Action::Continuous(v)) => {
+                        let a: Vec<T> = v.iter().map(|&x| T::of(x)).collect();
+                        Ok(ContinuousEnvironment::<T>::step(env, &a, obs))
+                    })+
+                    (env, _) => Err(ActionKindError { env: env.name(), space: env.action_space() }),
                 }
             }
 
@@ -148,13 +193,50 @@ macro_rules! registry {
 
             fn reset(&mut self, seed: Option<u64>, obs: &mut [T]) -> Result<(), EnvError> {
                 match self {
-                    $(AnyEnv::$variant(env) => env.reset(seed, obs),)+
+                    $(AnyEnv::$dvariant(env) => Environment::<T>::reset(env, seed, obs),)+
+                    $(AnyEnv::$cvariant(env) => ContinuousEnvironment::<T>::reset(env, seed, obs),)+
                 }
             }
 
+            /// A continuous environment has no action indices: every index is refused (count 0).
             fn step(&mut self, action: usize, obs: &mut [T]) -> Result<Step<T>, EnvError> {
                 match self {
-                    $(AnyEnv::$variant(env) => env.step(action, obs),)+
+                    $(AnyEnv::$dvariant(env) => Environment::<T>::step(env, action, obs),)+
+                    $(AnyEnv::$cvariant(_) => Err(EnvError::InvalidAction { action, count: 0 }),)+
+                }
+            }
+        }
+
+        impl<T: Real> ContinuousEnvironment<T> for AnyEnv {
+            fn observation_len(&self) -> usize {
+                AnyEnv::observation_len(self)
+            }
+
+            /// 0 for a discrete environment.
+            fn action_dim(&self) -> usize {
+                match self.action_space() {
+                    ActionSpace::Discrete(_) => 0,
+                    ActionSpace::Continuous { dim, .. } => dim,
+                }
+            }
+
+            /// `(0, 0)` for a discrete environment.
+            fn action_bounds(&self) -> (f64, f64) {
+                match self.action_space() {
+                    ActionSpace::Discrete(_) => (0.0, 0.0),
+                    ActionSpace::Continuous { low, high, .. } => (low, high),
+                }
+            }
+
+            fn reset(&mut self, seed: Option<u64>, obs: &mut [T]) -> Result<(), EnvError> {
+                Environment::<T>::reset(self, seed, obs)
+            }
+
+            /// A discrete environment takes no vectors: every one is refused (dimension 0).
+            fn step(&mut self, action: &[T], obs: &mut [T]) -> Result<Step<T>, EnvError> {
+                match self {
+                    $(AnyEnv::$dvariant(_) => Err(EnvError::ActionLength { got: action.len(), expected: 0 }),)+
+                    $(AnyEnv::$cvariant(env) => ContinuousEnvironment::<T>::step(env, action, obs),)+
                 }
             }
         }
@@ -169,14 +251,21 @@ macro_rules! registry {
     };
 }
 
-// The table. Order is the order of help texts, error messages and `all_names`.
+// The table: discrete-action families, then continuous ones. Order is the order of help texts, error messages
+// and `all_names`.
 registry! {
-    /// `CartPole-v0` or `CartPole-v1`.
-    CartPole(CartPoleSpec) => CartPole,
-    /// `FrozenLake-v1` (4×4) or `FrozenLake8x8-v1`; options `:slippery`, `:onehot`.
-    FrozenLake(FrozenLakeSpec) => FrozenLake,
-    /// `GridWorld-LxL` for L in 3..=16; option `:onehot`.
-    GridWorld(GridWorldSpec) => GridWorld,
-    /// `Acrobot-v1`.
-    Acrobot(AcrobotSpec) => Acrobot,
+    discrete {
+        /// `CartPole-v0` or `CartPole-v1`; option `:centre-reward`.
+        CartPole(CartPoleSpec) => CartPole,
+        /// `FrozenLake-v1` (4×4) or `FrozenLake8x8-v1`; options `:slippery`, `:onehot`.
+        FrozenLake(FrozenLakeSpec) => FrozenLake,
+        /// `GridWorld-LxL` for L in 3..=16; option `:onehot`.
+        GridWorld(GridWorldSpec) => GridWorld,
+        /// `Acrobot-v1`.
+        Acrobot(AcrobotSpec) => Acrobot,
+    }
+    continuous {
+        /// `Pendulum-v1`.
+        Pendulum(PendulumSpec) => Pendulum,
+    }
 }

@@ -5,7 +5,7 @@
 pub const MAX_LAYERS: usize = 10;
 /// The most qubits a VQC may have: density matrices beyond 10 qubits (16 MiB each) are not compiled in.
 pub const MAX_VQC_QUBITS: usize = 10;
-/// The widest hidden layer of an MLP.
-pub const MLP_WIDTH: usize = 64;
+/// The widest hidden layer of an MLP (seed 004's actor-critic: 128).
+pub const MLP_WIDTH: usize = 128;
 /// The longest MLP input (one-hot positions of a 16×16 GridWorld).
 pub const MLP_MAX_INPUTS: usize = 256;

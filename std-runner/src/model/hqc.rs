@@ -257,7 +257,7 @@ mod tests {
                     algo,
                     model: ModelSpec::Hqc(super::HqcSpec::default()),
                     inputs: 4,
-                    actions: 2,
+                    action_space: crate::envs::ActionSpace::Discrete(2),
                     noise: NoiseSpec::NONE,
                     estimator: decohere_core::Estimator::Exact,
                     precision: Precision::F64,
