@@ -4,6 +4,8 @@
 //! repetitions, plus the cost curve over 2–10 qubits (reference density matrix, compiled Pauli-basis and
 //! statevector engines). `forward_*` and `dqn_update_*` are what training runs
 //! (the `Vqc` on its compiled engines); `reference_*` time the reference tapes on the same circuit.
+//! `forward_<engine>` repeats one parameter vector, so the compiled program is reused;
+//! `forward_fresh_params_<engine>` changes the parameters on every call and includes the compile.
 
 use crate::error::Result;
 use clap::Args;
@@ -46,22 +48,22 @@ pub struct Metric {
     pub reps: usize,
 }
 
-/// Median time of `f` in microseconds over `reps` batches of `inner` calls each.
-fn time_us(reps: usize, inner: usize, mut f: impl FnMut()) -> f64 {
+/// Median time of `f` in microseconds over `reps` batches of `inner` calls each. The first error of a call
+/// fails the bench with it: a failing call must not be timed as if it had worked.
+fn time_us(reps: usize, inner: usize, mut f: impl FnMut() -> decohere_core::Result<()>) -> Result<f64> {
     for _ in 0..inner.div_ceil(4).max(1) {
-        f();
+        f()?;
     }
-    let mut v: Vec<f64> = (0..reps)
-        .map(|_| {
-            let t = Instant::now();
-            for _ in 0..inner {
-                f();
-            }
-            t.elapsed().as_secs_f64() * 1e6 / inner as f64
-        })
-        .collect();
+    let mut v = Vec::with_capacity(reps);
+    for _ in 0..reps {
+        let t = Instant::now();
+        for _ in 0..inner {
+            f()?;
+        }
+        v.push(t.elapsed().as_secs_f64() * 1e6 / inner as f64);
+    }
     v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
+    Ok(v[v.len() / 2])
 }
 
 const P: f64 = 0.003;
@@ -80,19 +82,19 @@ fn circuit_workloads<T: Real>(name: &str, reps: usize, out: &mut Vec<Metric>) ->
     let mut dm = Box::new(DensityTape::<T, 16, 48>::new());
     let mut sv = StateTape::<T, 16>::new();
     let push = |out: &mut Vec<Metric>, m: String, v: f64| out.push(Metric { metric: m, unit: "us", value: v, reps });
-    let v = time_us(reps, 50, || dm.forward(&Problem::new(&c, &params, &x, &noise, &obs), &mut e).unwrap_or(()));
+    let v = time_us(reps, 50, || dm.forward(&Problem::new(&c, &params, &x, &noise, &obs), &mut e))?;
     push(out, format!("reference_forward_density_p0.003_{name}"), v);
     let v = time_us(reps, 20, || {
-        dm.forward(&Problem::new(&c, &params, &x, &noise, &obs), &mut e).unwrap_or(());
-        dm.backward(&Problem::new(&c, &params, &x, &noise, &obs), &w, &mut grad).unwrap_or(());
-    });
+        dm.forward(&Problem::new(&c, &params, &x, &noise, &obs), &mut e)?;
+        dm.backward(&Problem::new(&c, &params, &x, &noise, &obs), &w, &mut grad)
+    })?;
     push(out, format!("reference_forward_gradient_density_p0.003_{name}"), v);
-    let v = time_us(reps, 500, || sv.forward(&Problem::noiseless(&c, &params, &x, &obs), &mut e).unwrap_or(()));
+    let v = time_us(reps, 500, || sv.forward(&Problem::noiseless(&c, &params, &x, &obs), &mut e))?;
     push(out, format!("reference_forward_statevector_noiseless_{name}"), v);
     let v = time_us(reps, 200, || {
-        sv.forward(&Problem::noiseless(&c, &params, &x, &obs), &mut e).unwrap_or(());
-        sv.backward(&Problem::noiseless(&c, &params, &x, &obs), &w, &mut grad).unwrap_or(());
-    });
+        sv.forward(&Problem::noiseless(&c, &params, &x, &obs), &mut e)?;
+        sv.backward(&Problem::noiseless(&c, &params, &x, &obs), &w, &mut grad)
+    })?;
     push(out, format!("reference_forward_gradient_statevector_noiseless_{name}"), v);
     black_box(&grad);
     Ok(())
@@ -113,22 +115,27 @@ fn model_workloads<T: Real>(name: &str, reps: usize, out: &mut Vec<Metric>) -> R
         let mut qv = [T::zero(); 2];
         let mut grad = vec![T::zero(); q.param_len()];
         let kind = if noisy { "density_p0.003" } else { "statevector_noiseless" };
-        let v = time_us(reps, if noisy { 200 } else { 2000 }, || {
-            q.forward(&params, &x, &mut qv, &mut rng).unwrap_or(());
-        });
+        let v = time_us(reps, if noisy { 200 } else { 2000 }, || q.forward(&params, &x, &mut qv, &mut rng))?;
         out.push(Metric { metric: format!("forward_{kind}_{name}"), unit: "us", value: v, reps });
+        // The same forward with other parameters on every call: the model caches compiled programs for its
+        // last two parameter vectors, so cycling through three compiles one each time (what a forward right
+        // after an optimiser step costs, and what a peer that resolves its parameters per call pays).
+        let fresh: Vec<Vec<T>> = (0..3).map(|k| params.iter().map(|&p| p + T::of(0.01 * k as f64)).collect()).collect();
+        let mut k = 0;
+        let v = time_us(reps, if noisy { 200 } else { 2000 }, || {
+            k = (k + 1) % fresh.len();
+            q.forward(&fresh[k], &x, &mut qv, &mut rng)
+        })?;
+        out.push(Metric { metric: format!("forward_fresh_params_{kind}_{name}"), unit: "us", value: v, reps });
         let v = time_us(reps, if noisy { 100 } else { 1000 }, || {
             q.forward_vjp(&params, &x, &mut qv, &mut |_, d: &mut [T]| d.fill(T::one()), &mut grad, &mut rng)
-                .unwrap_or(());
-        });
+        })?;
         out.push(Metric { metric: format!("forward_gradient_{kind}_{name}"), unit: "us", value: v, reps });
         // A batch of 16 through `forward_batch`, as a DQN update's targets go (the noiseless engine runs
         // samples side by side; the noisy one takes them in turn).
         let xs: Vec<T> = (0..16 * 4).map(|_| uniform(&mut rng, -1.0, 1.0)).collect();
         let mut qs = [T::zero(); 32];
-        let v = time_us(reps, if noisy { 20 } else { 200 }, || {
-            q.forward_batch(&params, &xs, 16, &mut qs, &mut rng).unwrap_or(());
-        });
+        let v = time_us(reps, if noisy { 20 } else { 200 }, || q.forward_batch(&params, &xs, 16, &mut qs, &mut rng))?;
         out.push(Metric { metric: format!("forward_batch16_{kind}_{name}"), unit: "us", value: v, reps });
     }
     Ok(())
@@ -155,9 +162,7 @@ fn update_workload<T: Real>(name: &str, noisy: bool, reps: usize, out: &mut Vec<
         };
         agent.observe(&t.obs, t.action as usize, t.reward, &t.next_obs, t.terminated)?;
     }
-    let v = time_us(reps, if noisy { 3 } else { 20 }, || {
-        agent.update().map(|_| ()).unwrap_or(());
-    });
+    let v = time_us(reps, if noisy { 3 } else { 20 }, || agent.update().map(|_| ()))?;
     let kind = if noisy { "density_p0.003" } else { "statevector_noiseless" };
     out.push(Metric { metric: format!("dqn_update_batch16_{kind}_{name}"), unit: "us", value: v, reps });
     black_box(agent.q_function().param_len());
@@ -177,8 +182,8 @@ fn cost_curve<const D: usize>(reps: usize, out: &mut Vec<Metric>) -> Result<()> 
     let v = time_us(reps.min(if n >= 9 { 3 } else { reps }), inner, || {
         use decohere_core::QuantumState;
         rho.reset();
-        c.run_density(&mut rho, &params, &x, &noise).unwrap_or(());
-    });
+        c.run_density(&mut rho, &params, &x, &noise)
+    })?;
     out.push(Metric { metric: format!("cost_curve_forward_density_{n}q_f64"), unit: "us", value: v, reps });
     // The compiled engines training runs on: the Pauli basis under the same noise, the statevector without.
     let obs = [PauliString::z(0), PauliString::z(n - 1)];
@@ -186,14 +191,14 @@ fn cost_curve<const D: usize>(reps: usize, out: &mut Vec<Metric>) -> Result<()> 
     let mut prog = Box::new(PauliProgram::<f64, 512>::compile(&c, &params, &noise)?);
     let mut tape = Box::new(PauliTape::<f64, D, 1>::new());
     let v = time_us(reps.min(if n >= 9 { 3 } else { reps }), inner, || {
-        prog.bind(&c, &params, &x).and_then(|()| tape.forward(&prog, &obs, &mut e)).unwrap_or(());
-    });
+        prog.bind(&c, &params, &x).and_then(|()| tape.forward(&prog, &obs, &mut e))
+    })?;
     out.push(Metric { metric: format!("cost_curve_forward_pauli_{n}q_f64"), unit: "us", value: v, reps });
     let mut sp = Box::new(StateProgram::<f64, 512>::compile(&c, &params)?);
     let mut sv = Box::new(FastStateTape::<f64, D, 1>::new());
     let v = time_us(reps, (1usize << 14 >> n).max(1), || {
-        sp.bind(&c, &params, &x).and_then(|()| sv.forward(&sp, &obs, &mut e)).unwrap_or(());
-    });
+        sp.bind(&c, &params, &x).and_then(|()| sv.forward(&sp, &obs, &mut e))
+    })?;
     out.push(Metric { metric: format!("cost_curve_forward_statevector_{n}q_f64"), unit: "us", value: v, reps });
     Ok(())
 }
@@ -246,4 +251,28 @@ pub fn bench_cmd(a: BenchArgs) -> Result<()> {
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A failing call fails the measurement with its error instead of being timed, whether it fails in the
+    /// warm-up or later.
+    #[test]
+    fn a_failing_call_is_an_error_not_a_time() {
+        let e = time_us(3, 4, || Err(decohere_core::Error::ZeroCount)).unwrap_err();
+        assert_eq!(e.0, decohere_core::Error::ZeroCount.to_string());
+        let mut calls = 0;
+        let late = time_us(3, 4, || {
+            calls += 1;
+            if calls > 5 {
+                Err(decohere_core::Error::NoForwardPass)
+            } else {
+                Ok(())
+            }
+        });
+        assert!(late.is_err());
+        assert!(time_us(3, 4, || Ok(())).unwrap() >= 0.0);
+    }
 }

@@ -176,6 +176,12 @@ fn runs(dir: &Path) -> String {
     std::fs::read_to_string(dir.join("runs.jsonl")).unwrap()
 }
 
+/// Cells a sweep directory has executed: `timings.jsonl` gains one complete line per executed cell and is
+/// never de-duplicated (`runs.jsonl` is, so its lines cannot tell a re-run from a skipped cell).
+fn executed(dir: &Path) -> usize {
+    std::fs::read_to_string(dir.join("timings.jsonl")).unwrap_or_default().matches('\n').count()
+}
+
 #[test]
 fn sweep_writes_parseable_results_and_is_independent_of_jobs() {
     let d = tmp("sweep");
@@ -192,8 +198,10 @@ fn sweep_writes_parseable_results_and_is_independent_of_jobs() {
     let plots: Vec<_> = std::fs::read_dir(a.join("plots")).unwrap().map(|e| e.unwrap().file_name()).collect();
     assert!(plots.iter().any(|p| p.to_string_lossy() == "solved-FrozenLake-v1.png"), "{plots:?}");
     assert!(plots.iter().any(|p| p.to_string_lossy().starts_with("curves-")));
-    // Running again does nothing new.
+    assert_eq!(executed(&a), 6);
+    // Running again executes nothing and changes nothing.
     assert!(sweep(&a, &["--jobs", "2"]).status.success());
+    assert_eq!(executed(&a), 6, "a finished sweep must not re-run its cells");
     assert_eq!(runs(&a), runs(&b));
 }
 
@@ -249,9 +257,12 @@ fn killed_sweep_resumes_to_the_same_results() {
     let done_before = partial.lines().count();
     partial.push_str("{\"key\":{\"task\":\"smo");
     std::fs::write(killed.join("runs.jsonl"), partial).unwrap();
+    let executed_before = executed(&killed);
     assert!(sweep(&killed, &["--jobs", "2"]).status.success());
     assert_eq!(runs(&killed), runs(&whole));
     assert!(done_before >= 1);
+    // The resumed run executed exactly the cells without a result line, none of the finished ones.
+    assert_eq!(executed(&killed) - executed_before, 6 - done_before, "resume re-ran finished cells");
 }
 
 /// Policy-gradient checkpoints through the binary: a softmax policy prints probabilities, a Gaussian one

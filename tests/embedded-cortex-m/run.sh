@@ -54,4 +54,4 @@ fi
 python3 "$here/footprint.py" "$elf" "$output"
 
 cd "$root"
-DECOHERE_EMBEDDED_OUTPUT="$output" cargo test -p decohere-tests --test embedded_host -- --nocapture
+DECOHERE_EMBEDDED_OUTPUT="$output" cargo test -p decohere-tests --test embedded_host -- --include-ignored --nocapture

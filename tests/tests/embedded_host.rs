@@ -256,14 +256,14 @@ impl Agreement {
     }
 }
 
+/// Ignored in a plain `cargo test`, which has no firmware output to compare; `run.sh` runs the firmware,
+/// sets the variable and runs this with `--include-ignored`. Without the variable it fails rather than pass
+/// having compared nothing.
 #[test]
+#[ignore = "needs the firmware's QEMU output: tests/embedded-cortex-m/run.sh runs it"]
 fn qemu_output_matches_the_host() {
     let Some(path) = std::env::var_os(OUTPUT_VAR) else {
-        println!(
-            "note: {OUTPUT_VAR} is not set, so the Cortex-M (QEMU) output was not compared; \
-             tests/embedded-cortex-m/run.sh runs the firmware and sets it"
-        );
-        return;
+        panic!("{OUTPUT_VAR} is not set: tests/embedded-cortex-m/run.sh runs the firmware and sets it");
     };
     let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", Path::new(&path).display()));
     let out = parse(&text);
