@@ -122,11 +122,10 @@ impl Checkpoint {
     /// discrete actions as the model has policy outputs.
     pub fn action_space(&self) -> Result<ActionSpace> {
         let (_, actions) = self.io_shape();
-        let space = self.env.map_or(ActionSpace::Discrete(actions), |e| e.action_space());
+        let Some(env) = self.env else { return Ok(ActionSpace::Discrete(actions)) };
+        let space = env.action_space();
         if space.outputs() != actions {
-            bail!("checkpoint env {} has action space {space}, but its model has {actions} policy outputs", {
-                self.env.map(|e| e.to_string()).unwrap_or_default()
-            });
+            bail!("checkpoint env {env} has action space {space}, but its model has {actions} policy outputs");
         }
         Ok(space)
     }

@@ -60,8 +60,9 @@ pub trait PolicyCore<T: Real, Q>: Send {
 
 /// A core action and the runner's [`Action`], both ways. A continuous policy acts in `[−1, 1]` per
 /// dimension, mapped affinely onto the environment's box (Gymnasium's `RescaleAction`): a VQC's mean, an
-/// expectation, can then reach every torque, and an MLP's is only rescaled. The map is exact when the box's
-/// half-width is a power of two (Pendulum ±2, LunarLanderContinuous ±1).
+/// expectation, can then reach every torque, and an MLP's is only rescaled. The map round-trips exactly when
+/// the box is centred on 0 with a power-of-two half-width (Pendulum ±2, LunarLanderContinuous ±1); otherwise
+/// an action can come back one rounding away from the one the policy drew.
 pub trait CoreAction<T>: Copy + Send {
     /// The runner's action for `space`.
     fn to_action(self, space: ActionSpace) -> Action;
