@@ -106,55 +106,14 @@ def uniform_policy(low, high):
     return lambda obs, rng: float(rng.uniform(low, high))
 
 
-def record_pendulum(env_id, episodes):
-    """Pendulum: float64 unwrapped state `[θ, θ̇]` and float32 observation after every step; float actions."""
+def record_continuous(env_id, episodes, action_dtype=False):
+    """Classic control: float64 unwrapped state and float32 observation after every step. CartPole and Acrobot
+    take the policy's integer action; with `action_dtype` (Pendulum) the policy's float is wrapped in an array
+    of the episode's `action_dtype`, and the actions are also recorded as float64 bit patterns."""
     env = gym.make(env_id)
     out = []
     for ep in episodes:
-        dtype = np.dtype(ep["action_dtype"])
-        obs, _ = env.reset(seed=ep["seed"])
-        start = np.asarray(env.unwrapped.state, dtype=np.float64)
-        reset_obs = [float(v) for v in obs]
-        rng = np.random.default_rng(ep["action_seed"])
-        policy = ep["policy"]
-        actions, states, observations, rewards, terminated, truncated = [], [], [], [], [], []
-        while True:
-            a = np.array([policy(obs, rng)], dtype=dtype)
-            obs, r, te, tr, _ = env.step(a)
-            actions.append(float(a[0]))
-            states.append(np.asarray(env.unwrapped.state, dtype=np.float64).tolist())
-            observations.append([float(v) for v in obs])
-            rewards.append(float(r))
-            terminated.append(bool(te))
-            truncated.append(bool(tr))
-            if te or tr:
-                break
-        out.append(
-            {
-                "description": ep["description"],
-                "reset_seed": ep["seed"],
-                "action_dtype": dtype.name,
-                "start_state": start.tolist(),
-                "start_state_bits": f64_bits(start),
-                "reset_obs": reset_obs,
-                "actions": actions,
-                "action_bits": f64_bits(actions),
-                "states": states,
-                "observations": observations,
-                "rewards": rewards,
-                "terminated": terminated,
-                "truncated": truncated,
-            }
-        )
-    env.close()
-    return {"env": env_id, "max_episode_steps": env.spec.max_episode_steps, "episodes": out}
-
-
-def record_continuous(env_id, episodes):
-    """CartPole / Acrobot: float64 unwrapped state and float32 observation after every step."""
-    env = gym.make(env_id)
-    out = []
-    for ep in episodes:
+        dtype = np.dtype(ep["action_dtype"]) if action_dtype else None
         obs, _ = env.reset(seed=ep["seed"])
         start = np.asarray(env.unwrapped.state, dtype=np.float64)
         reset_obs = [float(v) for v in obs]
@@ -163,8 +122,10 @@ def record_continuous(env_id, episodes):
         actions, states, observations, rewards, terminated, truncated = [], [], [], [], [], []
         while True:
             a = policy(obs, rng)
+            if dtype is not None:
+                a = np.array([a], dtype=dtype)
             obs, r, te, tr, _ = env.step(a)
-            actions.append(a)
+            actions.append(float(a[0]) if dtype is not None else a)
             states.append(np.asarray(env.unwrapped.state, dtype=np.float64).tolist())
             observations.append([float(v) for v in obs])
             rewards.append(float(r))
@@ -172,14 +133,15 @@ def record_continuous(env_id, episodes):
             truncated.append(bool(tr))
             if te or tr:
                 break
-        out.append(
+        record = {"description": ep["description"], "reset_seed": ep["seed"]}
+        if dtype is not None:
+            record["action_dtype"] = dtype.name
+        record.update({"start_state": start.tolist(), "start_state_bits": f64_bits(start), "reset_obs": reset_obs})
+        record["actions"] = actions
+        if dtype is not None:
+            record["action_bits"] = f64_bits(actions)
+        record.update(
             {
-                "description": ep["description"],
-                "reset_seed": ep["seed"],
-                "start_state": start.tolist(),
-                "start_state_bits": f64_bits(start),
-                "reset_obs": reset_obs,
-                "actions": actions,
                 "states": states,
                 "observations": observations,
                 "rewards": rewards,
@@ -187,6 +149,7 @@ def record_continuous(env_id, episodes):
                 "truncated": truncated,
             }
         )
+        out.append(record)
     env.close()
     return {"env": env_id, "max_episode_steps": env.spec.max_episode_steps, "episodes": out}
 
@@ -334,7 +297,7 @@ def main():
             record_continuous("Acrobot-v1", acrobot),
             record_lake("FrozenLake-v1", lake_4x4),
             record_lake("FrozenLake8x8-v1", lake_8x8),
-            record_pendulum("Pendulum-v1", pendulum),
+            record_continuous("Pendulum-v1", pendulum, action_dtype=True),
         ],
         "transition_tables": [record_table("FrozenLake-v1"), record_table("FrozenLake8x8-v1")],
     }
