@@ -10,7 +10,7 @@
 use decohere_core::model::vqc::Vqc;
 use decohere_core::model::Model;
 use decohere_core::sim::circuit::MAX_UNITARIES;
-use decohere_core::sim::complex::{c, Mat2, C};
+use decohere_core::sim::complex::{c, modulus, Mat2, C};
 use decohere_core::sim::reupload::Reupload;
 use decohere_core::sim::rng::{seeded, uniform, DefaultRng, Rng};
 use decohere_core::{
@@ -346,7 +346,7 @@ fn long_run<T: Real, const D: usize>(seed: u64, steps: usize, tol: Tol) {
 }
 
 fn max_distance<T: Real, const D: usize>(a: &[[C<T>; D]; D], b: &[[C<T>; D]; D]) -> f64 {
-    a.iter().flatten().zip(b.iter().flatten()).map(|(x, y)| (*x - *y).norm().as_f64()).fold(0.0, f64::max)
+    a.iter().flatten().zip(b.iter().flatten()).map(|(x, y)| modulus(*x - *y).as_f64()).fold(0.0, f64::max)
 }
 
 fn noiseless_is_pure<T: Real, const D: usize>(raws: &[Raw], tol: Tol) -> Result<(), TestCaseError> {
@@ -407,7 +407,7 @@ fn noiseless_is_pure<T: Real, const D: usize>(raws: &[Raw], tol: Tol) -> Result<
         .amplitudes()
         .iter()
         .zip(psi_direct.amplitudes())
-        .map(|(x, y)| (*x - *y).norm().as_f64())
+        .map(|(x, y)| modulus(*x - *y).as_f64())
         .fold(0.0, f64::max);
     prop_assert!(amp <= tol.pure, "circuit vs gate-by-gate statevector: {amp:e}");
     let pure = DensityMatrix::from_statevector(&psi_c);

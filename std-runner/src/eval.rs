@@ -108,7 +108,7 @@ pub fn report(
 ) -> EvalReport {
     let n = returns.len().max(1) as f64;
     let mean = returns.iter().sum::<f64>() / n;
-    let var = returns.iter().map(|r| (r - mean).powi(2)).sum::<f64>() / n;
+    let var = returns.iter().map(|r| (r - mean) * (r - mean)).sum::<f64>() / n;
     let ok: Vec<f64> =
         scores.iter().zip(lengths).filter(|(s, _)| **s >= success_threshold - 1e-12).map(|(_, l)| *l).collect();
     let mean_score = scores.iter().sum::<f64>() / n;

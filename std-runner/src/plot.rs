@@ -14,6 +14,8 @@
 //! point or all-equal values get a padded axis range, and more series than palette colours cycle the
 //! colours with a different marker shape per cycle.
 
+// Axis scales and marker shapes are pixels, not results: std's float maths is fine here (see clippy.toml).
+#![allow(clippy::disallowed_methods)]
 use std::ffi::OsString;
 use std::fs;
 use std::io::Write;

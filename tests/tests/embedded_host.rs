@@ -4,20 +4,17 @@
 //! `DECOHERE_EMBEDDED_OUTPUT` at that file; then the host repeats the firmware's work with the same code
 //! (`scenario.rs` is compiled into this test from the demo's source) and the same parameters (read here
 //! from `agent.json` with serde_json, independently of the demo's build script), and every printed number
-//! must agree within 1e-5: the trained agent's 64 Q-values without and with noise, its greedy walk, every
-//! episode of the DQN run under `depolarize(0.0015)` and the 96 final parameters.
+//! must equal the host's bit for bit: the trained agent's 64 Q-values without and with noise, its greedy
+//! walk, every episode of the DQN run under `depolarize(0.0015)` and the 96 final parameters.
 //!
-//! Two host scalars: plain `f32`, and [`LibmF32`], an f32 whose maths is the libm crate's. On the no_std
-//! target num-traits computes sin/cos/tanh with the libm crate; on the host its std feature (switched on by
-//! other crates in the workspace) uses the platform's libm, which differs in the last bit now and then. That
-//! is harmless for one forward pass (the f32 Q-values agree to ~2e-7), but Adam divides by the root of the
-//! squared gradients, so last-bit differences in tiny gradient components become differences of a learning
-//! rate's size and the f32 run drifts (~5e-4 after 300 steps). With the same libm the host reproduces the
-//! target bit for bit, which is what the (b) comparison asserts; the f32 drift is printed for the record.
+//! Bit for bit, because the core's maths is the libm crate's on every target (`decohere_core::Real`): the
+//! host's f32 computes sin, cos and tanh exactly as the Cortex-M does. (Before that, the host's came from
+//! the platform's C library, and Adam — which divides by the root of the squared gradients — grew its
+//! last-bit differences into a 5e-4 drift of the trained parameters over 300 steps.)
 //!
-//! Without the variable the QEMU comparison is skipped (with a note), so `cargo test --workspace` needs no
-//! emulator; the checks that need no firmware output (the lake against the runner's FrozenLake-v1, the
-//! committed agent reaching the goal, the two host scalars agreeing) always run.
+//! The QEMU comparison is `#[ignore]`d in a plain `cargo test` (it needs the firmware's output, which
+//! `run.sh` provides); the checks that need no firmware output (the lake against the runner's FrozenLake-v1,
+//! the committed agent reaching the goal) always run.
 
 #[path = "../embedded-cortex-m/src/scenario.rs"]
 #[allow(dead_code)]
@@ -25,15 +22,12 @@ mod scenario;
 
 use decohere::envs::{FrozenLake, LakeMap};
 use decohere_core::{Environment, EpisodeStats, NoiseModel, Real};
-use libm_f32::LibmF32;
 use scenario::{FrozenLake4x4, QTable, Walk, ACTIONS, PARAMS};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 /// Names the file with the firmware's semihosting output.
 const OUTPUT_VAR: &str = "DECOHERE_EMBEDDED_OUTPUT";
-/// Largest accepted difference between a value printed by the firmware and the host's.
-const TOLERANCE: f32 = 1e-5;
 
 fn demo_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("embedded-cortex-m")
@@ -103,10 +97,6 @@ fn host_run<T: Real>(params: &[f32]) -> Run {
     }
 }
 
-fn f32s<T: Real>(table: &QTable<T>) -> QTable<f32> {
-    table.map(|row| row.map(|q| q.as_f64() as f32))
-}
-
 #[test]
 fn demo_lake_matches_the_runners_frozen_lake() {
     let mut ours = FrozenLake4x4::new();
@@ -140,19 +130,6 @@ fn committed_agent_reaches_the_goal_in_f32() {
     let (_, walk, _) = host_tables::<f32>(&agent_params());
     assert!(walk.reached_goal, "greedy walk {:?} did not reach the goal", &walk.path[..=walk.steps]);
     assert_eq!(walk.steps, 6, "the shortest path on FrozenLake-v1 is 6 steps");
-}
-
-#[test]
-fn the_two_host_scalars_agree_on_the_q_values() {
-    let params = agent_params();
-    let (q, walk, qn) = host_tables::<f32>(&params);
-    let (lq, lwalk, lqn) = host_tables::<LibmF32>(&params);
-    for (a, b) in [(q, f32s(&lq)), (qn, f32s(&lqn))] {
-        for (x, y) in a.iter().flatten().zip(b.iter().flatten()) {
-            assert!((x - y).abs() <= TOLERANCE, "f32 {x} vs libm f32 {y}");
-        }
-    }
-    assert_eq!(walk.path, lwalk.path);
 }
 
 /// What the firmware printed, by line kind.
@@ -219,7 +196,7 @@ fn parse(text: &str) -> Output {
     out
 }
 
-/// The largest firmware–host difference seen per kind of value, and every one over [`TOLERANCE`].
+/// The largest firmware–host difference seen per kind of value, and every value whose bits differ.
 #[derive(Default)]
 struct Agreement {
     worst: BTreeMap<&'static str, (f32, String)>,
@@ -235,8 +212,8 @@ impl Agreement {
         if d > worst.0 || worst.1.is_empty() {
             *worst = (d, what.clone());
         }
-        // NaN fails too.
-        if d.is_nan() || d > TOLERANCE {
+        // Bits, not a tolerance: the same code and the same libm on both sides (a NaN fails too).
+        if target.to_bits() != host.to_bits() {
             self.failures
                 .push(format!("{what}: Cortex-M printed {target:e}, the host computes {host:e} (|Δ| = {d:e})"));
         }
@@ -248,7 +225,7 @@ impl Agreement {
         }
         assert!(
             self.failures.is_empty(),
-            "{} of {} values differ by more than {TOLERANCE:e}:\n{}",
+            "{} of {} values differ from the host's bits:\n{}",
             self.failures.len(),
             self.compared,
             self.failures.join("\n")
@@ -289,22 +266,16 @@ fn qemu_output_matches_the_host() {
     assert_eq!(field(one("RESULT"), "_1"), "ok", "the firmware reported failure");
     assert_eq!(int(one("AGENT"), "params"), PARAMS as u64);
 
-    // (a) The trained agent, against both host scalars.
+    // (a) The trained agent, against the host's f32.
     let params = agent_params();
     let (table, walk, noisy) = host_tables::<f32>(&params);
-    let (libm_table, _, libm_noisy) = host_tables::<LibmF32>(&params);
     let mut agree = Agreement::default();
-    for (tag, host, libm) in [("Q", &table, &f32s(&libm_table)), ("QN", &noisy, &f32s(&libm_noisy))] {
-        for s in 0..16 {
-            for a in 0..ACTIONS {
+    for (tag, host) in [("Q", &table), ("QN", &noisy)] {
+        for (s, row) in host.iter().enumerate() {
+            for (a, &want) in row.iter().enumerate() {
                 let got = *out.q.get(&(tag.to_string(), s, a)).unwrap_or_else(|| panic!("no {tag} s={s} a={a}"));
-                let (kind, libm_kind) = if tag == "Q" {
-                    ("Q-values without noise, host f32", "Q-values without noise, host libm f32")
-                } else {
-                    ("Q-values under noise, host f32", "Q-values under noise, host libm f32")
-                };
-                agree.check(kind, format!("{tag} s={s} a={a}"), got, host[s][a]);
-                agree.check(libm_kind, format!("{tag} s={s} a={a}"), got, libm[s][a]);
+                let kind = if tag == "Q" { "Q-values without noise" } else { "Q-values under noise" };
+                agree.check(kind, format!("{tag} s={s} a={a}"), got, want);
             }
         }
     }
@@ -321,8 +292,8 @@ fn qemu_output_matches_the_host() {
     assert!(walk.reached_goal);
     agree.check("walk return", "walk return".into(), num(end, "return"), walk.episode_return);
 
-    // (b) The DQN run under noise, repeated on the host with the same seed and the target's libm.
-    let run = host_run::<LibmF32>(&params);
+    // (b) The DQN run under noise, repeated on the host with the same seed.
+    let run = host_run::<f32>(&params);
     let printed = out.fields.get("EP").map_or(&[][..], Vec::as_slice);
     assert_eq!(printed.len(), run.episodes.len(), "number of training episodes");
     for (m, (n, s, eps)) in printed.iter().zip(&run.episodes) {
@@ -339,21 +310,8 @@ fn qemu_output_matches_the_host() {
     assert_eq!(int(train, "episodes"), run.total_episodes);
     assert_eq!(out.params.len(), PARAMS, "final parameters printed");
     for (i, host) in run.params.iter().enumerate() {
-        agree.check("final parameters, host libm f32", format!("final parameter {i}"), out.params[&i], *host);
+        agree.check("final parameters", format!("final parameter {i}"), out.params[&i], *host);
     }
-    // For the record: the same run in the host's plain f32 (platform libm) drifts; see the module docs.
-    let plain = host_run::<f32>(&params);
-    let drift = plain.params.iter().zip(&run.params).map(|(a, b)| (a - b).abs()).fold(0.0_f32, f32::max);
-    let same_path = plain
-        .episodes
-        .iter()
-        .map(|e| (e.1.steps, e.1.episode_return))
-        .eq(run.episodes.iter().map(|e| (e.1.steps, e.1.episode_return)));
-    println!(
-        "note: the same run in host f32 with the platform's libm ends {drift:e} away from it (largest parameter \
-         difference; episodes {})",
-        if same_path { "identical" } else { "differ" }
-    );
     let stack = out.fields.get("STACK").and_then(|v| v.last()).expect("a STACK line");
     println!(
         "Cortex-M output vs host: {} values compared — 128 Q-values, a {}-step greedy walk, {} episodes ({} steps), \
@@ -365,278 +323,4 @@ fn qemu_output_matches_the_host() {
         field(stack, "peak")
     );
     agree.report();
-}
-
-/// An f32 whose maths is the libm crate's, exactly as num-traits computes it without std (the no_std
-/// target's build): every `Float` method mirrors num-traits 0.2's `float_impl_libm` for f32, and the
-/// arithmetic is f32's own.
-mod libm_f32 {
-    use core::num::FpCategory;
-    use core::ops::{Add, Div, Mul, Neg, Rem, Sub};
-    use num_traits::{Float, FloatConst, Num, NumCast, One, ToPrimitive, Zero};
-
-    /// See the module.
-    #[derive(Clone, Copy, Debug, Default, PartialEq, PartialOrd)]
-    pub struct LibmF32(pub f32);
-
-    macro_rules! binary {
-        ($($trait:ident $method:ident $op:tt),*) => {$(
-            impl $trait for LibmF32 {
-                type Output = Self;
-                #[inline]
-                fn $method(self, other: Self) -> Self {
-                    LibmF32(self.0 $op other.0)
-                }
-            }
-        )*};
-    }
-    binary!(Add add +, Sub sub -, Mul mul *, Div div /, Rem rem %);
-
-    impl Neg for LibmF32 {
-        type Output = Self;
-        #[inline]
-        fn neg(self) -> Self {
-            LibmF32(-self.0)
-        }
-    }
-
-    impl Zero for LibmF32 {
-        fn zero() -> Self {
-            LibmF32(0.0)
-        }
-        fn is_zero(&self) -> bool {
-            self.0 == 0.0
-        }
-    }
-
-    impl One for LibmF32 {
-        fn one() -> Self {
-            LibmF32(1.0)
-        }
-    }
-
-    impl Num for LibmF32 {
-        type FromStrRadixErr = <f32 as Num>::FromStrRadixErr;
-        fn from_str_radix(s: &str, radix: u32) -> Result<Self, Self::FromStrRadixErr> {
-            f32::from_str_radix(s, radix).map(LibmF32)
-        }
-    }
-
-    impl ToPrimitive for LibmF32 {
-        fn to_i64(&self) -> Option<i64> {
-            self.0.to_i64()
-        }
-        fn to_u64(&self) -> Option<u64> {
-            self.0.to_u64()
-        }
-        fn to_f32(&self) -> Option<f32> {
-            Some(self.0)
-        }
-        fn to_f64(&self) -> Option<f64> {
-            Some(self.0 as f64)
-        }
-    }
-
-    impl NumCast for LibmF32 {
-        fn from<N: ToPrimitive>(n: N) -> Option<Self> {
-            <f32 as NumCast>::from(n).map(LibmF32)
-        }
-    }
-
-    macro_rules! constants {
-        ($($name:ident),*) => {$(
-            fn $name() -> Self {
-                LibmF32(core::f32::consts::$name)
-            }
-        )*};
-    }
-
-    #[allow(non_snake_case)]
-    impl FloatConst for LibmF32 {
-        constants!(
-            E,
-            FRAC_1_PI,
-            FRAC_1_SQRT_2,
-            FRAC_2_PI,
-            FRAC_2_SQRT_PI,
-            FRAC_PI_2,
-            FRAC_PI_3,
-            FRAC_PI_4,
-            FRAC_PI_6,
-            FRAC_PI_8,
-            LN_10,
-            LN_2,
-            LOG10_E,
-            LOG2_E,
-            PI,
-            SQRT_2,
-            TAU,
-            LOG10_2,
-            LOG2_10
-        );
-    }
-
-    /// `self.0.method(args…)` (f32's inherent methods, as num-traits forwards them).
-    macro_rules! inherent {
-        ($($method:ident($($arg:ident),*) -> $ret:ty;)*) => {$(
-            #[inline]
-            fn $method(self $(, $arg: Self)*) -> $ret {
-                wrap(self.0.$method($($arg.0),*))
-            }
-        )*};
-    }
-
-    /// `libm::function(self.0, args…)`.
-    macro_rules! libm {
-        ($($function:ident as $method:ident($($arg:ident),*);)*) => {$(
-            #[inline]
-            fn $method(self $(, $arg: Self)*) -> Self {
-                LibmF32(libm::$function(self.0 $(, $arg.0)*))
-            }
-        )*};
-    }
-
-    trait Wrap<T> {
-        fn wrap(self) -> T;
-    }
-    impl Wrap<LibmF32> for f32 {
-        fn wrap(self) -> LibmF32 {
-            LibmF32(self)
-        }
-    }
-    impl Wrap<bool> for bool {
-        fn wrap(self) -> bool {
-            self
-        }
-    }
-    impl Wrap<FpCategory> for FpCategory {
-        fn wrap(self) -> FpCategory {
-            self
-        }
-    }
-    fn wrap<T, U: Wrap<T>>(x: U) -> T {
-        x.wrap()
-    }
-
-    impl Float for LibmF32 {
-        fn nan() -> Self {
-            LibmF32(f32::NAN)
-        }
-        fn infinity() -> Self {
-            LibmF32(f32::INFINITY)
-        }
-        fn neg_infinity() -> Self {
-            LibmF32(f32::NEG_INFINITY)
-        }
-        fn neg_zero() -> Self {
-            LibmF32(-0.0)
-        }
-        fn min_value() -> Self {
-            LibmF32(f32::MIN)
-        }
-        fn min_positive_value() -> Self {
-            LibmF32(f32::MIN_POSITIVE)
-        }
-        fn epsilon() -> Self {
-            LibmF32(f32::EPSILON)
-        }
-        fn max_value() -> Self {
-            LibmF32(f32::MAX)
-        }
-        fn integer_decode(self) -> (u64, i16, i8) {
-            Float::integer_decode(self.0)
-        }
-        fn fract(self) -> Self {
-            LibmF32(self.0 - libm::truncf(self.0))
-        }
-        fn log(self, base: Self) -> Self {
-            LibmF32(libm::logf(self.0) / libm::logf(base.0))
-        }
-        /// num-traits' `FloatCore::signum` default (used without std).
-        fn signum(self) -> Self {
-            if self.0.is_nan() {
-                LibmF32(f32::NAN)
-            } else if self.0.is_sign_negative() {
-                LibmF32(-1.0)
-            } else {
-                LibmF32(1.0)
-            }
-        }
-        /// num-traits' `FloatCore::powi` default (used without std): exponentiation by squaring.
-        fn powi(self, n: i32) -> Self {
-            let (base, exp) = if n < 0 { (LibmF32(self.0.recip()), n.wrapping_neg()) } else { (self, n) };
-            num_traits::pow(base, exp as u32 as usize)
-        }
-        #[allow(deprecated)]
-        fn abs_sub(self, other: Self) -> Self {
-            LibmF32(libm::fdimf(self.0, other.0))
-        }
-        fn sin_cos(self) -> (Self, Self) {
-            let (s, c) = libm::sincosf(self.0);
-            (LibmF32(s), LibmF32(c))
-        }
-        fn clamp(self, min: Self, max: Self) -> Self {
-            LibmF32(self.0.clamp(min.0, max.0))
-        }
-        inherent! {
-            is_nan() -> bool;
-            is_infinite() -> bool;
-            is_finite() -> bool;
-            is_normal() -> bool;
-            is_subnormal() -> bool;
-            classify() -> FpCategory;
-            is_sign_positive() -> bool;
-            is_sign_negative() -> bool;
-            min(other) -> Self;
-            max(other) -> Self;
-            recip() -> Self;
-            to_degrees() -> Self;
-            to_radians() -> Self;
-        }
-        libm! {
-            floorf as floor();
-            ceilf as ceil();
-            roundf as round();
-            truncf as trunc();
-            fabsf as abs();
-            fmaf as mul_add(a, b);
-            powf as powf(n);
-            sqrtf as sqrt();
-            expf as exp();
-            exp2f as exp2();
-            logf as ln();
-            log2f as log2();
-            log10f as log10();
-            cbrtf as cbrt();
-            hypotf as hypot(other);
-            sinf as sin();
-            cosf as cos();
-            tanf as tan();
-            asinf as asin();
-            acosf as acos();
-            atanf as atan();
-            atan2f as atan2(other);
-            expm1f as exp_m1();
-            log1pf as ln_1p();
-            sinhf as sinh();
-            coshf as cosh();
-            tanhf as tanh();
-            asinhf as asinh();
-            acoshf as acosh();
-            atanhf as atanh();
-            copysignf as copysign(sign);
-        }
-    }
-
-    impl decohere_core::Real for LibmF32 {
-        fn of(x: f64) -> Self {
-            LibmF32(x as f32)
-        }
-        fn as_f64(self) -> f64 {
-            self.0 as f64
-        }
-        fn tolerance() -> Self {
-            LibmF32(1e-4)
-        }
-    }
 }

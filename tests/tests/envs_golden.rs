@@ -10,11 +10,17 @@ use decohere::envs::{
 use decohere_core::{ContinuousEnvironment, EnvError, Environment, Step};
 use serde::Deserialize;
 
-/// Tolerance against Gymnasium's float64 state. On x86-64 Linux (glibc) the replay is bit-identical to the
-/// recorded states (checked against their bit patterns when the data was generated); the deviations seen
-/// here (≤ 2e-15) are serde_json's default float parsing of the decimals. The margin leaves room for another
-/// platform's sin/cos/pow differing in the last bit and that compounding over 500 steps.
+/// Tolerance of a free-running replay against Gymnasium's float64 state. decohere's sin/cos/pow are the
+/// libm crate's (the same on every platform) and Gymnasium's NumPy calls glibc's, which differ in the last
+/// bit now and then; CartPole replays bit-identically all the same and Pendulum within 2e-14.
 const STATE_TOLERANCE: f64 = 1e-9;
+/// Acrobot is chaotic: last-bit differences of cos grow to 2.0e-9 within a 500-step random-action
+/// episode. The free run checks the trajectory is Gymnasium's at this looser bound; the
+/// one-step check below holds every step to [`ONE_STEP_TOLERANCE`].
+const CHAOTIC_STATE_TOLERANCE: f64 = 1e-6;
+/// One step from each recorded state against the next recorded state: the dynamics themselves, without
+/// chaos compounding a last bit (serde_json's default float parsing of the decimals costs ≤ 2e-15).
+const ONE_STEP_TOLERANCE: f64 = 1e-12;
 /// Tolerance against Gymnasium's float32 observation (one f32 ulp near 1 is 1.2e-7).
 const OBS_TOLERANCE: f64 = 1e-6;
 
@@ -148,6 +154,7 @@ impl Replayable for Acrobot {
 fn replay_continuous<E>(
     make: impl Fn() -> E,
     t: &Trajectories,
+    free_run_tolerance: f64,
     observe: impl Fn(&E, &mut [f32]) -> Result<(), EnvError>,
 ) -> f64
 where
@@ -176,7 +183,7 @@ where
             let step: Step<f64> = env.step(action, &mut obs64).unwrap_or_else(|e| panic!("{what} step {i}: {e:?}"));
             let state = env.state();
             let at = format!("{what} step {i}");
-            assert_close(&state, &ep.states[i], STATE_TOLERANCE, &format!("{at} state"));
+            assert_close(&state, &ep.states[i], free_run_tolerance, &format!("{at} state"));
             for (g, w) in state.iter().zip(&ep.states[i]) {
                 worst = worst.max((g - w).abs());
             }
@@ -187,6 +194,15 @@ where
         }
         assert!(ep.terminated[steps - 1] || ep.truncated[steps - 1]);
         assert_eq!(env.step(0, &mut obs64), Err(EnvError::EpisodeOver), "{what}: after the end");
+
+        // One step from each recorded state.
+        for i in 1..steps {
+            let mut env = make();
+            env.place(ep.states[i - 1]);
+            let _: Step<f64> = env.step(ep.actions[i], &mut obs64).unwrap();
+            let at = format!("{what} step {i} from the recorded state");
+            assert_close(&env.state(), &ep.states[i], ONE_STEP_TOLERANCE, &at);
+        }
 
         // f32: the observation must be Gymnasium's float32 one; the dynamics stay in f64.
         let mut env = make();
@@ -222,7 +238,7 @@ fn cartpole_matches_gymnasium() {
         let eps = episodes::<ContinuousEpisode>(t);
         assert!(eps.iter().any(|e| e.truncated.last() == Some(&true)), "{id}: the record covers truncation");
         assert!(eps.iter().any(|e| e.terminated.last() == Some(&true)));
-        let worst = replay_continuous(|| CartPole::new(version, 0), t, |e, o| e.observe(o));
+        let worst = replay_continuous(|| CartPole::new(version, 0), t, STATE_TOLERANCE, |e, o| e.observe(o));
         eprintln!("{id}: largest state deviation from Gymnasium {worst:e}");
     }
 }
@@ -232,7 +248,7 @@ fn acrobot_matches_gymnasium() {
     let golden = golden();
     let t = trajectories(&golden, "Acrobot-v1");
     assert_eq!(t.max_episode_steps, 500);
-    let worst = replay_continuous(|| Acrobot::new(0), t, |e, o| e.observe(o));
+    let worst = replay_continuous(|| Acrobot::new(0), t, CHAOTIC_STATE_TOLERANCE, |e, o| e.observe(o));
     eprintln!("Acrobot-v1: largest state deviation from Gymnasium {worst:e}");
 }
 

@@ -129,9 +129,10 @@ impl<T: Real, const P: usize> Adam<T, P> {
         }
         self.t += 1;
         let (b1, b2) = (T::of(cfg.beta1), T::of(cfg.beta2));
-        let t = self.t as i32;
-        // Keras: α_t = lr·√(1−β2^t)/(1−β1^t), θ −= α_t·m/(√v + ε).
-        let correction = (T::one() - b2.powi(t)).sqrt() / (T::one() - b1.powi(t));
+        // Keras: α_t = lr·√(1−β2^t)/(1−β1^t), θ −= α_t·m/(√v + ε). β^t through libm's pow, as Keras'
+        // `ops.power` (and not `powi`, whose multiplication order is LLVM's choice per target).
+        let t = T::of(self.t as f64);
+        let correction = (T::one() - b2.powf(t)).sqrt() / (T::one() - b1.powf(t));
         let eps = T::of(cfg.epsilon);
         for (gi, g) in groups.iter().enumerate() {
             let alpha = T::of(cfg.learning_rates[gi]) * correction;

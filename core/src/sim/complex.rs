@@ -31,6 +31,13 @@ pub fn cis<T: Real>(phi: T) -> C<T> {
     Complex::new(co, s)
 }
 
+/// |z|, as √(re² + im²) through [`Real::sqrt`] (num-complex's `norm` needs `Float`, whose maths is the
+/// platform's; the values measured here are near 1, where `hypot`'s overflow guard buys nothing).
+#[inline]
+pub fn modulus<T: Real>(z: C<T>) -> T {
+    z.norm_sqr().sqrt()
+}
+
 /// A 2×2 complex matrix, row major: `m[row][col]`.
 pub type Mat2<T> = [[C<T>; 2]; 2];
 
@@ -57,7 +64,7 @@ pub fn mat2_unitarity_defect<T: Real>(a: &Mat2<T>) -> T {
     for (i, row) in p.iter().enumerate() {
         for (j, v) in row.iter().enumerate() {
             let target = if i == j { one() } else { zero() };
-            worst = worst.max((*v - target).norm());
+            worst = worst.max(modulus(*v - target));
         }
     }
     worst

@@ -2,7 +2,7 @@
 
 use crate::error::{Error, Result};
 use crate::sim::channel::{BlockMap, Channel};
-use crate::sim::complex::{zero, Mat2, C};
+use crate::sim::complex::{modulus, zero, Mat2, C};
 use crate::sim::pauli::{i_power, PauliString};
 use crate::sim::state::{bit, pauli_phase, qubits_of, QuantumState};
 use crate::sim::statevector::StateVector;
@@ -77,7 +77,7 @@ impl<T: Real, const D: usize> DensityMatrix<T, D> {
                 if !e.re.is_finite() || !e.im.is_finite() {
                     return Err(Error::NonFinite);
                 }
-                if (e - s.m[j][i].conj()).norm() > tol {
+                if modulus(e - s.m[j][i].conj()) > tol {
                     return Err(Error::NotNormalisable);
                 }
             }
@@ -109,7 +109,7 @@ impl<T: Real, const D: usize> DensityMatrix<T, D> {
         let mut worst = T::zero();
         for i in 0..D {
             for j in 0..D {
-                let d = (self.m[i][j] - self.m[j][i].conj()).norm();
+                let d = modulus(self.m[i][j] - self.m[j][i].conj());
                 // `max` would drop a NaN: a matrix with one is as far from Hermitian as it gets.
                 if d.is_nan() {
                     return d;

@@ -229,7 +229,7 @@ impl<T: Real, Q: ModelOps<T> + 'static, A: PolicyCore<T, Q> + 'static> Agent for
     fn log_std(&self) -> Option<Vec<f64>> {
         let (_, h, _) = affine(self.space);
         let l = self.core.head_params();
-        (!l.is_empty()).then(|| l.iter().map(|l| l.as_f64() + h.ln()).collect())
+        (!l.is_empty()).then(|| l.iter().map(|l| l.as_f64() + Real::ln(h)).collect())
     }
     fn value(&mut self, obs: &[f64]) -> Result<Option<f64>> {
         Ok(self.core.value(&to_t::<T>(obs))?.map(|v| v.as_f64()))

@@ -123,7 +123,7 @@ impl Acrobot {
     pub fn observe<T: Real>(&self, obs: &mut [T]) -> Result<(), EnvError> {
         check_obs_len(obs.len(), Self::OBSERVATION_LEN)?;
         let [theta1, theta2, dtheta1, dtheta2] = self.state;
-        let values = [theta1.cos(), theta1.sin(), theta2.cos(), theta2.sin(), dtheta1, dtheta2];
+        let values = [Real::cos(theta1), Real::sin(theta1), Real::cos(theta2), Real::sin(theta2), dtheta1, dtheta2];
         for (o, v) in obs.iter_mut().zip(values) {
             *o = T::of(v);
         }
@@ -132,15 +132,16 @@ impl Acrobot {
 
     fn is_terminal(&self) -> bool {
         let [theta1, theta2, _, _] = self.state;
-        -theta1.cos() - (theta2 + theta1).cos() > 1.0
+        -Real::cos(theta1) - Real::cos(theta2 + theta1) > 1.0
     }
 }
 
-/// `x²` through the C library's `pow`, as Python's and numpy's scalar `**` compute it. glibc's `pow(x, 2)`
-/// differs from the correctly rounded `x * x` in about 0.1 % of cases, and LLVM rewrites a literal
-/// `powf(2.0)` into `x * x`; hiding the exponent keeps the library call and so Gymnasium's last bit.
+/// `x²` through `pow`, as Python's and numpy's scalar `**` compute it. glibc's `pow(x, 2)` differs from the
+/// correctly rounded `x * x` in about 0.1 % of cases; the libm crate's `pow` (`Real::powf`) is the same
+/// algorithm (ARM's optimized-routines, which glibc and musl share), so it keeps Gymnasium's last bit. The
+/// hidden exponent keeps the optimiser from specialising the call into `x * x`.
 fn square_as_python(x: f64) -> f64 {
-    x.powf(core::hint::black_box(2.0))
+    Real::powf(x, core::hint::black_box(2.0))
 }
 
 /// Gymnasium's `_dsdt` with `book_or_nips == "book"`: the time derivative of `[θ1, θ2, θ̇1, θ̇2]` under
@@ -153,14 +154,14 @@ fn dsdt(s: [f64; 4], a: f64) -> [f64; 4] {
     let g = GRAVITY;
     let [theta1, theta2, dtheta1, dtheta2] = s;
     // The constant squares are exact (0.25, 1.0), so plain products give Python's values for them.
-    let d1 = m1 * (lc1 * lc1) + m2 * (l1 * l1 + lc2 * lc2 + 2.0 * l1 * lc2 * theta2.cos()) + i1 + i2;
-    let d2 = m2 * (lc2 * lc2 + l1 * lc2 * theta2.cos()) + i2;
-    let phi2 = m2 * lc2 * g * (theta1 + theta2 - PI / 2.0).cos();
-    let phi1 = -m2 * l1 * lc2 * square_as_python(dtheta2) * theta2.sin()
-        - 2.0 * m2 * l1 * lc2 * dtheta2 * dtheta1 * theta2.sin()
-        + (m1 * lc1 + m2 * l1) * g * (theta1 - PI / 2.0).cos()
+    let d1 = m1 * (lc1 * lc1) + m2 * (l1 * l1 + lc2 * lc2 + 2.0 * l1 * lc2 * Real::cos(theta2)) + i1 + i2;
+    let d2 = m2 * (lc2 * lc2 + l1 * lc2 * Real::cos(theta2)) + i2;
+    let phi2 = m2 * lc2 * g * Real::cos(theta1 + theta2 - PI / 2.0);
+    let phi1 = -m2 * l1 * lc2 * square_as_python(dtheta2) * Real::sin(theta2)
+        - 2.0 * m2 * l1 * lc2 * dtheta2 * dtheta1 * Real::sin(theta2)
+        + (m1 * lc1 + m2 * l1) * g * Real::cos(theta1 - PI / 2.0)
         + phi2;
-    let ddtheta2 = (a + d2 / d1 * phi1 - m2 * l1 * lc2 * square_as_python(dtheta1) * theta2.sin() - phi2)
+    let ddtheta2 = (a + d2 / d1 * phi1 - m2 * l1 * lc2 * square_as_python(dtheta1) * Real::sin(theta2) - phi2)
         / (m2 * (lc2 * lc2) + i2 - square_as_python(d2) / d1);
     let ddtheta1 = -(d2 * ddtheta2 + phi1) / d1;
     [dtheta1, dtheta2, ddtheta1, ddtheta2]

@@ -190,8 +190,8 @@ impl CartPole {
         let total_mass = MASS_POLE + MASS_CART;
         let polemass_length = MASS_POLE * HALF_POLE_LENGTH;
         let force = if action == 1 { FORCE_MAG } else { -FORCE_MAG };
-        let costheta = theta.cos();
-        let sintheta = theta.sin();
+        let costheta = Real::cos(theta);
+        let sintheta = Real::sin(theta);
         let temp = (force + polemass_length * (theta_dot * theta_dot) * sintheta) / total_mass;
         let thetaacc = (GRAVITY * sintheta - costheta * temp)
             / (HALF_POLE_LENGTH * (4.0 / 3.0 - MASS_POLE * (costheta * costheta) / total_mass));

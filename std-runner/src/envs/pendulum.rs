@@ -124,7 +124,7 @@ impl Pendulum {
     pub fn observe<T: Real>(&self, obs: &mut [T]) -> Result<(), EnvError> {
         check_obs_len(obs.len(), Self::OBSERVATION_LEN)?;
         let [theta, theta_dot] = self.state;
-        for (o, v) in obs.iter_mut().zip([theta.cos(), theta.sin(), theta_dot]) {
+        for (o, v) in obs.iter_mut().zip([Real::cos(theta), Real::sin(theta), theta_dot]) {
             *o = T::of(v);
         }
         Ok(())
@@ -138,9 +138,9 @@ fn angle_normalize(x: f64) -> f64 {
     (x + PI).rem_euclid(2.0 * PI) - PI
 }
 
-/// `x**2` through the C library's `pow` (`powf` for f32), as NumPy's float64 and float32 scalar `**`
-/// compute it; the hidden exponent keeps LLVM from rewriting the call into `x * x`, which differs in the
-/// last bit now and then (see `acrobot.rs`).
+/// `x**2` through `pow` (`powf` for f32, both the libm crate's through `Real`), as NumPy's float64 and
+/// float32 scalar `**` compute it; the hidden exponent keeps the optimiser from rewriting the call into
+/// `x * x`, which differs in the last bit now and then (see `acrobot.rs`).
 fn square_as_numpy<T: Real>(x: T) -> T {
     x.powf(core::hint::black_box(T::of(2.0)))
 }
@@ -197,7 +197,7 @@ impl<T: Real> ContinuousEnvironment<T> for Pendulum {
         let torque_accel = (T::of(3.0 / (m * (l * l))) * u).as_f64();
 
         let costs = square_as_numpy(angle_normalize(th)) + 0.1 * square_as_numpy(thdot) + torque_cost;
-        let newthdot = thdot + (3.0 * g / (2.0 * l) * th.sin() + torque_accel) * dt;
+        let newthdot = thdot + (3.0 * g / (2.0 * l) * Real::sin(th) + torque_accel) * dt;
         let newthdot = clip(newthdot, -MAX_SPEED, MAX_SPEED);
         let newth = th + newthdot * dt;
         self.state = [newth, newthdot];
@@ -346,7 +346,7 @@ mod tests {
         let torque_cost = f64::from(0.001_f32 * square_as_numpy(u));
         let costs = square_as_numpy(angle_normalize(0.2)) + 0.1 * square_as_numpy(0.3_f64) + torque_cost;
         assert_eq!(step.reward, -costs as f32);
-        let newthdot = 0.3 + (15.0 * 0.2_f64.sin() + f64::from(3.0_f32 * u)) * DT;
+        let newthdot = 0.3 + (15.0 * Real::sin(0.2_f64) + f64::from(3.0_f32 * u)) * DT;
         assert_eq!(env.state(), [0.2 + newthdot * DT, newthdot]);
     }
 
@@ -384,7 +384,7 @@ mod tests {
             ContinuousEnvironment::<f64>::reset(&mut a, None, &mut oa).unwrap();
             let [theta, theta_dot] = a.state();
             assert!((-PI..PI).contains(&theta) && (-1.0..1.0).contains(&theta_dot));
-            assert_eq!(oa, [theta.cos(), theta.sin(), theta_dot]);
+            assert_eq!(oa, [Real::cos(theta), Real::sin(theta), theta_dot]);
             for i in 0..2 {
                 lo[i] = lo[i].min(a.state()[i]);
                 hi[i] = hi[i].max(a.state()[i]);

@@ -102,7 +102,8 @@ pub fn rows(lines: &[RunLine], timings: &[TimingLine]) -> Vec<Row> {
             let solved = group.iter().filter(|l| l.result.solved).count();
             let returns: Vec<f64> = group.iter().map(|l| l.result.mean_return).collect();
             let m = mean(&returns);
-            let sd = (returns.iter().map(|r| (r - m).powi(2)).sum::<f64>() / n.max(2).saturating_sub(1) as f64).sqrt();
+            let sd =
+                (returns.iter().map(|r| (r - m) * (r - m)).sum::<f64>() / n.max(2).saturating_sub(1) as f64).sqrt();
             let paths: Vec<f64> = group.iter().filter_map(|l| l.result.mean_success_length).collect();
             let secs: Vec<f64> =
                 group.iter().filter_map(|l| timings.iter().find(|t| t.key == l.key).map(|t| t.wall_seconds)).collect();
