@@ -24,6 +24,10 @@ Workloads (milliseconds, median over >= 5 repetitions after one warm-up call):
   forward_noiseless, forward_batch16_noiseless, forward_gradient_noiseless,
   dqn_update_batch16_noiseless   the same without noise
 
+decohere's own expectations on the same 16 inputs (the `decohere` group, with --decohere BINARY:
+a checkpoint holding the workload's parameters, `decohere q-values` per input) are checked against the
+same reference within 1e-10, with and without noise; decohere is timed by `decohere bench`, not here.
+
 Before timing a peer, its expectation values on all 16 inputs are checked
 against Cirq's DensityMatrixSimulator in complex128 (itself cross-checked
 against an independent numpy simulation): within 1e-6 for exact simulators,
@@ -79,12 +83,15 @@ import circuit as C  # noqa: E402
 P = C.P_NOISE
 W_OBS = np.array([1.0, -0.5])  # forward_gradient differentiates W_OBS . <O>, like `decohere bench`
 TOL_EXACT = 1e-6
+# decohere's f64 engines against Cirq's complex128 reference, as its golden tests (tests/golden/) hold them.
+TOL_DECOHERE = 1e-10
 TFQ_TRAJECTORIES = 100
 TFQ_CHECK_TRAJECTORIES = 10000  # a second, tighter check of the trajectory estimator
 FD_STEP = 1e-4
 
-GROUPS = ("cirq", "qiskit", "pennylane", "tfq")
-MODULES = {"cirq": "cirq", "qiskit": "qiskit_aer", "pennylane": "pennylane", "tfq": "tensorflow_quantum"}
+GROUPS = ("decohere", "cirq", "qiskit", "pennylane", "tfq")
+# The Python module each group needs (decohere needs Cirq for the reference, and --decohere).
+MODULES = {"decohere": "cirq", "cirq": "cirq", "qiskit": "qiskit_aer", "pennylane": "pennylane", "tfq": "tensorflow_quantum"}
 
 
 def log(msg=""):
@@ -193,6 +200,63 @@ class Bench:
     def dqn_data(self):
         w = self.w
         return w.inputs, w.next_inputs, w.actions, w.rewards, w.dones
+
+
+# ---------------------------------------------------------------------------
+# decohere itself: checked like every peer (its timings come from `decohere bench`)
+
+
+def decohere_checkpoint(binary, workdir, theta, lmbd):
+    """A checkpoint of the tfq-tutorial VQC (this workload's circuit and observables) holding the
+    workload's parameters: one training episode gives the file, then theta, lambda and w = 1 replace its
+    parameters. decohere's theta is nested [layer][qubit][axis], its lambda [layer][qubit]: the
+    layout of circuit.theta_index and circuit.input_index."""
+    import subprocess
+
+    out = os.path.join(workdir, "train")
+    subprocess.run(
+        [binary, "train", "--preset", "tfq-tutorial", "--episodes", "1", "--eval-episodes", "1",
+         "--no-early-stop", "--quiet", "--out", out],
+        check=True, stdout=subprocess.DEVNULL,
+    )
+    path = os.path.join(out, "checkpoint.json")
+    with open(path) as f:
+        ck = json.load(f)
+    model = ck["model"]
+    assert (model["qubits"], model["layers"], model["encoding"]) == (C.N_QUBITS, C.N_LAYERS, "tanh"), model
+    assert model["observables"] == list(C.OBSERVABLE_NAMES), model["observables"]
+    t = np.asarray(theta, dtype=float).reshape(C.N_LAYERS + 1, C.N_QUBITS, 3)
+    assert all(t[l, q, a] == theta[C.theta_index(l, q, a)] for l in range(C.N_LAYERS + 1)
+               for q in range(C.N_QUBITS) for a in range(3))
+    ck["params"] = {
+        "theta": t.tolist(),
+        "lambda": np.asarray(lmbd, dtype=float).reshape(C.N_LAYERS, C.N_QUBITS).tolist(),
+        "w": [1.0] * len(C.OBSERVABLES),
+    }
+    with open(path, "w") as f:
+        json.dump(ck, f)  # Python's float repr round-trips: the parameters arrive bit for bit
+    return path
+
+
+def run_decohere(b):
+    import subprocess
+    import tempfile
+
+    binary = b.args.decohere
+    version = subprocess.run([binary, "--version"], check=True, capture_output=True, text=True).stdout.strip()
+    log(f"{version} ({binary})")
+    with tempfile.TemporaryDirectory() as workdir:
+        path = decohere_checkpoint(binary, workdir, b.w.theta, b.w.lmbd)
+        for p, peer in ((P, "decohere-exact-density"), (0, "decohere-exact-statevector")):
+            got = []
+            for s in b.w.inputs:
+                obs = ",".join(repr(float(x)) for x in s)
+                r = subprocess.run(
+                    [binary, "q-values", "--checkpoint", path, "--obs", obs, "--noise", repr(p)],
+                    check=True, capture_output=True, text=True,
+                )
+                got.append(json.loads(r.stdout)["expectations"])
+            b.check(peer, got, p, TOL_DECOHERE)
 
 
 # ---------------------------------------------------------------------------
@@ -496,7 +560,7 @@ def run_tfq(b):
         b.time(peer, "dqn_update_batch16_noiseless", lambda: upd(S, S2, A, R, D))
 
 
-RUNNERS = {"cirq": run_cirq, "qiskit": run_qiskit, "pennylane": run_pennylane, "tfq": run_tfq}
+RUNNERS = {"decohere": run_decohere, "cirq": run_cirq, "qiskit": run_qiskit, "pennylane": run_pennylane, "tfq": run_tfq}
 
 
 def main():
@@ -525,6 +589,12 @@ def main():
         "Aer's max_parallel_threads); default: each peer's own default",
     )
     ap.add_argument("--time-anyway", action="store_true", help="time peers whose check failed")
+    ap.add_argument(
+        "--decohere",
+        metavar="BINARY",
+        help="the decohere binary whose expectations the 'decohere' group checks against Cirq "
+        "(compare.sh passes target/release/decohere); without it that group is skipped",
+    )
     args = ap.parse_args()
     if args.quick:
         args.budget = min(args.budget, 0.5)
@@ -542,6 +612,9 @@ def main():
     b = Bench(args)
     ran = 0
     for g in wanted:
+        if g == "decohere" and not args.decohere:
+            log("skip decohere: no --decohere BINARY given")
+            continue
         if importlib.util.find_spec(MODULES[g]) is None:
             log(f"skip {g}: python module {MODULES[g]!r} is not installed in {sys.prefix}")
             continue

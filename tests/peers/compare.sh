@@ -79,10 +79,17 @@ else
     rm -f "$out/decohere.jsonl"
 fi
 
-# peers, one venv after the other
+# peers, one venv after the other; decohere's own expectations are checked against Cirq first, like
+# every peer's (the binary just built, or the one whose --decohere-json figures are used)
+main_peers=cirq,qiskit,pennylane
+decohere_check=()
+if [ $run_decohere = 1 ] && [ -x "$root/target/release/decohere" ]; then
+    main_peers=decohere,$main_peers
+    decohere_check=(--decohere "$root/target/release/decohere")
+fi
 if [ $have_main = 1 ]; then
-    echo "=== peers: Cirq, Qiskit Aer, PennyLane ($venv)" >&2
-    "$venv/bin/python" "$here/bench_peers.py" --peers cirq,qiskit,pennylane "${quick[@]}" "${threads[@]}" "${peer_args[@]}" \
+    echo "=== peers: decohere's expectations, Cirq, Qiskit Aer, PennyLane ($venv)" >&2
+    "$venv/bin/python" "$here/bench_peers.py" --peers "$main_peers" "${decohere_check[@]}" "${quick[@]}" "${threads[@]}" "${peer_args[@]}" \
         2>&1 > "$out/peers.jsonl" | tee "$out/peers.log" >&2 || status=1
 else
     rm -f "$out/peers.jsonl"
