@@ -8,7 +8,7 @@ use crate::spec::{ChannelKind, EstimatorSpec, Placement};
 
 /// The sweep presets.
 pub const SWEEP_PRESETS: &[(&str, &str)] = &[
-    ("default", "FrozenLake-v1, GridWorld-5x5, CartPole-v0; vqc and mlp; p = 0–1 %; 5 seeds (≈ 15 min on 2 cores)"),
+    ("default", "FrozenLake-v1, GridWorld-5x5, CartPole-v0; vqc and mlp; p = 0–1 %; 5 seeds (≈ 2 min on 2 cores)"),
     ("seed003", "seed 003's Table 1 and noise study: 4–8-qubit tasks, 20 seeds, v0 → v1 generalisation"),
     (
         "seed002",
