@@ -64,7 +64,11 @@ impl Checkpoint {
     pub fn capture(agent: &dyn Agent, cfg: &TrainConfig, metrics: Option<serde_json::Value>) -> Result<Self> {
         let inputs = cfg.env.observation_len();
         let outputs = cfg.algo_spec().outputs(cfg.env.action_space().outputs());
-        let (model, params) = cfg.model.record(inputs, outputs, &agent.params())?;
+        let flat = agent.params();
+        if let Some((i, x)) = flat.iter().enumerate().find(|(_, x)| !x.is_finite()) {
+            bail!("parameter {} of {} is {x}: training diverged, and a checkpoint cannot hold it", i + 1, flat.len());
+        }
+        let (model, params) = cfg.model.record(inputs, outputs, &flat)?;
         Ok(Checkpoint {
             format: FORMAT.into(),
             algo: agent.algo(),
@@ -99,8 +103,10 @@ impl Checkpoint {
         Self::parse(&crate::io::read_text(path)?).map_err(|e| CliError(format!("{}: {e}", path.display())))
     }
 
-    /// Writes it atomically, pretty-printed.
+    /// Writes it atomically, pretty-printed. Non-finite parameters (a diverged run) are refused: JSON has no
+    /// NaN, and serde_json would write `null`, a file that could not be loaded again.
     pub fn save(&self, path: &Path) -> Result<()> {
+        self.flat_params().map_err(|e| CliError(format!("cannot save {}: {e}", path.display())))?;
         let text =
             serde_json::to_string_pretty(self).map_err(|e| CliError(format!("cannot encode checkpoint: {e}")))?;
         crate::io::write_atomic(path, text.as_bytes())
@@ -163,5 +169,48 @@ impl Checkpoint {
         agent.set_params(&self.flat_params()?)?;
         agent.set_algo_state(&self.algo_state)?;
         Ok(agent)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A diverged run's parameters are refused on save, and no file appears.
+    #[test]
+    fn non_finite_parameters_are_not_saved() {
+        let cfg = crate::presets::train_preset("smoke").unwrap();
+        let agent = crate::agent::with_agent_stack({
+            let cfg = cfg.clone();
+            move || {
+                let agent = crate::agent::build(&cfg.agent_spec()).unwrap();
+                agent.params()
+            }
+        });
+        let inputs = cfg.env.observation_len();
+        let outputs = cfg.algo_spec().outputs(cfg.env.action_space().outputs());
+        let mut flat = agent;
+        flat[3] = f64::NAN;
+        let (model, params) = cfg.model.record(inputs, outputs, &flat).unwrap();
+        let ck = Checkpoint {
+            format: FORMAT.into(),
+            algo: Algo::Dqn,
+            model,
+            params,
+            algo_state: AlgoState::default(),
+            env: Some(cfg.env),
+            noise: None,
+            estimator: None,
+            precision: None,
+            training: None,
+            metrics: None,
+        };
+        let dir = std::env::temp_dir().join(format!("decohere-ck-nan-{}", std::process::id()));
+        let path = dir.join("checkpoint.json");
+        let e = ck.save(&path).unwrap_err();
+        // The record's arrays carry the NaN as JSON's `null`, which the shape check refuses.
+        assert!(e.0.starts_with("cannot save") && e.0.contains("checkpoint.json"), "{e}");
+        assert!(!path.exists());
+        let _ = std::fs::remove_dir_all(dir);
     }
 }

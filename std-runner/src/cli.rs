@@ -357,8 +357,8 @@ fn restore_for_query(a: &QValuesArgs) -> Result<(Checkpoint, Box<dyn crate::agen
     if a.obs.len() != inputs {
         bail!("--obs has {} values but the checkpoint's model takes {inputs}", a.obs.len());
     }
-    if a.obs.iter().any(|x| !x.is_finite()) {
-        bail!("--obs contains a non-finite value");
+    if let Some((i, x)) = a.obs.iter().enumerate().find(|(_, x)| !x.is_finite()) {
+        bail!("--obs value {} is {x}: every value must be a finite number", i + 1);
     }
     let noise = a.noise.given().then(|| a.noise.apply(ck.noise.unwrap_or(NoiseSpec::NONE)));
     let agent = ck.restore(noise, a.estimator, None, a.seed)?;

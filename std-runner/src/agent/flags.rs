@@ -11,27 +11,27 @@ use decohere_core::AdamConfig;
 #[derive(Args, Debug, Clone, Default)]
 pub struct AlgoFlags {
     /// Discount γ (every algorithm).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub gamma: Option<f64>,
     /// Learning rate of every parameter group (an MLP has one, `weights`; a VQC or softmax-PQC three: λ, θ,
     /// w; an HQC four: λ, φ, θ, head). --lr-lambda, --lr-phi, --lr-theta, --lr-w and --lr-head override it
     /// for the group of that name.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub lr: Option<f64>,
     /// Learning rate of λ (input scaling of a circuit); overrides --lr for this group.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub lr_lambda: Option<f64>,
     /// Learning rate of φ (the HQC's trainable CZ phases); overrides --lr for this group.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub lr_phi: Option<f64>,
     /// Learning rate of θ (a circuit's rotations); overrides --lr for this group.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub lr_theta: Option<f64>,
     /// Learning rate of w (VQC / softmax-PQC output weights); overrides --lr for this group.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub lr_w: Option<f64>,
     /// Learning rate of the HQC's dense head; overrides --lr for this group.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub lr_head: Option<f64>,
     /// The model's parameter groups in the optimiser's order (set from the model, not a flag): the per-group
     /// flags find their learning-rate slot here by name.
@@ -41,7 +41,7 @@ pub struct AlgoFlags {
     #[arg(long)]
     pub amsgrad: Option<bool>,
     /// Clip the gradient to this L2 norm.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub clip_norm: Option<f64>,
 
     /// DQN: batch size.
@@ -57,16 +57,16 @@ pub struct AlgoFlags {
     #[arg(long, conflicts_with = "tau")]
     pub target_every: Option<u64>,
     /// DQN: Polyak factor τ of a soft target (instead of hard copies).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub tau: Option<f64>,
     /// DQN: initial ε.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub epsilon_start: Option<f64>,
     /// DQN: floor of ε.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub epsilon_min: Option<f64>,
     /// DQN: multiplicative ε decay per episode.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub epsilon_decay: Option<f64>,
     /// DQN: double DQN.
     #[arg(long)]
@@ -76,7 +76,7 @@ pub struct AlgoFlags {
     pub loss: Option<String>,
 
     /// Policy gradient: inverse temperature β of the softmax policy.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub beta: Option<f64>,
     /// REINFORCE, A2C: episodes per update.
     #[arg(long)]
@@ -88,16 +88,16 @@ pub struct AlgoFlags {
     #[arg(long)]
     pub baseline: Option<bool>,
     /// A2C, PPO: entropy bonus coefficient.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub entropy: Option<f64>,
     /// A2C, PPO: weight of the actor loss.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub actor_weight: Option<f64>,
     /// A2C, PPO: weight of the critic loss.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub critic_weight: Option<f64>,
     /// PPO: GAE λ (1: Monte-Carlo advantages).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub gae_lambda: Option<f64>,
     /// PPO: rollout of this many steps (across episode boundaries).
     #[arg(long, conflicts_with = "rollout_episodes")]
@@ -112,10 +112,10 @@ pub struct AlgoFlags {
     #[arg(long)]
     pub minibatches: Option<usize>,
     /// PPO: clip ε of the probability ratio.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub clip: Option<f64>,
     /// PPO: clip of the value loss (0: none).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub value_clip: Option<f64>,
     /// PPO: normalise advantages over the rollout.
     #[arg(long)]
