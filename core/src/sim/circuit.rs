@@ -155,7 +155,8 @@ impl<T: Real, const CAP: usize> Circuit<T, CAP> {
         if u.iter().flatten().any(|z| !z.re.is_finite() || !z.im.is_finite()) {
             return Err(Error::NonFinite);
         }
-        if mat2_unitarity_defect(&u) > T::tolerance() {
+        // `!(≤)` so that a NaN defect (an overflowing product of finite entries) is refused too.
+        if !(mat2_unitarity_defect(&u) <= T::tolerance()) {
             return Err(Error::NotNormalisable);
         }
         // Checked before the op goes in, so a full matrix list never leaves a `U` op without its matrix.
@@ -512,6 +513,18 @@ mod tests {
         // A non-`U` op resolves without a matrix of its own.
         let rx = circuit.ops().iter().find(|o| o.kind == GateKind::Rx).unwrap();
         assert_eq!(circuit.gate_of(rx, &[], &[]), GateKind::Rx.resolve(0.5, &identity()));
+    }
+
+    /// Finite entries whose product overflows (∞ − ∞ in a·a†: a NaN defect) are refused, not accepted because
+    /// `max` and `>` let the NaN through (found by fuzz/fuzz_targets/gate_kernels.rs).
+    #[test]
+    fn a_matrix_whose_product_overflows_is_not_unitary() {
+        let big = f64::MAX;
+        let u = [[c(6.63, big), c(-0.44, -0.09)], [c(6.63, big), c(0.76, 0.46)]];
+        assert!(crate::sim::complex::mat2_unitarity_defect(&u).is_nan());
+        let mut circuit = Circuit::<f64, 8>::new(3).unwrap();
+        assert_eq!(circuit.append_unitary(2, u), Err(Error::NotNormalisable));
+        assert!(circuit.ops().is_empty());
     }
 
     #[test]

@@ -32,7 +32,8 @@ pub fn cis<T: Real>(phi: T) -> C<T> {
 }
 
 /// |z|, as √(re² + im²) through [`Real::sqrt`] (num-complex's `norm` needs `Float`, whose maths is the
-/// platform's; the values measured here are near 1, where `hypot`'s overflow guard buys nothing).
+/// platform's). Used for validation distances only: a huge component overflows to +∞ (refused as it should
+/// be), a NaN component gives NaN, which every caller treats as "too far".
 #[inline]
 pub fn modulus<T: Real>(z: C<T>) -> T {
     z.norm_sqr().sqrt()
@@ -57,14 +58,19 @@ pub fn mat2_dagger<T: Real>(a: &Mat2<T>) -> Mat2<T> {
     [[a[0][0].conj(), a[1][0].conj()], [a[0][1].conj(), a[1][1].conj()]]
 }
 
-/// Largest entry-wise distance of `a·a†` from the identity: the unitarity defect.
+/// Largest entry-wise distance of `a·a†` from the identity: the unitarity defect. NaN when the product
+/// overflowed (∞ − ∞ in `a·a†`): `max` would drop it, and such a matrix is as far from unitary as it gets.
 pub fn mat2_unitarity_defect<T: Real>(a: &Mat2<T>) -> T {
     let p = mat2_mul(a, &mat2_dagger(a));
     let mut worst = T::zero();
     for (i, row) in p.iter().enumerate() {
         for (j, v) in row.iter().enumerate() {
             let target = if i == j { one() } else { zero() };
-            worst = worst.max(modulus(*v - target));
+            let d = modulus(*v - target);
+            if d.is_nan() {
+                return d;
+            }
+            worst = worst.max(d);
         }
     }
     worst
