@@ -155,8 +155,9 @@ impl<T: Real, const CAP: usize> Circuit<T, CAP> {
         if u.iter().flatten().any(|z| !z.re.is_finite() || !z.im.is_finite()) {
             return Err(Error::NonFinite);
         }
-        // `!(≤)` so that a NaN defect (an overflowing product of finite entries) is refused too.
-        if !(mat2_unitarity_defect(&u) <= T::tolerance()) {
+        // A NaN defect (an overflowing product of finite entries) is refused too.
+        let defect = mat2_unitarity_defect(&u);
+        if defect.is_nan() || defect > T::tolerance() {
             return Err(Error::NotNormalisable);
         }
         // Checked before the op goes in, so a full matrix list never leaves a `U` op without its matrix.
