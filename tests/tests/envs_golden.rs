@@ -1,6 +1,7 @@
 //! Replays trajectories recorded from gymnasium 1.4.0 (`tests/golden/gen_envs.py` → `envs.json`) through
 //! decohere's environments: same start state, same actions, and then per step the same state (within 1e-9
-//! of Gymnasium's float64 state, and within 1e-6 of its float32 observation), reward, `terminated` and
+//! of Gymnasium's float64 state — 1e-6 for chaotic Acrobot, whose every single step from a recorded state is
+//! held to 1e-12 instead — and within 1e-6 of its float32 observation), reward, `terminated` and
 //! `truncated`. For slippery FrozenLake, the transition table must equal Gymnasium's `P` exactly. Pendulum's
 //! float actions are replayed from their bit patterns, in f64 or f32 as the recorded action dtype says.
 
