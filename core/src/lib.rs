@@ -47,6 +47,7 @@ pub use learn::ppo::{Horizon, Ppo, PpoConfig};
 pub use learn::reinforce::{Reinforce, ReinforceConfig};
 pub use learn::replay::{ReplayBuffer, Transition};
 pub use learn::rollout::{Rollout, RolloutStep};
+pub use learn::state::{Resumable, StateVisitor};
 pub use model::dense_head::DenseHead;
 pub use model::mlp::{Activation, Mlp, MlpShape};
 pub use model::readout::Readout;

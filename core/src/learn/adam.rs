@@ -2,6 +2,7 @@
 //! optional gradient-norm clipping.
 
 use crate::error::{Error, Result};
+use crate::learn::state::{self, Resumable, StateVisitor};
 use crate::model::ParamGroup;
 use crate::Real;
 
@@ -155,6 +156,17 @@ impl<T: Real, const P: usize> Adam<T, P> {
 impl<T: Real, const P: usize> Default for Adam<T, P> {
     fn default() -> Self {
         Self::new()
+    }
+}
+
+/// Both moments (and AMSGrad's maximum) of every slot, then the step count.
+impl<T: Real, const P: usize> Resumable for Adam<T, P> {
+    fn visit_state(&mut self, v: &mut dyn StateVisitor) -> Result<()> {
+        state::reals(v, &mut self.m);
+        state::reals(v, &mut self.v);
+        state::reals(v, &mut self.v_max);
+        state::counter(v, &mut self.t);
+        Ok(())
     }
 }
 

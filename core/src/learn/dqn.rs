@@ -8,6 +8,7 @@ use crate::env::Environment;
 use crate::error::{Error, Result};
 use crate::learn::adam::{Adam, AdamConfig};
 use crate::learn::replay::{ReplayBuffer, Transition};
+use crate::learn::state::{self, Resumable, StateVisitor};
 use crate::model::{Model, BATCH, MAX_OUTPUTS};
 use crate::sim::rng::{below, seeded, uniform01, DefaultRng};
 use crate::Real;
@@ -517,6 +518,22 @@ pub fn argmax<T: Real>(v: &[T]) -> usize {
         }
     }
     best
+}
+
+/// Online and target parameters, Adam, the replay ring, the random stream, the counters and ε. The gradient
+/// slots are scratch that every update fills before reading.
+impl<T: Real, Q: Model<T>, const P: usize, const OBS: usize, const CAP: usize> Resumable for Dqn<T, Q, P, OBS, CAP> {
+    fn visit_state(&mut self, v: &mut dyn StateVisitor) -> Result<()> {
+        state::reals(v, &mut self.params);
+        state::reals(v, &mut self.target);
+        self.adam.visit_state(v)?;
+        self.replay.visit_state(v)?;
+        state::rng(v, &mut self.rng);
+        state::counter(v, &mut self.steps);
+        state::counter(v, &mut self.episodes);
+        state::float(v, &mut self.epsilon);
+        Ok(())
+    }
 }
 
 #[cfg(test)]

@@ -6,6 +6,7 @@ use crate::error::{Error, Result};
 use crate::learn::categorical::Categorical;
 use crate::learn::gaussian::Gaussian;
 use crate::learn::pg_loss::{categorical_sample_loss, gaussian_sample_loss, LossSpec, SampleTargets};
+use crate::learn::state::StateWords;
 use crate::model::MAX_OUTPUTS;
 use crate::sim::rng::DefaultRng;
 use crate::Real;
@@ -17,7 +18,7 @@ pub const MAX_ACTION_DIM: usize = MAX_OUTPUTS;
 /// `hp`, which the agent stores after the model's and trains with them).
 pub trait PolicyHead<T: Real> {
     /// An action.
-    type Action: Copy + Default + PartialEq + core::fmt::Debug;
+    type Action: Copy + Default + PartialEq + core::fmt::Debug + StateWords;
     /// Checks that the model gives the head `outputs` policy outputs.
     fn check_outputs(&self, outputs: usize) -> Result<()>;
     /// Number of the head's own parameters.

@@ -16,3 +16,4 @@ pub mod reinforce;
 pub mod replay;
 pub mod returns;
 pub mod rollout;
+pub mod state;

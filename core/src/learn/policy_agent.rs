@@ -11,6 +11,7 @@ use crate::learn::head::{PolicyHead, MAX_ACTION_DIM};
 use crate::learn::pg_loss::{LossSpec, SampleTargets};
 use crate::learn::returns::{discounted_returns, normalise};
 use crate::learn::rollout::{Rollout, RolloutStep};
+use crate::learn::state::{self, Resumable, StateVisitor, StateWords};
 use crate::model::{check_observation, Model, ParamGroup, BATCH, MAX_OUTPUTS};
 use crate::sim::rng::{below, seeded, DefaultRng};
 use crate::Real;
@@ -401,6 +402,40 @@ impl<T: Real, Q: Model<T>, const P: usize, const OBS: usize, const CAP: usize, H
             return Err(Error::LengthMismatch { got: grad.len(), expected: self.m });
         }
         grad.copy_from_slice(&self.grad[..self.m]);
+        Ok(())
+    }
+}
+
+/// Parameters, Adam, the rollout, the random stream, the counters, then the step `act` computed and
+/// `observe` has not consumed yet, and the last next observation. The advantage, return and order slots are
+/// scratch that every update fills before reading.
+impl<T: Real, Q: Model<T>, const P: usize, const OBS: usize, const CAP: usize, H: PolicyHead<T>> Resumable
+    for PolicyAgent<T, Q, P, OBS, CAP, H>
+{
+    fn visit_state(&mut self, v: &mut dyn StateVisitor) -> Result<()> {
+        state::reals(v, &mut self.params);
+        self.adam.visit_state(v)?;
+        self.rollout.visit_state(v)?;
+        state::rng(v, &mut self.rng);
+        state::counter(v, &mut self.steps);
+        state::counter(v, &mut self.episodes);
+        state::count(v, &mut self.rollout_episodes, CAP)?;
+        let mut has_pending = self.pending.is_some();
+        state::flag(v, &mut has_pending);
+        let mut p = self.pending.unwrap_or(Pending {
+            obs: [T::zero(); OBS],
+            action: H::Action::default(),
+            log_prob: T::zero(),
+            value: T::zero(),
+        });
+        if has_pending {
+            state::reals(v, &mut p.obs);
+            p.action.visit_words(v)?;
+            state::real(v, &mut p.log_prob);
+            state::real(v, &mut p.value);
+        }
+        self.pending = has_pending.then_some(p);
+        state::reals(v, &mut self.last_next);
         Ok(())
     }
 }

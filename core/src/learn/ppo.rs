@@ -15,6 +15,7 @@ use crate::learn::head::{GaussianHead, PolicyHead};
 use crate::learn::pg_loss::LossSpec;
 use crate::learn::policy_agent::PolicyAgent;
 use crate::learn::returns::{gae, normalise};
+use crate::learn::state::{Resumable, StateVisitor};
 use crate::model::Model;
 use crate::sim::rng::DefaultRng;
 use crate::Real;
@@ -438,5 +439,14 @@ impl<T: Real, Q: Model<T>, const P: usize, const OBS: usize, const CAP: usize, H
     pub fn targets(&self) -> (&[T], &[T]) {
         let len = self.agent.rollout.len();
         (&self.agent.adv[..len], &self.agent.ret[..len])
+    }
+}
+
+/// The shared policy-agent state (the configuration is rebuilt, not saved).
+impl<T: Real, Q: Model<T>, const P: usize, const OBS: usize, const CAP: usize, H: PolicyHead<T>> Resumable
+    for Ppo<T, Q, P, OBS, CAP, H>
+{
+    fn visit_state(&mut self, v: &mut dyn StateVisitor) -> Result<()> {
+        self.agent.visit_state(v)
     }
 }

@@ -30,6 +30,7 @@ use crate::learn::categorical::Categorical;
 use crate::learn::pg_loss::LossSpec;
 use crate::learn::policy_agent::PolicyAgent;
 use crate::learn::returns::{discounted_returns, mean, normalise};
+use crate::learn::state::{Resumable, StateVisitor};
 use crate::model::Model;
 use crate::sim::rng::DefaultRng;
 use crate::Real;
@@ -280,5 +281,14 @@ impl<T: Real, Q: Model<T>, const P: usize, const OBS: usize, const CAP: usize> R
     /// The steps of the batch being collected.
     pub fn rollout(&self) -> &crate::learn::rollout::Rollout<T, OBS, CAP> {
         &self.agent.rollout
+    }
+}
+
+/// The shared policy-agent state (the configuration is rebuilt, not saved).
+impl<T: Real, Q: Model<T>, const P: usize, const OBS: usize, const CAP: usize> Resumable
+    for Reinforce<T, Q, P, OBS, CAP>
+{
+    fn visit_state(&mut self, v: &mut dyn StateVisitor) -> Result<()> {
+        self.agent.visit_state(v)
     }
 }

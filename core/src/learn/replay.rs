@@ -1,6 +1,7 @@
 //! A replay buffer of fixed capacity: the newest `CAP` transitions, sampled uniformly.
 
 use crate::error::{Error, Result};
+use crate::learn::state::{self, Resumable, StateVisitor};
 use crate::sim::rng::{below, Rng};
 use crate::Real;
 use heapless::Deque;
@@ -119,6 +120,31 @@ impl<T: Real, const OBS: usize, const CAP: usize> ReplayBuffer<T, OBS, CAP> {
 impl<T: Real, const OBS: usize, const CAP: usize> Default for ReplayBuffer<T, OBS, CAP> {
     fn default() -> Self {
         Self::new()
+    }
+}
+
+/// The number held, then each transition oldest first (the limit comes from the configuration).
+impl<T: Real, const OBS: usize, const CAP: usize> Resumable for ReplayBuffer<T, OBS, CAP> {
+    fn visit_state(&mut self, v: &mut dyn StateVisitor) -> Result<()> {
+        let mut len = self.items.len();
+        state::count(v, &mut len, self.limit)?;
+        // Saving walks the items in place; loading rebuilds a ring of the loaded length first.
+        if len != self.items.len() {
+            self.items.clear();
+            for _ in 0..len {
+                self.items.push_back(Transition::default()).map_err(|_| Error::CapacityExceeded { capacity: CAP })?;
+            }
+        }
+        for t in self.items.iter_mut() {
+            state::reals(v, &mut t.obs);
+            let mut action = usize::from(t.action);
+            state::count(v, &mut action, u16::MAX as usize)?;
+            t.action = action as u16;
+            state::real(v, &mut t.reward);
+            state::reals(v, &mut t.next_obs);
+            state::flag(v, &mut t.terminated);
+        }
+        Ok(())
     }
 }
 

@@ -3,6 +3,7 @@
 //! Cleared after every update.
 
 use crate::error::{Error, Result};
+use crate::learn::state::{self, Resumable, StateVisitor, StateWords};
 use crate::Real;
 
 /// One step as the agent records it.
@@ -165,6 +166,26 @@ impl<T: Real, const OBS: usize, const CAP: usize, A: Copy + Default> Rollout<T, 
 impl<T: Real, const OBS: usize, const CAP: usize, A: Copy + Default> Default for Rollout<T, OBS, CAP, A> {
     fn default() -> Self {
         Self::new()
+    }
+}
+
+/// The number of steps, then each step's fields.
+impl<T: Real, const OBS: usize, const CAP: usize, A: Copy + Default + StateWords> Resumable
+    for Rollout<T, OBS, CAP, A>
+{
+    fn visit_state(&mut self, v: &mut dyn StateVisitor) -> Result<()> {
+        state::count(v, &mut self.len, CAP)?;
+        for i in 0..self.len {
+            state::reals(v, &mut self.obs[i]);
+            self.actions[i].visit_words(v)?;
+            state::real(v, &mut self.rewards[i]);
+            state::flag(v, &mut self.terminated[i]);
+            state::flag(v, &mut self.truncated[i]);
+            state::real(v, &mut self.log_probs[i]);
+            state::real(v, &mut self.values[i]);
+            state::real(v, &mut self.bootstrap[i]);
+        }
+        Ok(())
     }
 }
 
