@@ -7,6 +7,7 @@ use crate::config::{StopRule, TrainConfig};
 use crate::error::{CliError, Result};
 use crate::eval::evaluate_in;
 use crate::model::{ModelFlags, ModelKind, ModelSpec};
+use crate::resume::STATE_FILE;
 use crate::spec::{ChannelKind, EstimatorSpec, NoiseSpec, Placement, Precision};
 use clap::{Args, Parser, Subcommand};
 use std::path::PathBuf;
@@ -124,9 +125,14 @@ pub struct TrainArgs {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
-    /// Save the checkpoint every this many episodes while training (0: only at the end).
+    /// Save the checkpoint and the training state (`state.bin`, which `--resume` continues from) every this
+    /// many episodes while training (0: only at the end).
     #[arg(long, default_value_t = 100)]
     pub checkpoint_every: usize,
+    /// Continue the run in DIR (killed, preempted or finished) from its `state.bin` to the results an
+    /// uninterrupted run gives; its configuration comes from the file, so no configuration flag is taken.
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["out", "preset", "config", "list_presets"])]
+    pub resume: Option<PathBuf>,
 }
 
 impl TrainArgs {
@@ -252,6 +258,15 @@ pub fn run(cli: Cli) -> Result<()> {
     }
 }
 
+/// Whether any flag besides `--resume`, `--quiet` and `--checkpoint-every` was given.
+fn configuration_flags_given(a: &TrainArgs) -> bool {
+    let Ok(Cli { command: Command::Train(mut bare) }) = Cli::try_parse_from(["decohere", "train"]) else { return true };
+    bare.resume.clone_from(&a.resume);
+    bare.quiet = a.quiet;
+    bare.checkpoint_every = a.checkpoint_every;
+    format!("{bare:?}") != format!("{a:?}")
+}
+
 fn train_cmd(a: TrainArgs) -> Result<()> {
     if a.list_presets {
         for (n, d) in crate::presets::TRAIN_PRESETS {
@@ -259,9 +274,34 @@ fn train_cmd(a: TrainArgs) -> Result<()> {
         }
         return Ok(());
     }
-    let (name, cfg) = a.config()?;
-    let out = a.out.clone().unwrap_or_else(|| PathBuf::from(format!("results/train/{name}-seed{}", cfg.seed)));
-    let mut agent = crate::agent::build(&cfg.agent_spec())?;
+    let (name, cfg, mut agent, progress, out) = match &a.resume {
+        Some(dir) => {
+            if configuration_flags_given(&a) {
+                bail!(
+                    "--resume takes the run's configuration from {}: pass only --quiet and --checkpoint-every with it",
+                    dir.join(STATE_FILE).display()
+                );
+            }
+            let r = crate::resume::load(&dir.join(STATE_FILE))?;
+            eprintln!(
+                "resuming {} after episode {} of {}{} -> {}",
+                r.name,
+                r.progress.curve.len(),
+                r.config.episodes,
+                if r.progress.finished { " (training finished: evaluating and writing the outputs)" } else { "" },
+                dir.display()
+            );
+            (r.name, r.config, r.agent, r.progress, dir.clone())
+        }
+        None => {
+            let (name, cfg) = a.config()?;
+            let out = a.out.clone().unwrap_or_else(|| PathBuf::from(format!("results/train/{name}-seed{}", cfg.seed)));
+            let agent = crate::agent::build(&cfg.agent_spec())?;
+            let progress = crate::train::Progress::start(&cfg);
+            (name, cfg, agent, progress, out)
+        }
+    };
+    crate::io::remove_temporaries(&out);
     eprintln!(
         "training {} {} on {} ({} parameters), noise p = {} {}, estimator {}, {} episodes, seed {} -> {}",
         cfg.algo,
@@ -282,9 +322,12 @@ fn train_cmd(a: TrainArgs) -> Result<()> {
         )
         .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
-    let mut recent: std::collections::VecDeque<f64> = Default::default();
+    bar.set_position(progress.curve.len() as u64);
+    let mut recent: std::collections::VecDeque<f64> =
+        progress.curve.iter().rev().take(10).rev().map(|r| r.episode_return).collect();
     let every = a.checkpoint_every;
-    let outcome = crate::train::train(&mut *agent, &cfg, &mut |agent, r| {
+    let outcome = crate::train::train_from(&mut *agent, &cfg, progress, &mut |agent, p| {
+        let Some(r) = p.curve.last() else { return Ok(()) };
         recent.push_back(r.episode_return);
         if recent.len() > 10 {
             recent.pop_front();
@@ -293,10 +336,15 @@ fn train_cmd(a: TrainArgs) -> Result<()> {
         bar.set_position(r.episode as u64);
         let stats: String = r.stats.iter().map(|(n, v)| format!(" {n} {v:.3}")).collect();
         bar.set_message(format!("return {:.1} (last 10: {mean:.1}){stats}", r.episode_return));
-        // A crash or kill loses at most `every` episodes: the latest parameters are on disk.
-        if every > 0 && r.episode % every == 0 {
-            let m = serde_json::json!({"episodes_trained": r.episode, "partial": true});
+        // A crash or kill loses at most `every` episodes: the state to continue from is on disk, and the
+        // latest parameters as a checkpoint. The finished state lets `--resume` redo the final outputs.
+        let episode = r.episode;
+        if every > 0 && episode % every == 0 {
+            let m = serde_json::json!({"episodes_trained": episode, "partial": true});
             Checkpoint::capture(agent, &cfg, Some(m))?.save(&out.join("checkpoint.json"))?;
+        }
+        if p.finished || (every > 0 && episode % every == 0) {
+            crate::resume::save(&out.join(STATE_FILE), &name, &cfg, agent, p)?;
         }
         Ok(())
     })?;

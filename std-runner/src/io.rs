@@ -6,14 +6,50 @@ use crate::error::{CliError, Result};
 use std::io::Write;
 use std::path::Path;
 
+/// The temporary name [`write_atomic`] writes `name` under before renaming it.
+fn temporary_name(name: &str) -> String {
+    format!(".{name}.tmp-{}", std::process::id())
+}
+
+/// Removes the temporaries a killed process left in `dir` (names `.X.tmp-PID`): a process resuming in `dir`
+/// is its only writer. Errors are ignored; a leftover temporary is only clutter.
+pub fn remove_temporaries(dir: &Path) {
+    let Ok(entries) = std::fs::read_dir(dir) else { return };
+    for e in entries.flatten() {
+        let name = e.file_name();
+        let n = name.to_string_lossy();
+        if n.starts_with('.') && n.contains(".tmp-") && e.file_type().is_ok_and(|t| t.is_file()) {
+            let _ = std::fs::remove_file(e.path());
+        }
+    }
+}
+
+/// Test hook: with `DECOHERE_CRASH_IN_WRITE=N` the process aborts in the middle of its N-th atomic write,
+/// after half the bytes reached the temporary file, as a kill at that moment would (the resume tests use it to
+/// hit a write deterministically).
+fn crash_in_write(f: &mut std::fs::File, bytes: &[u8]) {
+    static WRITES: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    static AT: std::sync::OnceLock<Option<usize>> = std::sync::OnceLock::new();
+    let Some(at) = *AT.get_or_init(|| std::env::var("DECOHERE_CRASH_IN_WRITE").ok().and_then(|v| v.parse().ok()))
+    else {
+        return;
+    };
+    if WRITES.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1 == at {
+        let _ = f.write_all(&bytes[..bytes.len() / 2]);
+        let _ = f.sync_all();
+        std::process::abort();
+    }
+}
+
 /// Writes `bytes` to `path` atomically (temporary file in the same directory, fsync, rename).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
     std::fs::create_dir_all(dir).map_err(|e| CliError(format!("cannot create directory {}: {e}", dir.display())))?;
     let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("out");
-    let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
+    let tmp = dir.join(temporary_name(name));
     let result = (|| -> std::io::Result<()> {
         let mut f = std::fs::File::create(&tmp)?;
+        crash_in_write(&mut f, bytes);
         f.write_all(bytes)?;
         f.sync_all()?;
         std::fs::rename(&tmp, path)

@@ -11,6 +11,7 @@
 //! agent                     the Agent trait, the algorithm registry (Algo), the boundary, one file per algorithm
 //! config, presets           TrainConfig (one run), the named training presets
 //! eval, train, checkpoint   greedy evaluation, the training loop, the checkpoint file
+//! resume                    the training state file (resuming a killed run to the same bits)
 //! sweep, plot, bench, cli   the main job, its charts, speed measurements, the command line
 //! ```
 #![deny(missing_docs)]
@@ -28,6 +29,7 @@ pub mod io;
 pub mod model;
 pub mod plot;
 pub mod presets;
+pub mod resume;
 pub mod seeds;
 pub mod spec;
 pub mod sweep;

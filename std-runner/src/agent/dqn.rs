@@ -8,6 +8,7 @@ use crate::envs::{Action, ActionSpace, AnyEnv};
 use crate::error::{CliError, Result};
 use crate::model::ModelOps;
 use crate::spec::NoiseSpec;
+use decohere_core::learn::state::{self, Resumable, StateVisitor};
 use decohere_core::sim::rng::{seeded, DefaultRng};
 use decohere_core::{Dqn, DqnConfig, EpisodeStats, Estimator, Exploration, Loss, Real, TargetUpdate};
 
@@ -147,6 +148,11 @@ impl<T: Real, Q: ModelOps<T>, const P: usize, const O: usize> Agent for DqnAgent
     }
     fn set_params(&mut self, params: &[f64]) -> Result<()> {
         Ok(self.dqn.set_params(&to_t::<T>(params))?)
+    }
+    fn visit_state(&mut self, v: &mut dyn StateVisitor) -> Result<()> {
+        self.dqn.visit_state(v)?;
+        state::rng(v, &mut self.query_rng);
+        Ok(())
     }
     fn set_noise(&mut self, noise: &NoiseSpec) -> Result<()> {
         let m = noise.model::<T>()?;

@@ -11,7 +11,7 @@ use crate::bail;
 use crate::envs::{Action, AnyEnv};
 use crate::error::Result;
 use crate::spec::NoiseSpec;
-use decohere_core::{Environment, EpisodeStats, Estimator};
+use decohere_core::{Environment, EpisodeStats, Estimator, StateVisitor};
 use std::collections::BTreeMap;
 
 /// How [`Agent::act`] chooses.
@@ -126,6 +126,10 @@ pub trait Agent: Send {
         }
         Ok(())
     }
+
+    /// Walks everything a continued run reads again (parameters, target network, optimiser moments, replay or
+    /// rollout, random streams, counters, ε), in a fixed order: [`crate::resume`] saves and restores it.
+    fn visit_state(&mut self, v: &mut dyn StateVisitor) -> Result<()>;
 
     /// Changes the noise a quantum model evaluates under (no effect on a classical one).
     fn set_noise(&mut self, noise: &NoiseSpec) -> Result<()>;

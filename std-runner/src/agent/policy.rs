@@ -9,6 +9,7 @@ use crate::envs::{Action, ActionSpace};
 use crate::error::Result;
 use crate::model::ModelOps;
 use crate::spec::NoiseSpec;
+use decohere_core::learn::state::{self, Resumable, StateVisitor};
 use decohere_core::sim::rng::{seeded, DefaultRng};
 use decohere_core::{A2c, Estimator, GaussianHead, Ppo, Real, Reinforce};
 
@@ -20,7 +21,7 @@ const MAX_DIM: usize = decohere_core::learn::head::MAX_ACTION_DIM;
 
 /// What the runner needs of a core policy-gradient agent; REINFORCE, A2C and the two PPOs implement it
 /// identically (below), with the core's action type: an index, or a vector of the Gaussian head.
-pub trait PolicyCore<T: Real, Q>: Send {
+pub trait PolicyCore<T: Real, Q>: Send + Resumable {
     /// The core's action.
     type Action: CoreAction<T>;
     /// A sampled action.
@@ -272,6 +273,11 @@ impl<T: Real, Q: ModelOps<T> + 'static, A: PolicyCore<T, Q> + 'static> Agent for
             all[self.n..].iter_mut().zip(values).for_each(|(p, &v)| *p = T::of(v));
             self.core.set_params(&all)?;
         }
+        Ok(())
+    }
+    fn visit_state(&mut self, v: &mut dyn StateVisitor) -> Result<()> {
+        self.core.visit_state(v)?;
+        state::rng(v, &mut self.query_rng);
         Ok(())
     }
     fn set_noise(&mut self, noise: &NoiseSpec) -> Result<()> {

@@ -10,6 +10,7 @@
 
 use core::f64::consts::PI;
 
+use decohere_core::learn::state::{self, StateVisitor};
 use decohere_core::{EnvError, Environment, Real, Step};
 use rand_core::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -60,6 +61,15 @@ pub struct Acrobot {
 }
 
 impl Acrobot {
+    /// Walks the state a resumed run needs (physics state, step count, episode flag, random stream).
+    pub fn visit_state(&mut self, v: &mut dyn StateVisitor) -> decohere_core::Result<()> {
+        state::reals(v, &mut self.state);
+        state::count(v, &mut self.steps, usize::MAX)?;
+        state::flag(v, &mut self.over);
+        state::rng(v, &mut self.rng);
+        Ok(())
+    }
+
     /// Number of observation components.
     pub const OBSERVATION_LEN: usize = 6;
     /// Number of actions (torque −1, 0, +1).

@@ -10,6 +10,7 @@
 //! distributed) start state than `env.reset(seed=seed)` in Python. Golden tests place the environment in
 //! Gymnasium's recorded start state with [`CartPole::set_state`] instead.
 
+use decohere_core::learn::state::{self, StateVisitor};
 use decohere_core::{EnvError, Environment, Real, Step};
 use rand_core::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -89,6 +90,15 @@ pub struct CartPole {
 }
 
 impl CartPole {
+    /// Walks the state a resumed run needs (physics state, step count, episode flag, random stream).
+    pub fn visit_state(&mut self, v: &mut dyn StateVisitor) -> decohere_core::Result<()> {
+        state::reals(v, &mut self.state);
+        state::count(v, &mut self.steps, usize::MAX)?;
+        state::flag(v, &mut self.over);
+        state::rng(v, &mut self.rng);
+        Ok(())
+    }
+
     /// Number of observation components.
     pub const OBSERVATION_LEN: usize = 4;
     /// Number of actions (push left, push right).

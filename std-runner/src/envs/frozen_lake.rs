@@ -15,6 +15,7 @@
 
 use core::fmt;
 
+use decohere_core::learn::state::{self, StateVisitor};
 use decohere_core::{EnvError, Environment, Real, Step};
 use rand_core::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -300,6 +301,15 @@ pub struct FrozenLake {
 }
 
 impl FrozenLake {
+    /// Walks the state a resumed run needs (position, step count, episode flag, random stream).
+    pub fn visit_state(&mut self, v: &mut dyn StateVisitor) -> decohere_core::Result<()> {
+        state::count(v, &mut self.position, self.tiles.len() - 1)?;
+        state::count(v, &mut self.steps, usize::MAX)?;
+        state::flag(v, &mut self.over);
+        state::rng(v, &mut self.rng);
+        Ok(())
+    }
+
     /// Number of actions.
     pub const ACTION_COUNT: usize = 4;
 

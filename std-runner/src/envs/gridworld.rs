@@ -13,6 +13,7 @@ use super::frozen_lake::{Encoding, FrozenLake, Tile};
 use super::kind::{encoding_suffix, parse_options};
 use super::SolvedCriterion;
 use super::{ActionSpace, AnyEnv, EnvKind, ParseEnvError};
+use decohere_core::StateVisitor;
 
 /// Time limit per cell: an episode is truncated after `GRID_WORLD_STEPS_PER_CELL · l²` steps. The optimal
 /// path takes 2(l − 1) steps; a limit that grows with the area rather than the side leaves an untrained,
@@ -86,6 +87,11 @@ pub struct GridWorld {
 }
 
 impl GridWorld {
+    /// Walks the state a resumed run needs (the lake's).
+    pub fn visit_state(&mut self, v: &mut dyn StateVisitor) -> decohere_core::Result<()> {
+        self.lake.visit_state(v)
+    }
+
     /// A grid of side `size` with the given observation encoding. Nothing in it is random; the seed only
     /// exists for [`Environment::reset`]'s signature.
     pub fn new(size: GridSize, encoding: Encoding) -> Self {

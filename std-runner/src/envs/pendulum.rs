@@ -17,6 +17,7 @@
 
 use core::f64::consts::PI;
 
+use decohere_core::learn::state::{self, StateVisitor};
 use decohere_core::{ContinuousEnvironment, EnvError, Real, Step};
 use rand_core::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -61,6 +62,15 @@ pub struct Pendulum {
 }
 
 impl Pendulum {
+    /// Walks the state a resumed run needs (physics state, step count, episode flag, random stream).
+    pub fn visit_state(&mut self, v: &mut dyn StateVisitor) -> decohere_core::Result<()> {
+        state::reals(v, &mut self.state);
+        state::count(v, &mut self.steps, usize::MAX)?;
+        state::flag(v, &mut self.over);
+        state::rng(v, &mut self.rng);
+        Ok(())
+    }
+
     /// Number of observation components.
     pub const OBSERVATION_LEN: usize = 3;
     /// Number of action dimensions (the torque).

@@ -5,13 +5,13 @@
 //! To add an environment (say a Gymnasium classic-control task), write `envs/<name>.rs` with
 //! - the environment type: `impl<T: Real> Environment<T>` (discrete actions) or
 //!   `impl<T: Real> ContinuousEnvironment<T>` (a `Box` of actions), and inherent `name`, `observation_len`,
-//!   `max_episode_steps`, `reward_threshold`, `solved_criterion`, `observe<T>` and, for a discrete one,
+//!   `max_episode_steps`, `reward_threshold`, `solved_criterion`, `observe<T>`, `visit_state` and, for a discrete one,
 //!   `action_count` (see `acrobot.rs` and `pendulum.rs`, the smallest), and
 //! - its spec type (`Copy + Eq + Hash`) implementing [`EnvKind`](super::EnvKind),
 //!
 //! then add `pub mod <name>;` to `envs/mod.rs` and one line to the table below, in the list of its kind.
 
-use decohere_core::{ContinuousEnvironment, EnvError, Environment, Real, Step};
+use decohere_core::{ContinuousEnvironment, EnvError, Environment, Real, StateVisitor, Step};
 use serde::{Deserialize, Serialize};
 
 use super::acrobot::{Acrobot, AcrobotSpec};
@@ -171,6 +171,13 @@ macro_rules! registry {
             pub fn solved_criterion(&self) -> SolvedCriterion {
                 match self {
                     $(AnyEnv::$variant(env) => env.solved_criterion(),)+
+                }
+            }
+
+            /// Walks the environment's state (its random stream, and the episode in progress), for resuming.
+            pub fn visit_state(&mut self, v: &mut dyn StateVisitor) -> decohere_core::Result<()> {
+                match self {
+                    $(AnyEnv::$variant(env) => env.visit_state(v),)+
                 }
             }
 

@@ -34,6 +34,10 @@ pub struct SweepArgs {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
+    /// A cell still training saves its state (`cells/`, from which a killed sweep continues it) every this
+    /// many seconds; 0 saves after every episode. When it saves does not change any result.
+    #[arg(long, default_value_t = 30.0, value_name = "SECONDS", allow_negative_numbers = true)]
+    pub cell_state_every: f64,
 }
 
 /// `decohere merge`.
@@ -67,7 +71,11 @@ pub fn sweep_cmd(a: SweepArgs) -> Result<()> {
     }
     let dir = a.out.clone().unwrap_or_else(|| PathBuf::from("results").join(&cfg.name));
     let start = std::time::Instant::now();
-    run_sweep(&cfg, &RunOptions { dir: dir.clone(), jobs, shard: a.shard, progress: !a.quiet })?;
+    if !(a.cell_state_every >= 0.0 && a.cell_state_every.is_finite()) {
+        bail!("--cell-state-every {} is not allowed: give seconds, finite and >= 0", a.cell_state_every);
+    }
+    let state_every = std::time::Duration::from_secs_f64(a.cell_state_every);
+    run_sweep(&cfg, &RunOptions { dir: dir.clone(), jobs, shard: a.shard, progress: !a.quiet, state_every })?;
     eprintln!("done in {:.1} s: {}", start.elapsed().as_secs_f64(), dir.join("summary.md").display());
     Ok(())
 }

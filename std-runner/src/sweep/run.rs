@@ -1,5 +1,6 @@
 //! Running cells: in parallel, each written to `runs.jsonl` as one whole line the moment it finishes, so a
-//! sweep killed at any point resumes where it stopped and repeats nothing.
+//! sweep killed at any point resumes where it stopped and repeats nothing; a long cell keeps its training
+//! state in `cells/`, so even the cells a kill interrupted continue from their last save.
 
 use super::config::SweepConfig;
 use super::plan::{plan, Cell, Shard};
@@ -7,15 +8,55 @@ use super::record::{CellResult, RunLine, TimingLine};
 use crate::bail;
 use crate::error::{CliError, Result};
 use crate::io::{append_line, read_jsonl};
+use crate::resume::STATE_FILE;
+use crate::train::Progress;
 use rayon::prelude::*;
 use std::collections::HashSet;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
-/// Trains and evaluates one cell.
-pub fn run_cell(cell: &Cell) -> Result<(CellResult, f64)> {
-    let mut agent = crate::agent::build(&cell.config.agent_spec())?;
-    let o = crate::train::train(&mut *agent, &cell.config, &mut |_, _| Ok(()))?;
+/// Where a cell keeps its training state while it runs.
+pub fn cell_state_path(dir: &Path, cell: &Cell) -> PathBuf {
+    dir.join("cells").join(format!("cell-{:05}.{STATE_FILE}", cell.index))
+}
+
+/// Trains and evaluates one cell; with `state = (path, every)`, continues from the state file at `path` (if it
+/// holds this cell) and saves its state there whenever `every` of wall time has passed since the last save
+/// (when it saves does not change the results), so a killed sweep continues a long cell rather than
+/// restarting it.
+pub fn run_cell(cell: &Cell, state: Option<(&Path, std::time::Duration)>) -> Result<(CellResult, f64)> {
+    let cfg = &cell.config;
+    let fresh = || -> Result<_> { Ok((crate::agent::build(&cfg.agent_spec())?, Progress::start(cfg))) };
+    let (mut agent, progress) = match state.map(|s| s.0).filter(|p| p.exists()) {
+        None => fresh()?,
+        Some(path) => match crate::resume::load(path) {
+            Ok(r) if r.config == *cfg => {
+                eprintln!(
+                    "cell {} continues after episode {} from {}",
+                    cell.index,
+                    r.progress.curve.len(),
+                    path.display()
+                );
+                (r.agent, r.progress)
+            }
+            Ok(_) => {
+                eprintln!("ignoring {}: it holds another configuration; the cell starts over", path.display());
+                fresh()?
+            }
+            Err(e) => {
+                eprintln!("ignoring {e}; the cell starts over");
+                fresh()?
+            }
+        },
+    };
+    let mut last_save = std::time::Instant::now();
+    let o = crate::train::train_from(&mut *agent, cfg, progress, &mut |agent, p| {
+        if let Some((path, _)) = state.filter(|(_, every)| !p.finished && last_save.elapsed() >= *every) {
+            crate::resume::save(path, &cell.key.id(), cfg, agent, p)?;
+            last_save = std::time::Instant::now();
+        }
+        Ok(())
+    })?;
     let result = CellResult {
         solved: o.eval.solved,
         episodes_trained: o.curve.len(),
@@ -45,6 +86,8 @@ pub struct RunOptions {
     pub shard: Option<Shard>,
     /// Draw a progress bar.
     pub progress: bool,
+    /// How often a cell still training saves its state.
+    pub state_every: std::time::Duration,
 }
 
 /// Runs (or resumes) a sweep into `opts.dir` and writes its summary.
@@ -65,6 +108,7 @@ pub fn run_sweep(cfg: &SweepConfig, opts: &RunOptions) -> Result<()> {
     let done: HashSet<String> = read_jsonl::<RunLine>(&runs_path, true)?.into_iter().map(|l| l.key.id()).collect();
     read_jsonl::<TimingLine>(&dir.join("timings.jsonl"), true)?;
     let pending: Vec<&Cell> = cells.iter().filter(|c| !done.contains(&c.key.id())).collect();
+    crate::io::remove_temporaries(&dir.join("cells"));
     print_plan(cfg, &cells, pending.len(), opts);
 
     let bar = if opts.progress && !pending.is_empty() {
@@ -84,7 +128,9 @@ pub fn run_sweep(cfg: &SweepConfig, opts: &RunOptions) -> Result<()> {
         .map_err(|e| CliError(format!("cannot start {} worker threads: {e}", opts.jobs)))?;
     pool.install(|| {
         pending.par_iter().try_for_each(|cell| -> Result<()> {
-            let (result, secs) = run_cell(cell).map_err(|e| CliError(format!("cell {} failed: {e}", cell.key.id())))?;
+            let state = cell_state_path(dir, cell);
+            let (result, secs) = run_cell(cell, Some((&state, opts.state_every)))
+                .map_err(|e| CliError(format!("cell {} failed: {e}", cell.key.id())))?;
             let line = serde_json::to_string(&RunLine { key: cell.key.clone(), result })
                 .map_err(|e| CliError(format!("cannot encode result: {e}")))?;
             let timing = serde_json::to_string(&TimingLine { key: cell.key.clone(), wall_seconds: secs })
@@ -92,6 +138,8 @@ pub fn run_sweep(cfg: &SweepConfig, opts: &RunOptions) -> Result<()> {
             let _guard = writer.lock().unwrap_or_else(|p| p.into_inner());
             append_line(&runs_path, &line)?;
             append_line(&dir.join("timings.jsonl"), &timing)?;
+            // The result is on disk: the cell's state is no longer needed.
+            let _ = std::fs::remove_file(&state);
             bar.inc(1);
             let k = &cell.key;
             bar.set_message(format!("{} {} {} p={} seed {}", k.env, k.algo, k.model, k.p, k.seed));
