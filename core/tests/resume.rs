@@ -180,3 +180,19 @@ fn arbitrary_words_never_panic() {
         let _ = a.visit_state(&mut Load { words: &w, at: 0 });
     }
 }
+
+/// A state saved by a model of another shape (more layers: more parameters) is refused, not loaded into this
+/// model's slots, even though the compiled capacities (and so the number of words) are the same.
+#[test]
+fn a_state_of_another_shape_is_refused() {
+    let mut small = dqn(3);
+    let words = save(&mut *small);
+    let shape = Reupload { qubits: 2, layers: 1, encoding: decohere_core::Encoding::Identity };
+    let noise = NoiseModel::PerMoment(Channel::depolarize(0.01).unwrap());
+    let q = Vqc::new(shape, &[PauliString::z(0), PauliString::z(1)], noise, Estimator::Exact).unwrap();
+    let mut c = DqnConfig::TFQ;
+    c.memory = 40;
+    let mut other: Box<VqcDqn> = Box::new(Dqn::new(q, c, 3).unwrap());
+    let e = other.visit_state(&mut Load { words: &words, at: 0 });
+    assert!(matches!(e, Err(decohere_core::Error::LengthMismatch { .. })), "{e:?}");
+}

@@ -4,7 +4,7 @@
     python3 tests/bad-input/probe.py [--bin target/release/decohere] [--markdown]
 
 Each case runs the binary on one kind of bad input — on the command line, in a TOML config, in a checkpoint
-JSON, in a sweep's results, or in where output goes (an unwritable path, a full disk: a 256 KiB tmpfs when
+JSON, in a training state file (`train --resume`), in a sweep's results, or in where output goes (an unwritable path, a full disk: a 256 KiB tmpfs when
 run as root, skipped otherwise) — and expects: exit status 2, exactly one line on stderr naming the bad value,
 no traceback or panic, and no partial file left behind (the output directory absent or as before). Prints
 a table (Markdown with --markdown) and exits 1 if any case does not behave. Standard library only.
@@ -16,6 +16,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import zlib
 
 
 def main():
@@ -158,6 +159,44 @@ def main():
          ["q-values", "--checkpoint", os.path.join(ck_dir, "checkpoint.json"), "--obs", "1,2"], "--obs has 2 values")
     case("checkpoint", "NaN observation",
          ["q-values", "--checkpoint", os.path.join(ck_dir, "checkpoint.json"), "--obs", "nan,0,0,0"], "nan")
+    # --- training state files (train --resume)
+    st_dir = os.path.join(work, "st")
+    r = run(smoke + ["--episodes", "2", "--eval-episodes", "1", "--checkpoint-every", "1", "--out", st_dir])
+    assert r.returncode == 0, r.stderr
+    state = os.path.join(st_dir, "state.bin")
+    with open(state, "rb") as f:
+        good_state = f.read()
+
+    def resume_with(content):
+        with open(state, "wb") as f:
+            f.write(content)
+        return ["train", "--resume", st_dir]
+
+    def reheadered(edit):
+        """The state with its header JSON edited and the checksum recomputed: whole, but not this agent's."""
+        n = int.from_bytes(good_state[16:24], "little")
+        header = json.loads(good_state[24:24 + n])
+        edit(header)
+        h = json.dumps(header).encode()
+        body = good_state[:16] + len(h).to_bytes(8, "little") + h + good_state[24 + n:-4]
+        return body + zlib.crc32(body).to_bytes(4, "little")
+
+    flipped = bytearray(good_state)
+    flipped[len(flipped) // 2] ^= 0x10
+    case("state file", "truncated", resume_with(good_state[: len(good_state) // 2]), "truncated or corrupted", st_dir)
+    case("state file", "one bit flipped", resume_with(bytes(flipped)), "truncated or corrupted", st_dir)
+    case("state file", "empty", resume_with(b""), "not a decohere training state", st_dir)
+    case("state file", "not a state file (a checkpoint)", resume_with(text.encode()), "not a decohere training state",
+         st_dir)
+    case("state file", "wrong format version", resume_with(b"decohere-state/9" + good_state[16:]),
+         "decohere-state/9", st_dir)
+    case("state file", "whole, but of another model (layers 2 -> 3)",
+         resume_with(reheadered(lambda h: h["config"]["model"].update(layers=3))), "does not fit", st_dir)
+    resume_with(good_state)
+    case("state file", "a configuration flag with --resume", ["train", "--resume", st_dir, "--episodes", "5"],
+         "--resume takes", st_dir)
+    case("state file", "missing", ["train", "--resume", os.path.join(work, "no-run")], "state.bin")
+    case("CLI", "negative state interval", ["sweep", "--preset", "tiny", "--cell-state-every", "-1"] + o, "-1", out)
     # --- sweep results (resuming)
     sw = os.path.join(work, "sweep")
     r = run(["sweep", "--preset", "tiny", "--quiet", "--shard", "1/3", "--out", sw])
@@ -178,6 +217,21 @@ def main():
                  "cut off and the cell re-run; equal to a clean run" if ok else "NOT recovered"))
     if not ok:
         failures.append(f"results / torn line: {r.stderr!r} {same.stdout!r}")
+    # Not a refusal either: a damaged cell state (cells/) is ignored and that cell starts over.
+    fresh = os.path.join(work, "fresh")
+    os.makedirs(os.path.join(fresh, "cells"))
+    with open(os.path.join(fresh, "cells", "cell-00000.state.bin"), "wb") as f:
+        f.write(good_state[: len(good_state) // 3])
+    r = run(["sweep", "--preset", "tiny", "--quiet", "--out", fresh])
+    same = subprocess.run([sys.executable, os.path.join(root, "tests", "repro", "compare_runs.py"),
+                           os.path.join(clean, "runs.jsonl"), os.path.join(fresh, "runs.jsonl")],
+                          capture_output=True, text=True)
+    ok = r.returncode == 0 and same.returncode == 0 and "starts over" in r.stderr
+    note = [l for l in r.stderr.splitlines() if "starts over" in l]
+    rows.append(("results", "damaged cell state in cells/ (a kill mid-write)", note[0] if note else r.stderr.strip(),
+                 "ignored and the cell started over; equal to a clean run" if ok else "NOT recovered"))
+    if not ok:
+        failures.append(f"results / damaged cell state: {r.stderr!r} {same.stdout!r}")
     with open(runs, "a") as f:
         f.write("{not json}\n")
     case("results", "corrupt whole line in runs.jsonl", ["sweep", "--preset", "tiny", "--quiet", "--out", sw],

@@ -520,10 +520,12 @@ pub fn argmax<T: Real>(v: &[T]) -> usize {
     best
 }
 
-/// Online and target parameters, Adam, the replay ring, the random stream, the counters and ε. The gradient
-/// slots are scratch that every update fills before reading.
+/// The parameter count (a state of another shape is refused), online and target parameters, Adam, the replay
+/// ring, the random stream, the counters and ε. The gradient slots are scratch that every update fills before
+/// reading.
 impl<T: Real, Q: Model<T>, const P: usize, const OBS: usize, const CAP: usize> Resumable for Dqn<T, Q, P, OBS, CAP> {
     fn visit_state(&mut self, v: &mut dyn StateVisitor) -> Result<()> {
+        state::size(v, self.n)?;
         state::reals(v, &mut self.params);
         state::reals(v, &mut self.target);
         self.adam.visit_state(v)?;

@@ -406,13 +406,16 @@ impl<T: Real, Q: Model<T>, const P: usize, const OBS: usize, const CAP: usize, H
     }
 }
 
-/// Parameters, Adam, the rollout, the random stream, the counters, then the step `act` computed and
+/// The model's and the head's parameter counts (a state of another shape is refused), parameters, Adam, the
+/// rollout, the random stream, the counters, then the step `act` computed and
 /// `observe` has not consumed yet, and the last next observation. The advantage, return and order slots are
 /// scratch that every update fills before reading.
 impl<T: Real, Q: Model<T>, const P: usize, const OBS: usize, const CAP: usize, H: PolicyHead<T>> Resumable
     for PolicyAgent<T, Q, P, OBS, CAP, H>
 {
     fn visit_state(&mut self, v: &mut dyn StateVisitor) -> Result<()> {
+        state::size(v, self.n)?;
+        state::size(v, self.m)?;
         state::reals(v, &mut self.params);
         self.adam.visit_state(v)?;
         self.rollout.visit_state(v)?;

@@ -89,6 +89,17 @@ pub fn count(v: &mut dyn StateVisitor, x: &mut usize, max: usize) -> Result<()> 
     Ok(())
 }
 
+/// A size the state was saved with, which must equal the size of the value loading it (`expected`): a state
+/// of another model shape is refused, not poured into this one's slots.
+pub fn size(v: &mut dyn StateVisitor, expected: usize) -> Result<()> {
+    let mut w = expected as u64;
+    v.word(&mut w);
+    if w != expected as u64 {
+        return Err(Error::LengthMismatch { got: usize::try_from(w).unwrap_or(usize::MAX), expected });
+    }
+    Ok(())
+}
+
 /// The random stream, as its four state words (xoshiro256++'s `s`).
 pub fn rng(v: &mut dyn StateVisitor, r: &mut DefaultRng) {
     let bytes = r.state();
