@@ -1,8 +1,9 @@
 //! Every gradient against central finite differences (f64, 1e-7 relative), and parameter shift against the
 //! exact reverse mode (1e-10).
 
-use decohere_core::grad::{parameter_shift_density, DensityTape, StateTape};
+use decohere_core::grad::{parameter_shift_density, parameter_shift_trajectories, DensityTape, StateTape};
 use decohere_core::sim::rng::{seeded, uniform};
+use decohere_core::StateVector;
 use decohere_core::{
     Angle, Channel, Circuit, DensityMatrix, Encoding, GateKind, NoiseModel, PauliString, Problem, QuantumState,
     TrajectoryTape,
@@ -280,6 +281,75 @@ fn parameter_shift_matches_exact_gradient() {
         .unwrap();
         assert_close(name, &grad, &exact, 1e-10);
     }
+}
+
+/// TFQ's noisy gradient: parameter shift from trajectories. Without noise one trajectory is the exact state,
+/// so it equals the exact gradient to rounding; with noise it is unbiased — from 20 000 trajectories per
+/// shifted run it lies within 5 standard errors of the exact gradient in every component. Each shifted mean
+/// has a standard error of at most Σ|w|/√R; a parameter's component adds `c·∂φ/∂θ` times the difference of
+/// two such means for each gate it drives (the bound below sums those factors from the exact run of the rule
+/// on the density matrix with unit estimates).
+#[test]
+fn trajectory_parameter_shift_is_unbiased() {
+    let (c, params, inputs) = circuit();
+    let obs = observables();
+    let mut psi = StateVector::<f64, D>::new();
+    let exact = density_gradient::<64>(&c, &params, &inputs, &NoiseModel::Noiseless);
+    let mut grad = vec![0.0; params.len()];
+    let noiseless = NoiseModel::Noiseless;
+    parameter_shift_trajectories(
+        &c,
+        &params,
+        &inputs,
+        &noiseless,
+        &obs,
+        &WEIGHTS,
+        1,
+        &mut psi,
+        &mut seeded(1),
+        &mut grad,
+    )
+    .unwrap();
+    assert_close("noiseless", &grad, &exact, 1e-10);
+    // Per component: Σ over its gates of |c·∂φ/∂θ|, from the rule's own accumulation with both estimates ±1/2.
+    let mut factor = vec![0.0; params.len()];
+    let mut rho = DensityMatrix::<f64, D>::new();
+    let mut flip = false;
+    parameter_shift_density(&c, &params, &inputs, &noiseless, &mut rho, &mut factor, |_| {
+        flip = !flip;
+        if flip {
+            0.5
+        } else {
+            -0.5
+        }
+    })
+    .unwrap();
+    let r = 20_000;
+    let se = WEIGHTS.iter().map(|w| w.abs()).sum::<f64>() / f64::from(r).sqrt() * 2f64.sqrt();
+    let models = ["per_moment depolarize", "per_moment amplitude_damp"];
+    for (name, noise) in noise_models().into_iter().filter(|(n, _)| models.contains(n)) {
+        let exact = density_gradient::<64>(&c, &params, &inputs, &noise);
+        let mut g = vec![0.0; params.len()];
+        parameter_shift_trajectories(&c, &params, &inputs, &noise, &obs, &WEIGHTS, r, &mut psi, &mut seeded(7), &mut g)
+            .unwrap();
+        for (i, ((g, e), f)) in g.iter().zip(&exact).zip(&factor).enumerate() {
+            let bound = 5.0 * se * f.abs().max(1e-12);
+            assert!((g - e).abs() <= bound, "{name}: component {i}: {g} against exact {e} (bound {bound})");
+        }
+    }
+    let e = parameter_shift_trajectories(
+        &c,
+        &params,
+        &inputs,
+        &noiseless,
+        &obs,
+        &WEIGHTS,
+        0,
+        &mut psi,
+        &mut seeded(1),
+        &mut grad,
+    );
+    assert_eq!(e, Err(decohere_core::Error::ZeroCount));
 }
 
 /// One reverse sweep gives each gate's shifted expectations: through the identity they sum to the exact gradient,

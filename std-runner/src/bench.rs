@@ -5,13 +5,16 @@
 //! statevector engines). `forward_*` and `dqn_update_*` are what training runs
 //! (the `Vqc` on its compiled engines); `reference_*` time the reference tapes on the same circuit.
 //! `forward_<engine>` repeats one parameter vector, so the compiled program is reused;
-//! `forward_fresh_params_<engine>` changes the parameters on every call and includes the compile.
+//! `forward_fresh_params_<engine>` changes the parameters on every call and includes the compile. The
+//! `traj100` rows use TensorFlow Quantum's estimator (100 trajectories per expectation; gradients by the
+//! trajectory tape's adjoint), and `forward_gradient_traj100_paramshift` its gradient too (parameter shift,
+//! 100 trajectories per shifted run): the like-for-like figures for TFQ's noisy rows.
 
 use crate::error::Result;
 use clap::Args;
 use decohere_core::fast::pauli::{PauliProgram, PauliTape};
 use decohere_core::fast::statevector::{FastStateTape, StateProgram};
-use decohere_core::grad::{DensityTape, StateTape};
+use decohere_core::grad::{parameter_shift_trajectories, DensityTape, StateTape};
 use decohere_core::sim::rng::{seeded, uniform};
 use decohere_core::Problem;
 use decohere_core::{
@@ -68,6 +71,10 @@ fn time_us(reps: usize, inner: usize, mut f: impl FnMut() -> decohere_core::Resu
 
 const P: f64 = 0.003;
 
+/// Trajectories per expectation of the sampled rows: TensorFlow Quantum's `NoisyControlledPQC` setting in
+/// `tests/peers/bench_peers.py`.
+const TRAJECTORIES: u32 = 100;
+
 fn circuit_workloads<T: Real>(name: &str, reps: usize, out: &mut Vec<Metric>) -> Result<()> {
     let shape = Reupload { qubits: 4, layers: 5, encoding: Encoding::Tanh };
     let c = shape.build::<T, 128>()?;
@@ -96,6 +103,13 @@ fn circuit_workloads<T: Real>(name: &str, reps: usize, out: &mut Vec<Metric>) ->
         sv.backward(&Problem::noiseless(&c, &params, &x, &obs), &w, &mut grad)
     })?;
     push(out, format!("reference_forward_gradient_statevector_noiseless_{name}"), v);
+    // TensorFlow Quantum's noisy gradient, the same way: parameter shift, 100 trajectories per shifted run.
+    let mut psi = Box::new(decohere_core::StateVector::<T, 16>::new());
+    let v = time_us(reps.min(5), 1, || {
+        let (noise, r) = (&noise, &mut rng);
+        parameter_shift_trajectories(&c, &params, &x, noise, &obs, &w, TRAJECTORIES, &mut psi, r, &mut grad)
+    })?;
+    push(out, format!("forward_gradient_traj100_paramshift_p0.003_{name}"), v);
     black_box(&grad);
     Ok(())
 }
@@ -105,47 +119,65 @@ fn circuit_workloads<T: Real>(name: &str, reps: usize, out: &mut Vec<Metric>) ->
 fn model_workloads<T: Real>(name: &str, reps: usize, out: &mut Vec<Metric>) -> Result<()> {
     let shape = Reupload { qubits: 4, layers: 5, encoding: Encoding::Tanh };
     let obs = [PauliString::parse("Z0Z1")?, PauliString::parse("Z2Z3")?];
-    for noisy in [true, false] {
+    // (noisy, estimator, name, inner-loop scale): the exact density matrix, TFQ's estimator (100 trajectories,
+    // each an exact statevector run), and the noiseless statevector.
+    let traj = Estimator::Trajectories { count: TRAJECTORIES };
+    for (noisy, estimator, kind, scale) in [
+        (true, Estimator::Exact, "density_p0.003", 10),
+        (true, traj, "traj100_p0.003", 1),
+        (false, Estimator::Exact, "statevector_noiseless", 100),
+    ] {
         let noise = if noisy { NoiseModel::per_moment_depolarize(T::of(P))? } else { NoiseModel::Noiseless };
-        let mut q = Box::new(Vqc::<T, 16, 48, 128>::new(shape, &obs, noise, Estimator::Exact)?);
+        let mut q = Box::new(Vqc::<T, 16, 48, 128>::new(shape, &obs, noise, estimator)?);
         let mut rng = seeded(1);
         let mut params = vec![T::zero(); q.param_len()];
         q.init(&mut params, &mut rng)?;
         let x: Vec<T> = (0..4).map(|_| uniform(&mut rng, -1.0, 1.0)).collect();
         let mut qv = [T::zero(); 2];
         let mut grad = vec![T::zero(); q.param_len()];
-        let kind = if noisy { "density_p0.003" } else { "statevector_noiseless" };
-        let v = time_us(reps, if noisy { 200 } else { 2000 }, || q.forward(&params, &x, &mut qv, &mut rng))?;
+        let v = time_us(reps, 20 * scale, || q.forward(&params, &x, &mut qv, &mut rng))?;
         out.push(Metric { metric: format!("forward_{kind}_{name}"), unit: "us", value: v, reps });
         // The same forward with other parameters on every call: the model caches compiled programs for its
         // last two parameter vectors, so cycling through three compiles one each time (what a forward right
         // after an optimiser step costs, and what a peer that resolves its parameters per call pays).
         let fresh: Vec<Vec<T>> = (0..3).map(|k| params.iter().map(|&p| p + T::of(0.01 * k as f64)).collect()).collect();
         let mut k = 0;
-        let v = time_us(reps, if noisy { 200 } else { 2000 }, || {
+        let v = time_us(reps, 20 * scale, || {
             k = (k + 1) % fresh.len();
             q.forward(&fresh[k], &x, &mut qv, &mut rng)
         })?;
         out.push(Metric { metric: format!("forward_fresh_params_{kind}_{name}"), unit: "us", value: v, reps });
-        let v = time_us(reps, if noisy { 100 } else { 1000 }, || {
+        let v = time_us(reps, 10 * scale, || {
             q.forward_vjp(&params, &x, &mut qv, &mut |_, d: &mut [T]| d.fill(T::one()), &mut grad, &mut rng)
         })?;
         out.push(Metric { metric: format!("forward_gradient_{kind}_{name}"), unit: "us", value: v, reps });
+        let v = time_us(reps, 10 * scale, || {
+            k = (k + 1) % fresh.len();
+            q.forward_vjp(&fresh[k], &x, &mut qv, &mut |_, d: &mut [T]| d.fill(T::one()), &mut grad, &mut rng)
+        })?;
+        out.push(Metric { metric: format!("forward_gradient_fresh_params_{kind}_{name}"), unit: "us", value: v, reps });
         // A batch of 16 through `forward_batch`, as a DQN update's targets go (the noiseless engine runs
         // samples side by side; the noisy one takes them in turn).
         let xs: Vec<T> = (0..16 * 4).map(|_| uniform(&mut rng, -1.0, 1.0)).collect();
         let mut qs = [T::zero(); 32];
-        let v = time_us(reps, if noisy { 20 } else { 200 }, || q.forward_batch(&params, &xs, 16, &mut qs, &mut rng))?;
+        let v = time_us(reps, 2 * scale, || q.forward_batch(&params, &xs, 16, &mut qs, &mut rng))?;
         out.push(Metric { metric: format!("forward_batch16_{kind}_{name}"), unit: "us", value: v, reps });
     }
     Ok(())
 }
 
-fn update_workload<T: Real>(name: &str, noisy: bool, reps: usize, out: &mut Vec<Metric>) -> Result<()> {
+/// A DQN update of batch 16: exact under noise (`density`), from 100 trajectories with the trajectory tape's
+/// adjoint gradient (`traj100`), or noiseless.
+fn update_workload<T: Real>(name: &str, kind: &str, reps: usize, out: &mut Vec<Metric>) -> Result<()> {
     let shape = Reupload { qubits: 4, layers: 5, encoding: Encoding::Tanh };
     let obs = [PauliString::parse("Z0Z1")?, PauliString::parse("Z2Z3")?];
+    let (noisy, estimator, inner) = match kind {
+        "density_p0.003" => (true, Estimator::Exact, 3),
+        "traj100_p0.003" => (true, Estimator::Trajectories { count: TRAJECTORIES }, 1),
+        _ => (false, Estimator::Exact, 20),
+    };
     let noise = if noisy { NoiseModel::per_moment_depolarize(T::of(P))? } else { NoiseModel::Noiseless };
-    let q = Vqc::<T, 16, 48, 128>::new(shape, &obs, noise, Estimator::Exact)?;
+    let q = Vqc::<T, 16, 48, 128>::new(shape, &obs, noise, estimator)?;
     let mut cfg = DqnConfig::TFQ;
     cfg.memory = 1000;
     let mut agent = Box::new(Dqn::<T, _, 128, 4, 1000>::new(q, cfg, 3)?);
@@ -162,8 +194,7 @@ fn update_workload<T: Real>(name: &str, noisy: bool, reps: usize, out: &mut Vec<
         };
         agent.observe(&t.obs, t.action as usize, t.reward, &t.next_obs, t.terminated)?;
     }
-    let v = time_us(reps, if noisy { 3 } else { 20 }, || agent.update().map(|_| ()))?;
-    let kind = if noisy { "density_p0.003" } else { "statevector_noiseless" };
+    let v = time_us(reps, inner, || agent.update().map(|_| ()))?;
     out.push(Metric { metric: format!("dqn_update_batch16_{kind}_{name}"), unit: "us", value: v, reps });
     black_box(agent.q_function().param_len());
     Ok(())
@@ -211,9 +242,9 @@ pub fn bench_cmd(a: BenchArgs) -> Result<()> {
     model_workloads::<f32>("f32", reps, &mut out)?;
     circuit_workloads::<f64>("f64", reps, &mut out)?;
     circuit_workloads::<f32>("f32", reps, &mut out)?;
-    for noisy in [true, false] {
-        update_workload::<f64>("f64", noisy, reps, &mut out)?;
-        update_workload::<f32>("f32", noisy, reps, &mut out)?;
+    for kind in ["density_p0.003", "traj100_p0.003", "statevector_noiseless"] {
+        update_workload::<f64>("f64", kind, reps, &mut out)?;
+        update_workload::<f32>("f32", kind, reps, &mut out)?;
     }
     cost_curve::<4>(reps, &mut out)?;
     cost_curve::<8>(reps, &mut out)?;

@@ -15,6 +15,7 @@
 # commands that create it. Output files go to $PEERS_OUT (default tests/peers/results/).
 # Every step runs after the previous one ends; run nothing else meanwhile (timings are wall clock).
 set -uo pipefail
+all_args="$*"
 
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 root="$(cd "$here/../.." && pwd)"
@@ -66,6 +67,17 @@ fi
 mkdir -p "$out"
 status=0
 
+# where and on what the figures were taken, for the record beside them
+{
+    echo "date: $(date -u +%Y-%m-%dT%H:%M:%SZ)"
+    echo "commit: $(cd "$root" && git rev-parse HEAD 2>/dev/null)$(cd "$root" && git diff --quiet 2>/dev/null || echo ' (with uncommitted changes)')"
+    echo "cpu: $(grep -m1 'model name' /proc/cpuinfo 2>/dev/null | cut -d: -f2- | sed 's/^ *//'), $(nproc) cores"
+    echo "kernel: $(uname -sr)"
+    echo "rustc: $(rustc --version 2>/dev/null)"
+    echo "load average at start: $(cut -d' ' -f1-3 /proc/loadavg 2>/dev/null)"
+    echo "arguments: $all_args"
+} > "$out/machine.txt"
+
 # decohere's own figures
 if [ -n "$decohere_json" ]; then
     [ -r "$decohere_json" ] || { echo "compare.sh: cannot read $decohere_json" >&2; exit 1; }
@@ -115,5 +127,6 @@ if [ ${#files[@]} -eq 0 ]; then
     exit 1
 fi
 "$python_for_ratio" "$here/ratio.py" "${dec_arg[@]}" "${markdown[@]}" "${files[@]}" | tee "$out/ratios.txt"
+echo "load average at end: $(cut -d' ' -f1-3 /proc/loadavg 2>/dev/null)" >> "$out/machine.txt"
 [ $status = 0 ] || echo "compare.sh: some step failed or a check did not pass (see the logs above)" >&2
 exit $status

@@ -7,38 +7,48 @@ Peer lines come from bench_peers.py ({"peer", "workload", "unit": "ms", "value",
 decohere's from `decohere bench --json` ({"metric", "unit": "us", "value", "reps"}).
 Lines that are not JSON objects are ignored, so captured logs can be fed as they are.
 
-Workloads map to decohere's metrics as follows (suffix _f64 / _f32 for the precision):
+Two tables. The first, like for like: each peer row against the decohere figure that computes the same
+thing the same way — the exact density matrix against the exact density-matrix peers (Cirq, PennyLane
+default.mixed, Qiskit Aer), TensorFlow Quantum's 100-trajectory estimate against decohere's `trajectories:100`
+(its gradient, parameter shift over trajectories, against the same; its DQN update against decohere's
+trajectory update, whose gradient is the adjoint of the same trajectories: labelled), statevector against
+statevector; single-sample forwards and gradients with fresh parameters on every call (compile included), as
+a peer resolves its parameters per call. The second: TFQ's sampled rows against decohere's exact density
+matrix — what a researcher gets instead (an exact value rather than a 100-trajectory estimate), labelled so.
+Suffix _f64 / _f32 for the precision; TFQ computes in float32.
 
-    forward_p0.003               forward_density_p0.003
-    forward_batch16_p0.003       forward_batch16_density_p0.003    (QFunction::forward_batch; noisy: in turn)
-    forward_gradient_p0.003      forward_gradient_density_p0.003
-    dqn_update_batch16_p0.003    dqn_update_batch16_density_p0.003
-    forward_noiseless            forward_statevector_noiseless
-    forward_batch16_noiseless    forward_batch16_statevector_noiseless (four samples side by side)
-    forward_gradient_noiseless   forward_gradient_statevector_noiseless
-    dqn_update_batch16_noiseless dqn_update_batch16_statevector_noiseless
-
-The ratio is peer time / decohere time (how many times faster decohere is). After the table, decohere's cost
+The ratio is peer time / decohere time (how many times faster decohere is). After the tables, decohere's cost
 curve (one forward pass against qubit count, on each engine) when its figures include it.
-Noisy TFQ is a 100-trajectory estimate; decohere's noisy figures are the exact density matrix.
 """
 
 import argparse
 import json
 import sys
 
-# workload -> (decohere metric without precision suffix, multiplier)
-MAP = {
-    "forward_p0.003": ("forward_density_p0.003", 1),
-    "forward_batch16_p0.003": ("forward_batch16_density_p0.003", 1),
-    "forward_gradient_p0.003": ("forward_gradient_density_p0.003", 1),
-    "dqn_update_batch16_p0.003": ("dqn_update_batch16_density_p0.003", 1),
-    "forward_noiseless": ("forward_statevector_noiseless", 1),
-    "forward_batch16_noiseless": ("forward_batch16_statevector_noiseless", 1),
-    "forward_gradient_noiseless": ("forward_gradient_statevector_noiseless", 1),
-    "dqn_update_batch16_noiseless": ("dqn_update_batch16_statevector_noiseless", 1),
+# workload -> (decohere metric for an exact peer, for a trajectory peer), without the precision suffix
+LIKE = {
+    "forward_p0.003": ("forward_fresh_params_density_p0.003", "forward_fresh_params_traj100_p0.003"),
+    "forward_batch16_p0.003": ("forward_batch16_density_p0.003", "forward_batch16_traj100_p0.003"),
+    "forward_gradient_p0.003": ("forward_gradient_fresh_params_density_p0.003",
+                                "forward_gradient_traj100_paramshift_p0.003"),
+    "dqn_update_batch16_p0.003": ("dqn_update_batch16_density_p0.003", "dqn_update_batch16_traj100_p0.003"),
+    "forward_noiseless": ("forward_fresh_params_statevector_noiseless",) * 2,
+    "forward_batch16_noiseless": ("forward_batch16_statevector_noiseless",) * 2,
+    "forward_gradient_noiseless": ("forward_gradient_fresh_params_statevector_noiseless",) * 2,
+    "dqn_update_batch16_noiseless": ("dqn_update_batch16_statevector_noiseless",) * 2,
 }
-ORDER = list(MAP)
+# What a like-for-like row compares, in words (empty: the same computation).
+NOTE = {
+    ("dqn_update_batch16_p0.003", True): "decohere: adjoint gradient of the same 100 trajectories",
+}
+# The second table: a sampled peer's noisy rows against decohere's exact density matrix.
+EXACT = {
+    "forward_p0.003": "forward_fresh_params_density_p0.003",
+    "forward_batch16_p0.003": "forward_batch16_density_p0.003",
+    "forward_gradient_p0.003": "forward_gradient_fresh_params_density_p0.003",
+    "dqn_update_batch16_p0.003": "dqn_update_batch16_density_p0.003",
+}
+ORDER = list(LIKE)
 TO_US = {"ns": 1e-3, "us": 1.0, "µs": 1.0, "ms": 1e3, "s": 1e6}
 
 
@@ -103,30 +113,39 @@ def main():
         w = r["workload"]
         return (ORDER.index(w) if w in ORDER else len(ORDER), w, r["peer"])
 
-    head = ["workload", "peer", "peer time", "decohere f64", "ratio f64", "decohere f32", "ratio f32"]
-    table = []
-    for r in sorted(rows, key=key):
+    head = ["workload", "peer", "peer time", "decohere f64", "ratio f64", "decohere f32", "ratio f32", "note"]
+
+    def row(r, base, note):
         t = r["value"] * TO_US.get(r.get("unit", "ms"), 1e3)
         cells = [r["workload"], r["peer"], fmt_time(t)]
-        base, mult = MAP.get(r["workload"], (None, 1))
         for prec in ("f64", "f32"):
             d = dec.get(f"{base}_{prec}") if base else None
-            d = d * mult if d is not None else None
-            cells += [fmt_time(d) + (f" ({mult} fwd)" if d is not None and mult != 1 else ""), fmt_ratio(t / d if d else None)]
-        table.append(cells)
+            cells += [fmt_time(d), fmt_ratio(t / d if d else None)]
+        return cells + [note]
 
-    if args.markdown:
-        print("| " + " | ".join(head) + " |")
-        print("|" + "|".join("---" if i < 2 else "---:" for i in range(len(head))) + "|")
-        for c in table:
-            print("| " + " | ".join(c) + " |")
-    else:
-        widths = [max(len(h), *(len(c[i]) for c in table)) for i, h in enumerate(head)]
-        line = lambda cs: "  ".join(c.ljust(w) if i < 2 else c.rjust(w) for i, (c, w) in enumerate(zip(cs, widths)))  # noqa: E731
-        print(line(head))
-        print(line(["-" * w for w in widths]))
-        for c in table:
-            print(line(c))
+    sampled = lambda r: "traj" in r["peer"]  # noqa: E731
+    like = [row(r, LIKE.get(r["workload"], (None, None))[sampled(r)], NOTE.get((r["workload"], sampled(r)), ""))
+            for r in sorted(rows, key=key)]
+    exact = [row(r, EXACT[r["workload"]], "decohere exact, the peer a 100-trajectory estimate")
+             for r in sorted(rows, key=key) if sampled(r) and r["workload"] in EXACT]
+    for title, table in (("Like for like", like), ("A sampled peer against decohere's exact density matrix", exact)):
+        if not table:
+            continue
+        print(("### " if args.markdown else "") + title)
+        print()
+        if args.markdown:
+            print("| " + " | ".join(head) + " |")
+            print("|" + "|".join("---" if i < 2 or i == 7 else "---:" for i in range(len(head))) + "|")
+            for c in table:
+                print("| " + " | ".join(c) + " |")
+        else:
+            widths = [max(len(h), *(len(c[i]) for c in table)) for i, h in enumerate(head)]
+            line = lambda cs: "  ".join(c.ljust(w) if i < 2 or i == 7 else c.rjust(w) for i, (c, w) in enumerate(zip(cs, widths)))  # noqa: E731
+            print(line(head))
+            print(line(["-" * w for w in widths]))
+            for c in table:
+                print(line(c))
+        print()
     print_curve(dec, args.markdown)
     if not dec:
         print("(no decohere figures: ratios left empty)", file=sys.stderr)

@@ -15,7 +15,7 @@ mod state_tape;
 pub mod trajectory_tape;
 
 pub use density_tape::DensityTape;
-pub use shift::parameter_shift_density;
+pub use shift::{parameter_shift_density, parameter_shift_trajectories};
 pub(crate) use state_tape::adjoint_moment;
 pub use state_tape::StateTape;
 pub use trajectory_tape::TrajectoryTape;

@@ -433,7 +433,7 @@ impl<T: Real, const CAP: usize> Circuit<T, CAP> {
         inputs: &[T],
         noise: &NoiseModel<T>,
         rng: &mut R,
-        mut record: Option<&mut PauliRecord>,
+        record: Option<&mut PauliRecord>,
     ) -> Result<()> {
         self.check_run(StateVector::<T, D>::QUBITS, params, inputs)?;
         noise.validate()?;
@@ -442,10 +442,27 @@ impl<T: Real, const CAP: usize> Circuit<T, CAP> {
                 return Err(crate::Error::LengthMismatch { got: r.len(), expected: self.moments() });
             }
         }
+        self.run_trajectory_raw(psi, params, inputs, noise, rng, record, None);
+        Ok(())
+    }
+
+    /// [`Circuit::run_trajectory`] after its checks, with op `shift.0`'s angle moved by `shift.1` (the
+    /// parameter-shift rule's runs).
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn run_trajectory_raw<const D: usize, R: Rng + ?Sized>(
+        &self,
+        psi: &mut StateVector<T, D>,
+        params: &[T],
+        inputs: &[T],
+        noise: &NoiseModel<T>,
+        rng: &mut R,
+        mut record: Option<&mut PauliRecord>,
+        shift: Shift<T>,
+    ) {
         psi.reset();
         let noisy = !noise.is_noiseless();
         for (m, range) in self.moment_ranges().enumerate() {
-            self.gates_raw(psi, range.clone(), params, inputs, None);
+            self.gates_raw(psi, range.clone(), params, inputs, shift);
             let mut word = 0u32;
             if noisy {
                 self.for_each_noise_site(range, noise, |ch, q| {
@@ -456,7 +473,6 @@ impl<T: Real, const CAP: usize> Circuit<T, CAP> {
                 r[m] = word;
             }
         }
-        Ok(())
     }
 }
 
