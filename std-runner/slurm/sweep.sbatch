@@ -11,10 +11,13 @@
 #SBATCH --mem=8G
 #SBATCH --time=04:00:00
 #SBATCH --output=decohere-%A_%a.out
+# A preempted task goes back in the queue and continues where it stopped.
+#SBATCH --requeue
 set -euo pipefail
 preset=${1:-seed003}
 k=${SLURM_ARRAY_TASK_ID:?run this as a job array (sbatch --array=1-N)}
 n=${SLURM_ARRAY_TASK_COUNT:?run this as a job array (sbatch --array=1-N)}
-# Resumable: a requeued or restarted task skips the cells its shard already finished.
+# Resumable: a requeued or restarted task skips the cells its shard already finished and continues the
+# cells it was training from their state in cells/ (saved every 30 s of a cell's training), to the same results.
 exec target/release/decohere sweep --preset "$preset" --shard "$k/$n" --jobs "${SLURM_CPUS_PER_TASK:-1}" \
     --out "results/$preset-shard-$k" --quiet
