@@ -13,6 +13,15 @@ Peers (each skipped, with a note, when its package is not installed):
   tfq-noisy-100traj-paramshift       tfq.layers.NoisyControlledPQC, 100 trajectories,
                                      ParameterShift gradients through tf.GradientTape
   tfq-noiseless-adjoint              tfq.layers.ControlledPQC, Adjoint gradients
+  tensorcircuit-jax-density-backprop-f64 / -f32
+                                     tc.DMCircuit under jax.jit (vmap for batches, value_and_grad:
+                                     backpropagation through the density matrix), float64 / float32;
+                                     compile_* rows: each function's first call (trace + compile + run);
+                                     cost_curve_* rows: the noisy forward for 2..--tc-curve-max qubits
+  tensorcircuit-jax-statevector-backprop-f64 / -f32
+                                     tc.Circuit, noiseless, the same
+  qulacs-density_matrix              ParametricQuantumCircuit on a DensityMatrix, forward only
+  qulacs-statevector                 the same on a QuantumState; gradients by its backprop, noiseless
 
 Workloads (milliseconds, median over >= 5 repetitions after one warm-up call):
 
@@ -45,6 +54,7 @@ Usage:
     TF_USE_LEGACY_KERAS=1 python bench_peers.py --peers tfq
     python bench_peers.py --quick               # fewer repetitions, no gradient checks
     python bench_peers.py --threads 1           # every peer on one thread
+    python bench_peers.py --peers tensorcircuit # in the TensorCircuit venv (requirements-tensorcircuit.txt)
 
 Timing is wall clock: run nothing else meanwhile. The load average at start and end is logged;
 with other work on the machine, OpenMP-threaded peers (Lightning above all) slow down by far
@@ -74,6 +84,12 @@ def _early_threads():
 if _early_threads():
     for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "TF_NUM_INTRAOP_THREADS", "TF_NUM_INTEROP_THREADS"):
         os.environ[_v] = _early_threads()
+    # JAX (TensorCircuit): XLA's CPU thread pool, read when jax first creates its CPU client.
+    _n = _early_threads()
+    os.environ["XLA_FLAGS"] = (
+        os.environ.get("XLA_FLAGS", "")
+        + f" --xla_cpu_multi_thread_eigen={'false' if _n == '1' else 'true'} intra_op_parallelism_threads={_n}"
+    ).strip()
 
 import numpy as np  # noqa: E402
 
@@ -89,9 +105,17 @@ TFQ_TRAJECTORIES = 100
 TFQ_CHECK_TRAJECTORIES = 10000  # a second, tighter check of the trajectory estimator
 FD_STEP = 1e-4
 
-GROUPS = ("decohere", "cirq", "qiskit", "pennylane", "tfq")
+GROUPS = ("decohere", "cirq", "qiskit", "pennylane", "qulacs", "tensorcircuit", "tfq")
 # The Python module each group needs (decohere needs Cirq for the reference, and --decohere).
-MODULES = {"decohere": "cirq", "cirq": "cirq", "qiskit": "qiskit_aer", "pennylane": "pennylane", "tfq": "tensorflow_quantum"}
+MODULES = {
+    "decohere": "cirq",
+    "cirq": "cirq",
+    "qiskit": "qiskit_aer",
+    "pennylane": "pennylane",
+    "qulacs": "qulacs",
+    "tensorcircuit": "tensorcircuit",
+    "tfq": "tensorflow_quantum",
+}
 
 
 def log(msg=""):
@@ -143,6 +167,23 @@ class Bench:
             self._ref[key] = float(W_OBS @ (fp - fm)) / (2 * FD_STEP)
         return self._ref[key]
 
+    def ref_update_directional(self, p):
+        """d/dh of the DQN loss mean_i (Q(s_i, a_i; params + h v) - y_i)^2 at h = 0, y from the reference at
+        the unperturbed parameters (the target network), by central difference of the reference."""
+        key = ("update", p)
+        if key not in self._ref:
+            w, v = self.w, self.direction
+            vt, vl = v[: C.N_THETA], v[C.N_THETA :]
+            y = C.dqn_targets(C.cirq_reference(w.theta, w.lmbd, w.next_inputs, p), w.rewards, w.dones)
+            rows = np.arange(C.BATCH)
+
+            def loss(h):
+                q = C.cirq_reference(w.theta + h * vt, w.lmbd + h * vl, w.inputs, p)
+                return float(np.mean((q[rows, w.actions] - y) ** 2))
+
+            self._ref[key] = (loss(FD_STEP) - loss(-FD_STEP)) / (2 * FD_STEP)
+        return self._ref[key]
+
     # -- checks ------------------------------------------------------------
 
     def check(self, peer, got, p, tol, what="expectations"):
@@ -173,6 +214,24 @@ class Bench:
         )
         if not ok:
             self.failed.append(f"{peer} gradient")
+        return ok
+
+    def check_update_gradient(self, peer, g_theta, g_lmbd, p, tol=TOL_EXACT):
+        """The DQN update's gradient, as a directional derivative against a central difference of the
+        reference loss (every other peer's update is built from its checked forward and gradient)."""
+        if self.args.quick:
+            log(f"check {peer}: DQN-update gradient not checked (--quick)")
+            return True
+        got = float(np.concatenate([np.ravel(g_theta), np.ravel(g_lmbd)]) @ self.direction)
+        want = self.ref_update_directional(p)
+        d = abs(got - want)
+        ok = d <= tol
+        log(
+            f"check {peer}: DQN-update gradient p={p}, directional derivative {got:.9f} vs Cirq central "
+            f"difference {want:.9f}: |diff| = {d:.1e} (tolerance {tol:.0e}) {'PASS' if ok else 'FAIL'}"
+        )
+        if not ok:
+            self.failed.append(f"{peer} update gradient")
         return ok
 
     def go(self, ok):
@@ -560,7 +619,232 @@ def run_tfq(b):
         b.time(peer, "dqn_update_batch16_noiseless", lambda: upd(S, S2, A, R, D))
 
 
-RUNNERS = {"decohere": run_decohere, "cirq": run_cirq, "qiskit": run_qiskit, "pennylane": run_pennylane, "tfq": run_tfq}
+# ---------------------------------------------------------------------------
+# TensorCircuit with JAX
+
+
+def tc_model(tc, jnp, n, layers, p):
+    """q(theta, lmbd, s) -> <Z_a Z_b> for the circuit of `circuit.moments(n, layers)` in TensorCircuit:
+    a DMCircuit with depolarize(p) as three Pauli channels of p/3 after every moment on every qubit (Cirq's
+    `with_noise`), or, for p = 0, a statevector Circuit. Differentiable and jit-able with the JAX backend."""
+    ms = C.moments(n, layers)
+    obs = C.OBSERVABLES if n == C.N_QUBITS else ((0, n - 1),)
+
+    def q(theta, lmbd, s):
+        enc = jnp.tanh(lmbd * jnp.concatenate([s] * layers, axis=-1))
+        vals = jnp.concatenate([theta, enc])
+        c = tc.DMCircuit(n) if p else tc.Circuit(n)
+        for m in ms:
+            for gate, qs, k in m:
+                if gate == "cz":
+                    c.cz(qs[0], qs[1])
+                else:
+                    getattr(c, gate)(qs[0], theta=vals[k])
+            if p:
+                for q_ in range(n):
+                    c.depolarizing(q_, px=p / 3, py=p / 3, pz=p / 3)
+        return jnp.stack([jnp.real(c.expectation_ps(z=[a, b])) for a, b in obs])
+
+    return q
+
+
+def run_tensorcircuit(b):
+    import jax
+
+    jax.config.update("jax_enable_x64", True)  # float64 for the f64 rows; the f32 rows cast to float32
+    import jax.numpy as jnp
+    import tensorcircuit as tc
+
+    tc.set_backend("jax")
+    log(
+        f"tensorcircuit {tc.__version__}, jax {jax.__version__}, jaxlib {jax.lib.__version__}, "
+        f"XLA_FLAGS={os.environ.get('XLA_FLAGS', '')!r}"
+    )
+    w = b.w
+    S, S2, A, R, D = b.dqn_data()
+    idx = np.arange(C.BATCH)
+
+    def ready(x):
+        return jax.block_until_ready(x)
+
+    for prec, ctype, rdt in (("f64", "complex128", jnp.float64), ("f32", "complex64", jnp.float32)):
+        tc.set_dtype(ctype)  # read when a function is traced: each precision traces its own functions
+        tol = TOL_EXACT if prec == "f64" else b.args.tol_f32
+        arr = lambda x: jnp.asarray(x, dtype=rdt)  # noqa: E731
+        th, lm, Sj, S2j, Rj, Dj = map(arr, (w.theta, w.lmbd, S, S2, R, D))
+        Aj = jnp.asarray(A)
+        Wj = arr(W_OBS)
+        for p, kind, tag in ((P, "density", f"p{P}"), (0, "statevector", "noiseless")):
+            peer = f"tensorcircuit-jax-{kind}-backprop-{prec}"
+            q = tc_model(tc, jnp, C.N_QUBITS, C.N_LAYERS, p)
+            fwd = jax.jit(q)
+            fwd_batch = jax.jit(jax.vmap(q, in_axes=(None, None, 0)))
+            fgrad = jax.jit(jax.value_and_grad(lambda t, l, s: jnp.dot(Wj, q(t, l, s)), argnums=(0, 1)))
+
+            @jax.jit
+            def update(t, l, tt, lt, s, s2, a, r, d):
+                # Target network: the same parameters, held fixed (as in the other peers' updates).
+                y = jax.lax.stop_gradient(r + C.GAMMA * jnp.max(jax.vmap(q, in_axes=(None, None, 0))(tt, lt, s2), axis=1) * (1.0 - d))
+
+                def loss(t, l):
+                    qa = jax.vmap(q, in_axes=(None, None, 0))(t, l, s)[idx, a]
+                    return jnp.mean((qa - y) ** 2)
+
+                return jax.value_and_grad(loss, argnums=(0, 1))(t, l)
+
+            # The first call of each function traces and compiles it (once per shape, precision, noise level).
+            calls = {
+                f"forward_{tag}": lambda: ready(fwd(th, lm, Sj[0])),
+                f"forward_batch16_{tag}": lambda: ready(fwd_batch(th, lm, Sj)),
+                f"forward_gradient_{tag}": lambda: ready(fgrad(th, lm, Sj[0])),
+                f"dqn_update_batch16_{tag}": lambda: ready(update(th, lm, th, lm, Sj, S2j, Aj, Rj, Dj)),
+            }
+            compile_ms = {}
+            first = {}
+            for name, f in calls.items():
+                t = time.perf_counter()
+                first[name] = f()
+                compile_ms[name] = (time.perf_counter() - t) * 1e3
+            log(f"{peer}: first calls (trace + compile + run): " + ", ".join(f"{k} {v / 1e3:.1f} s" for k, v in compile_ms.items()))
+            ok = b.check(peer, np.asarray(first[f"forward_batch16_{tag}"]), p, tol, what=f"vmapped expectations ({prec})")
+            ok &= b.check(peer, np.array([np.asarray(fwd(th, lm, s)) for s in Sj]), p, tol, what=f"expectations ({prec})")
+            _, (gt, gl) = first[f"forward_gradient_{tag}"]
+            ok &= b.check_gradient(peer, np.asarray(gt), np.asarray(gl), p, tol=tol)
+            _, (ut, ul) = first[f"dqn_update_batch16_{tag}"]
+            ok &= b.check_update_gradient(peer, np.asarray(ut), np.asarray(ul), p, tol=tol)
+            if not b.go(ok):
+                continue
+            for name, f in calls.items():
+                b.time(peer, name, f)
+                emit(peer, f"compile_{name}", compile_ms[name], 1)
+
+    if b.args.quick:
+        log("tensorcircuit cost curve: skipped (--quick)")
+        return
+    # The cost curve: one noisy forward (5 layers, f64) against qubit count, as `decohere bench` times its
+    # engines (observables Z0 Z_{n-1}; random parameters, as the timing does not depend on them).
+    tc.set_dtype("complex128")
+    peer = "tensorcircuit-jax-density-backprop-f64"
+    rng = np.random.default_rng(1)
+    for n in range(2, b.args.tc_curve_max + 1):
+        q = jax.jit(tc_model(tc, jnp, n, C.N_LAYERS, P))
+        t = jnp.asarray(rng.uniform(0, 3, 3 * n * (C.N_LAYERS + 1)))
+        l = jnp.asarray(rng.uniform(0, 3, n * C.N_LAYERS))
+        s = jnp.asarray(rng.uniform(-1, 1, n))
+        t0 = time.perf_counter()
+        ready(q(t, l, s))
+        emit(peer, f"compile_cost_curve_forward_density_{n}q", (time.perf_counter() - t0) * 1e3, 1)
+        b.time(peer, f"cost_curve_forward_density_{n}q", lambda: ready(q(t, l, s)))
+
+
+# ---------------------------------------------------------------------------
+# Qulacs
+
+
+def run_qulacs(b):
+    from importlib import metadata
+
+    from qulacs import DensityMatrix, Observable, ParametricQuantumCircuit, QuantumState
+    from qulacs.gate import CZ, DepolarizingNoise, ParametricRX, ParametricRY, ParametricRZ
+
+    log(f"qulacs {metadata.version('qulacs')}")
+    gates = {"rx": ParametricRX, "ry": ParametricRY, "rz": ParametricRZ}
+    w = b.w
+    S, S2, A, R, D = b.dqn_data()
+
+    def observable(coeffs):
+        o = Observable(C.N_QUBITS)
+        for c, (x, y) in zip(coeffs, C.OBSERVABLES):
+            o.add_operator(float(c), f"Z {x} Z {y}")
+        return o
+
+    obs = [observable(np.eye(len(C.OBSERVABLES))[i]) for i in range(len(C.OBSERVABLES))]
+
+    def build(p):
+        """A ParametricQuantumCircuit; `order[i]` is the symbol of parametric gate i. Qulacs' rotations are
+        exp(+i a P / 2), the opposite sign of Cirq's, so each angle goes in negated. DepolarizingNoise(q, p)
+        applies X, Y, Z with probability p/3 each: on a DensityMatrix, exactly Cirq's depolarize(p)."""
+        c = ParametricQuantumCircuit(C.N_QUBITS)
+        order = []
+        for m in C.moments():
+            for gate, qs, k in m:
+                if gate == "cz":
+                    c.add_gate(CZ(qs[0], qs[1]))
+                else:
+                    c.add_parametric_gate(gates[gate](qs[0], 0.0))
+                    order.append(k)
+            if p:
+                for q in range(C.N_QUBITS):
+                    c.add_gate(DepolarizingNoise(q, p))
+        return c, order
+
+    def make(p):
+        c, order = build(p)
+        state = DensityMatrix(C.N_QUBITS) if p else QuantumState(C.N_QUBITS)
+
+        def bind(theta, lmbd, s):
+            vals = C.symbol_values(theta, lmbd, s)
+            for i, k in enumerate(order):
+                c.set_parameter(i, -vals[k])
+
+        def fwd(theta, lmbd, s):
+            bind(theta, lmbd, s)
+            state.set_zero_state()
+            c.update_quantum_state(state)
+            return np.array([o.get_expectation_value(state) for o in obs])
+
+        def grad(theta, lmbd, s, coeffs):
+            """Gradient of coeffs . <O> w.r.t. (theta, lambda), noiseless: Qulacs' backprop gives d/d(angle
+            fed in); the chain rule through the negation and x = tanh(lambda s) gives the parameters'."""
+            bind(theta, lmbd, s)
+            g_angle = -np.asarray(c.backprop(observable(coeffs)))
+            g = np.zeros(C.N_SYMBOLS)
+            np.add.at(g, order, g_angle)
+            tiled = np.concatenate([s] * C.N_LAYERS)
+            sech2 = 1.0 - np.tanh(lmbd * tiled) ** 2
+            return g[: C.N_THETA], g[C.N_THETA :] * tiled * sech2
+
+        return fwd, grad
+
+    for p, kind, tag in ((P, "density_matrix", f"p{P}"), (0, "statevector", "noiseless")):
+        peer = f"qulacs-{kind}"
+        fwd, grad = make(p)
+        ok = b.check(peer, [fwd(w.theta, w.lmbd, s) for s in S], p, TOL_EXACT)
+        if not p:
+            ok &= b.check_gradient(peer, *grad(w.theta, w.lmbd, S[0], W_OBS), 0)
+
+        def update():
+            y = C.dqn_targets(np.array([fwd(w.theta, w.lmbd, s) for s in S2]), R, D)
+            gt, gl = np.zeros(C.N_THETA), np.zeros(C.N_LAMBDA)
+            for i in range(C.BATCH):
+                qa = fwd(w.theta, w.lmbd, S[i])[A[i]]
+                coeffs = np.zeros(len(C.OBSERVABLES))
+                coeffs[A[i]] = 2.0 * (qa - y[i]) / C.BATCH
+                dt, dl = grad(w.theta, w.lmbd, S[i], coeffs)
+                gt += dt
+                gl += dl
+            return gt, gl
+
+        if not p:
+            ok &= b.check_update_gradient(peer, *update(), 0)
+        if not b.go(ok):
+            continue
+        b.time(peer, f"forward_{tag}", lambda: fwd(w.theta, w.lmbd, S[0]))
+        b.time(peer, f"forward_batch16_{tag}", lambda: [fwd(w.theta, w.lmbd, s) for s in S])
+        if not p:  # Qulacs' backprop is for pure states only
+            b.time(peer, f"forward_gradient_{tag}", lambda: grad(w.theta, w.lmbd, S[0], W_OBS))
+            b.time(peer, f"dqn_update_batch16_{tag}", update)
+
+
+RUNNERS = {
+    "decohere": run_decohere,
+    "cirq": run_cirq,
+    "qiskit": run_qiskit,
+    "pennylane": run_pennylane,
+    "tfq": run_tfq,
+    "tensorcircuit": run_tensorcircuit,
+    "qulacs": run_qulacs,
+}
 
 
 def main():
@@ -587,6 +871,12 @@ def main():
         type=int,
         help="limit every peer to N threads (OMP/OpenBLAS/MKL_NUM_THREADS, TensorFlow's thread pools, "
         "Aer's max_parallel_threads); default: each peer's own default",
+    )
+    ap.add_argument(
+        "--tc-curve-max",
+        type=int,
+        default=8,
+        help="TensorCircuit's cost curve times its noisy forward for 2..N qubits (default 8)",
     )
     ap.add_argument("--time-anyway", action="store_true", help="time peers whose check failed")
     ap.add_argument(

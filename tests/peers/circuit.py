@@ -55,40 +55,50 @@ N_MOMENTS = 8 * N_LAYERS + 3  # 43
 OBSERVABLES = ((0, 1), (2, 3))
 OBSERVABLE_NAMES = ("Z0Z1", "Z2Z3")
 
-RING = [(0, 1), (1, 2), (2, 3), (0, 3)]
 AXES = ("rx", "ry", "rz")
 
 
-def theta_index(layer, qubit, axis):
+def theta_index(layer, qubit, axis, n_qubits=N_QUBITS):
     """Index into theta (and into the symbol vector) of a trainable rotation."""
-    return (layer * N_QUBITS + qubit) * 3 + axis
+    return (layer * n_qubits + qubit) * 3 + axis
 
 
-def input_index(layer, qubit):
+def input_index(layer, qubit, n_qubits=N_QUBITS, n_layers=N_LAYERS):
     """Index into the symbol vector of the encoding rotation x[layer, qubit]."""
-    return N_THETA + layer * N_QUBITS + qubit
+    return 3 * n_qubits * (n_layers + 1) + layer * n_qubits + qubit
 
 
-def moments():
+def ring(n_qubits):
+    """The CZ ring of n qubits as decohere's `Reupload::build` and Cirq's EARLIEST insertion place it:
+    CZ(0,1), CZ(1,2), ..., CZ(n-2,n-1), then CZ(0,n-1) (for n > 2), each in a moment of its own
+    (every one shares a qubit with the one before)."""
+    pairs = [(q, q + 1) for q in range(n_qubits - 1)]
+    return pairs + [(0, n_qubits - 1)] if n_qubits > 2 else pairs
+
+
+def moments(n_qubits=N_QUBITS, n_layers=N_LAYERS):
     """The circuit as a framework-neutral list of moments.
 
     Each moment is a list of `(gate, qubits, symbol)`: gate in rx/ry/rz/cz,
     qubits a tuple, symbol the index of the rotation's angle in the vector
-    returned by `symbol_values` (None for cz).
+    returned by `symbol_values` (None for cz). Other sizes than the workload's
+    4 qubits and 5 layers give the same layout at that size (the cost curve's
+    circuits); their symbol vector is 3 n (L + 1) weights, then n L encodings.
     """
+    n = n_qubits
     out = []
 
     def rotations(layer):
         for axis, name in enumerate(AXES):
-            out.append([(name, (q,), theta_index(layer, q, axis)) for q in range(N_QUBITS)])
+            out.append([(name, (q,), theta_index(layer, q, axis, n)) for q in range(n)])
 
-    for layer in range(N_LAYERS):
+    for layer in range(n_layers):
         rotations(layer)
-        for a, b in RING:
+        for a, b in ring(n):
             out.append([("cz", (a, b), None)])
-        out.append([("rx", (q,), input_index(layer, q)) for q in range(N_QUBITS)])
-    rotations(N_LAYERS)
-    assert len(out) == N_MOMENTS
+        out.append([("rx", (q,), input_index(layer, q, n, n_layers)) for q in range(n)])
+    rotations(n_layers)
+    assert (n, n_layers) != (N_QUBITS, N_LAYERS) or len(out) == N_MOMENTS
     return out
 
 

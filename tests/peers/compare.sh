@@ -10,9 +10,11 @@
 #   --threads N          limit every peer to N threads (default: each peer's own default)
 #   -- ARGS              passed on to bench_peers.py (e.g. -- --pennylane-batch broadcast)
 #
-# Venvs: $PEERS_VENV (default tests/peers/.venv, requirements.txt) and $PEERS_VENV_TFQ
-# (default tests/peers/.venv-tfq, requirements-tfq.txt); a missing one is skipped with the
+# Venvs: $PEERS_VENV (default tests/peers/.venv, requirements.txt: Cirq, Qiskit Aer, PennyLane, Qulacs),
+# $PEERS_VENV_TC (default tests/peers/.venv-tc, requirements-tensorcircuit.txt: TensorCircuit + JAX) and
+# $PEERS_VENV_TFQ (default tests/peers/.venv-tfq, requirements-tfq.txt); a missing one is skipped with the
 # commands that create it. Output files go to $PEERS_OUT (default tests/peers/results/).
+# Time: about 35 min on 2 cores (TensorCircuit's jit compiles take ~10 of them), --quick about 15.
 # Every step runs after the previous one ends; run nothing else meanwhile (timings are wall clock).
 set -uo pipefail
 all_args="$*"
@@ -21,6 +23,7 @@ here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 root="$(cd "$here/../.." && pwd)"
 venv="${PEERS_VENV:-$here/.venv}"
 venv_tfq="${PEERS_VENV_TFQ:-$here/.venv-tfq}"
+venv_tc="${PEERS_VENV_TC:-$here/.venv-tc}"
 out="${PEERS_OUT:-$here/results}"
 
 quick=()
@@ -37,7 +40,7 @@ while [ $# -gt 0 ]; do
         --no-decohere) run_decohere=0 ;;
         --threads) threads=(--threads "$2"); shift ;;
         --) shift; peer_args=("$@"); break ;;
-        -h|--help) sed -n '2,18p' "$0"; exit 0 ;;
+        -h|--help) sed -n '2,20p' "$0"; exit 0 ;;
         *) echo "compare.sh: unknown argument $1 (try --help)" >&2; exit 2 ;;
     esac
     shift
@@ -48,18 +51,23 @@ how_to() {  # how_to VENV REQUIREMENTS
     echo "    $1/bin/pip install -r $2" >&2
 }
 
-have_main=0; have_tfq=0
+have_main=0; have_tfq=0; have_tc=0
 [ -x "$venv/bin/python" ] && have_main=1
 [ -x "$venv_tfq/bin/python" ] && have_tfq=1
+[ -x "$venv_tc/bin/python" ] && have_tc=1
 if [ $have_main = 0 ]; then
-    echo "note: no venv at $venv (Cirq, PennyLane, Qiskit Aer); create it with:" >&2
+    echo "note: no venv at $venv (Cirq, PennyLane, Qiskit Aer, Qulacs); create it with:" >&2
     how_to "$venv" "$here/requirements.txt"
+fi
+if [ $have_tc = 0 ]; then
+    echo "note: no venv at $venv_tc (TensorCircuit with JAX); create it with:" >&2
+    how_to "$venv_tc" "$here/requirements-tensorcircuit.txt"
 fi
 if [ $have_tfq = 0 ]; then
     echo "note: no venv at $venv_tfq (TensorFlow Quantum); create it with:" >&2
     how_to "$venv_tfq" "$here/requirements-tfq.txt"
 fi
-if [ $have_main = 0 ] && [ $have_tfq = 0 ]; then
+if [ $have_main = 0 ] && [ $have_tfq = 0 ] && [ $have_tc = 0 ]; then
     echo "compare.sh: no peer venv: create at least one (see above, or tests/peers/README.md)" >&2
     exit 1
 fi
@@ -93,18 +101,25 @@ fi
 
 # peers, one venv after the other; decohere's own expectations are checked against Cirq first, like
 # every peer's (the binary just built, or the one whose --decohere-json figures are used)
-main_peers=cirq,qiskit,pennylane
+main_peers=cirq,qiskit,pennylane,qulacs
 decohere_check=()
 if [ $run_decohere = 1 ] && [ -x "$root/target/release/decohere" ]; then
     main_peers=decohere,$main_peers
     decohere_check=(--decohere "$root/target/release/decohere")
 fi
 if [ $have_main = 1 ]; then
-    echo "=== peers: decohere's expectations, Cirq, Qiskit Aer, PennyLane ($venv)" >&2
+    echo "=== peers: decohere's expectations, Cirq, Qiskit Aer, PennyLane, Qulacs ($venv)" >&2
     "$venv/bin/python" "$here/bench_peers.py" --peers "$main_peers" "${decohere_check[@]}" "${quick[@]}" "${threads[@]}" "${peer_args[@]}" \
         2>&1 > "$out/peers.jsonl" | tee "$out/peers.log" >&2 || status=1
 else
     rm -f "$out/peers.jsonl"
+fi
+if [ $have_tc = 1 ]; then
+    echo "=== peers: TensorCircuit with JAX ($venv_tc)" >&2
+    "$venv_tc/bin/python" "$here/bench_peers.py" --peers tensorcircuit "${quick[@]}" "${threads[@]}" "${peer_args[@]}" \
+        2>&1 > "$out/peers-tc.jsonl" | tee "$out/peers-tc.log" >&2 || status=1
+else
+    rm -f "$out/peers-tc.jsonl"
 fi
 if [ $have_tfq = 1 ]; then
     echo "=== peers: TensorFlow Quantum ($venv_tfq)" >&2
@@ -117,11 +132,12 @@ fi
 
 echo "=== ratio table (peer time / decohere time); raw figures in $out" >&2
 python_for_ratio="$venv/bin/python"
-[ $have_main = 1 ] || python_for_ratio="$venv_tfq/bin/python"
+[ $have_main = 1 ] || python_for_ratio="$venv_tc/bin/python"
+[ $have_main = 1 ] || [ $have_tc = 1 ] || python_for_ratio="$venv_tfq/bin/python"
 dec_arg=()
 [ -s "$out/decohere.jsonl" ] && dec_arg=(--decohere "$out/decohere.jsonl")
 files=()
-for f in "$out/peers.jsonl" "$out/peers-tfq.jsonl"; do [ -s "$f" ] && files+=("$f"); done
+for f in "$out/peers.jsonl" "$out/peers-tc.jsonl" "$out/peers-tfq.jsonl"; do [ -s "$f" ] && files+=("$f"); done
 if [ ${#files[@]} -eq 0 ]; then
     echo "compare.sh: no peer figures were produced" >&2
     exit 1

@@ -17,8 +17,15 @@ a peer resolves its parameters per call. The second: TFQ's sampled rows against 
 matrix — what a researcher gets instead (an exact value rather than a 100-trajectory estimate), labelled so.
 Suffix _f64 / _f32 for the precision; TFQ computes in float32.
 
-The ratio is peer time / decohere time (how many times faster decohere is). After the tables, decohere's cost
-curve (one forward pass against qubit count, on each engine) when its figures include it.
+Before both, the strongest peer per workload: for each workload, the fastest exact peer and the fastest sampled
+peer of the like-for-like table, against decohere at that peer's precision. A peer whose name ends in -f64 or
+-f32 computes in that precision and fills only that column (TensorCircuit runs in both); TFQ computes in
+float32; the others in float64 (their rows fill both columns, the f32 one for reference).
+
+The ratio is peer time / decohere time (how many times faster decohere is). After the tables, one-off compile
+times (`compile_*` rows: a jit-compiled peer's first call, trace + compile + one run, paid once per shape,
+precision and noise level) and decohere's cost curve (one forward pass against qubit count, on each engine)
+when its figures include it, with a peer's noisy forward beside it when one was timed (`cost_curve_*` rows).
 """
 
 import argparse
@@ -49,6 +56,17 @@ EXACT = {
     "dqn_update_batch16_p0.003": "dqn_update_batch16_density_p0.003",
 }
 ORDER = list(LIKE)
+
+
+def precision(peer):
+    """The precision a peer computes in: its -f64/-f32 suffix, float32 for TFQ (qsim), else float64."""
+    if peer.endswith("-f32") or peer.startswith("tfq"):
+        return "f32"
+    return "f64"
+
+
+def explicit_precision(peer):
+    return peer.endswith("-f32") or peer.endswith("-f64")
 TO_US = {"ns": 1e-3, "us": 1.0, "µs": 1.0, "ms": 1e3, "s": 1e6}
 
 
@@ -113,43 +131,76 @@ def main():
         w = r["workload"]
         return (ORDER.index(w) if w in ORDER else len(ORDER), w, r["peer"])
 
+    compile_rows = [r for r in rows if r["workload"].startswith("compile_")]
+    curve_rows = [r for r in rows if r["workload"].startswith("cost_curve_")]
+    rows = [r for r in rows if r not in compile_rows and r not in curve_rows]
     head = ["workload", "peer", "peer time", "decohere f64", "ratio f64", "decohere f32", "ratio f32", "note"]
+    sampled = lambda r: "traj" in r["peer"]  # noqa: E731
+    peer_us = lambda r: r["value"] * TO_US.get(r.get("unit", "ms"), 1e3)  # noqa: E731
 
     def row(r, base, note):
-        t = r["value"] * TO_US.get(r.get("unit", "ms"), 1e3)
+        t = peer_us(r)
         cells = [r["workload"], r["peer"], fmt_time(t)]
         for prec in ("f64", "f32"):
-            d = dec.get(f"{base}_{prec}") if base else None
-            cells += [fmt_time(d), fmt_ratio(t / d if d else None)]
+            mine = not explicit_precision(r["peer"]) or precision(r["peer"]) == prec
+            d = dec.get(f"{base}_{prec}") if base and mine else None
+            cells += [fmt_time(d) if mine else "", fmt_ratio(t / d if d else None) if mine else ""]
         return cells + [note]
 
-    sampled = lambda r: "traj" in r["peer"]  # noqa: E731
-    like = [row(r, LIKE.get(r["workload"], (None, None))[sampled(r)], NOTE.get((r["workload"], sampled(r)), ""))
-            for r in sorted(rows, key=key)]
+    like_base = lambda r: LIKE.get(r["workload"], (None, None))[sampled(r)]  # noqa: E731
+    like = [row(r, like_base(r), NOTE.get((r["workload"], sampled(r)), "")) for r in sorted(rows, key=key)]
     exact = [row(r, EXACT[r["workload"]], "decohere exact, the peer a 100-trajectory estimate")
              for r in sorted(rows, key=key) if sampled(r) and r["workload"] in EXACT]
-    for title, table in (("Like for like", like), ("A sampled peer against decohere's exact density matrix", exact)):
+
+    # The strongest peer per workload and kind (exact / sampled), against decohere at its precision.
+    strong_head = ["workload", "kind", "strongest peer", "peer time", "decohere", "ratio", "next peer", "note"]
+    strong = []
+    for wl in ORDER + sorted({r["workload"] for r in rows} - set(ORDER)):
+        for kind, is_sampled in (("exact", False), ("sampled", True)):
+            cand = sorted((r for r in rows if r["workload"] == wl and sampled(r) == is_sampled), key=peer_us)
+            if not cand:
+                continue
+            r = cand[0]
+            prec = precision(r["peer"])
+            d = dec.get(f"{like_base(r)}_{prec}") if like_base(r) else None
+            nxt = f"{cand[1]['peer']} {fmt_time(peer_us(cand[1]))}" if len(cand) > 1 else ""
+            strong.append([wl, kind, r["peer"], fmt_time(peer_us(r)), f"{fmt_time(d)} ({prec})" if d else "—",
+                           fmt_ratio(peer_us(r) / d if d else None), nxt, NOTE.get((wl, is_sampled), "")])
+    compile_head = ["compiled once for", "peer", "first call", "then, per call"]
+    timed = {(r["peer"], r["workload"]): peer_us(r) for r in rows + curve_rows}
+    compiles = [[r["workload"][len("compile_"):], r["peer"], fmt_time(peer_us(r)),
+                 fmt_time(timed.get((r["peer"], r["workload"][len("compile_"):])))]
+                for r in sorted(compile_rows, key=lambda r: (r["peer"], key({**r, "workload": r["workload"][8:]})))]
+    tables = (
+        ("The strongest peer per workload", strong_head, strong, (0, 1, 2, 6, 7)),
+        ("Like for like", head, like, (0, 1, 7)),
+        ("A sampled peer against decohere's exact density matrix", head, exact, (0, 1, 7)),
+        ("One-off compile time of the jit-compiled peers", compile_head, compiles, (0, 1)),
+    )
+    for title, th, table, left in tables:
         if not table:
             continue
         print(("### " if args.markdown else "") + title)
         print()
-        if args.markdown:
-            print("| " + " | ".join(head) + " |")
-            print("|" + "|".join("---" if i < 2 or i == 7 else "---:" for i in range(len(head))) + "|")
-            for c in table:
-                print("| " + " | ".join(c) + " |")
-        else:
-            widths = [max(len(h), *(len(c[i]) for c in table)) for i, h in enumerate(head)]
-            line = lambda cs: "  ".join(c.ljust(w) if i < 2 or i == 7 else c.rjust(w) for i, (c, w) in enumerate(zip(cs, widths)))  # noqa: E731
-            print(line(head))
-            print(line(["-" * w for w in widths]))
-            for c in table:
-                print(line(c))
+        print_table(th, table, left, args.markdown)
         print()
-    print_curve(dec, args.markdown)
+    print_curve(dec, curve_rows, args.markdown)
     if not dec:
         print("(no decohere figures: ratios left empty)", file=sys.stderr)
     return 0
+
+
+def print_table(head, table, left, markdown):
+    """Columns whose index is in `left` are text (left-aligned); the rest are figures."""
+    if markdown:
+        print("| " + " | ".join(head) + " |")
+        print("|" + "|".join("---" if i in left else "---:" for i in range(len(head))) + "|")
+        for c in table:
+            print("| " + " | ".join(c) + " |")
+        return
+    widths = [max(len(h), *(len(c[i]) for c in table)) for i, h in enumerate(head)]
+    for c in [head, ["-" * w for w in widths]] + table:
+        print("  ".join(x.ljust(w) if i in left else x.rjust(w) for i, (x, w) in enumerate(zip(c, widths))).rstrip())
 
 
 CURVE = [
@@ -159,23 +210,23 @@ CURVE = [
 ]
 
 
-def print_curve(dec, markdown):
-    """decohere's cost curve (one forward pass, 5 layers, f64, against qubit count), when its figures have it."""
+def print_curve(dec, peer_rows, markdown):
+    """decohere's cost curve (one forward pass, 5 layers, f64, against qubit count), when its figures have it,
+    and each peer's noisy forward on the same circuits with its ratio to decohere's compiled Pauli engine
+    (both exact under the same noise)."""
     qubits = [q for q in range(1, 11) if f"cost_curve_forward_density_{q}q_f64" in dec]
     if not qubits:
         return
     head = ["one forward, f64"] + [f"{q} q" for q in qubits]
     table = [[label] + [fmt_time(dec.get(f"cost_curve_forward_{eng}_{q}q_f64")) for q in qubits] for eng, label in CURVE]
+    for peer in sorted({r["peer"] for r in peer_rows}):
+        t = {r["workload"]: r["value"] * TO_US.get(r.get("unit", "ms"), 1e3) for r in peer_rows if r["peer"] == peer}
+        times = [t.get(f"cost_curve_forward_density_{q}q") for q in qubits]
+        pauli = [dec.get(f"cost_curve_forward_pauli_{q}q_f64") for q in qubits]
+        table.append([f"{peer} (noisy)"] + [fmt_time(x) for x in times])
+        table.append([f"ratio {peer} / compiled Pauli"] + [fmt_ratio(x / y if x and y else None) for x, y in zip(times, pauli)])
     print()
-    if markdown:
-        print("| " + " | ".join(head) + " |")
-        print("|---|" + "---:|" * len(qubits))
-        for c in table:
-            print("| " + " | ".join(c) + " |")
-    else:
-        widths = [max(len(h), *(len(c[i]) for c in table)) for i, h in enumerate(head)]
-        for c in [head] + table:
-            print("  ".join(x.ljust(w) if i == 0 else x.rjust(w) for i, (x, w) in enumerate(zip(c, widths))))
+    print_table(head, table, (0,), markdown)
 
 
 if __name__ == "__main__":
