@@ -722,7 +722,8 @@ def run_tensorcircuit(b):
         log("tensorcircuit cost curve: skipped (--quick)")
         return
     # The cost curve: one noisy forward (5 layers, f64) against qubit count, as `decohere bench` times its
-    # engines (observables Z0 Z_{n-1}; random parameters, as the timing does not depend on them).
+    # engines, with random parameters (the timing does not depend on them). The peer evaluates one observable,
+    # Z0 Z_{n-1}, where decohere's curve evaluates two (Z0 and Z_{n-1}): if anything it times the peer on less.
     tc.set_dtype("complex128")
     peer = "tensorcircuit-jax-density-backprop-f64"
     rng = np.random.default_rng(1)

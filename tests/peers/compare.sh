@@ -14,7 +14,7 @@
 # $PEERS_VENV_TC (default tests/peers/.venv-tc, requirements-tensorcircuit.txt: TensorCircuit + JAX) and
 # $PEERS_VENV_TFQ (default tests/peers/.venv-tfq, requirements-tfq.txt); a missing one is skipped with the
 # commands that create it. Output files go to $PEERS_OUT (default tests/peers/results/).
-# Time: about 35 min on 2 cores (TensorCircuit's jit compiles take ~10 of them), --quick about 15.
+# Time: about 28 min on 2 cores with --threads 1 (TensorCircuit's jit compiles take ~11 of them).
 # Every step runs after the previous one ends; run nothing else meanwhile (timings are wall clock).
 set -uo pipefail
 all_args="$*"

@@ -18,7 +18,7 @@ matrix — what a researcher gets instead (an exact value rather than a 100-traj
 Suffix _f64 / _f32 for the precision; TFQ computes in float32.
 
 Before both, the strongest peer per workload: for each workload, the fastest exact peer and the fastest sampled
-peer of the like-for-like table, against decohere at that peer's precision. A peer whose name ends in -f64 or
+peer of the like-for-like table, against decohere at that peer's precision, and the fastest row of another tool. A peer whose name ends in -f64 or
 -f32 computes in that precision and fills only that column (TensorCircuit runs in both); TFQ computes in
 float32; the others in float64 (their rows fill both columns, the f32 one for reference).
 
@@ -63,6 +63,11 @@ def precision(peer):
     if peer.endswith("-f32") or peer.startswith("tfq"):
         return "f32"
     return "f64"
+
+
+def tool(peer):
+    """The tool a peer row belongs to: cirq, qiskit, pennylane, qulacs, tensorcircuit, tfq."""
+    return peer.split("-")[0]
 
 
 def explicit_precision(peer):
@@ -153,7 +158,7 @@ def main():
              for r in sorted(rows, key=key) if sampled(r) and r["workload"] in EXACT]
 
     # The strongest peer per workload and kind (exact / sampled), against decohere at its precision.
-    strong_head = ["workload", "kind", "strongest peer", "peer time", "decohere", "ratio", "next peer", "note"]
+    strong_head = ["workload", "kind", "strongest peer", "peer time", "decohere", "ratio", "strongest other tool (ratio)", "note"]
     strong = []
     for wl in ORDER + sorted({r["workload"] for r in rows} - set(ORDER)):
         for kind, is_sampled in (("exact", False), ("sampled", True)):
@@ -163,7 +168,12 @@ def main():
             r = cand[0]
             prec = precision(r["peer"])
             d = dec.get(f"{like_base(r)}_{prec}") if like_base(r) else None
-            nxt = f"{cand[1]['peer']} {fmt_time(peer_us(cand[1]))}" if len(cand) > 1 else ""
+            # The runner-up from another tool (not the same tool in its other precision), with its own ratio.
+            other = next((c for c in cand if tool(c["peer"]) != tool(r["peer"])), None)
+            nxt = ""
+            if other:
+                d2 = dec.get(f"{like_base(other)}_{precision(other['peer'])}") if like_base(other) else None
+                nxt = f"{other['peer']} {fmt_time(peer_us(other))} ({fmt_ratio(peer_us(other) / d2 if d2 else None)})"
             strong.append([wl, kind, r["peer"], fmt_time(peer_us(r)), f"{fmt_time(d)} ({prec})" if d else "—",
                            fmt_ratio(peer_us(r) / d if d else None), nxt, NOTE.get((wl, is_sampled), "")])
     compile_head = ["compiled once for", "peer", "first call", "then, per call"]
