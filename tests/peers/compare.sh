@@ -14,7 +14,9 @@
 # $PEERS_VENV_TC (default tests/peers/.venv-tc, requirements-tensorcircuit.txt: TensorCircuit + JAX) and
 # $PEERS_VENV_TFQ (default tests/peers/.venv-tfq, requirements-tfq.txt); a missing one is skipped with the
 # commands that create it. Output files go to $PEERS_OUT (default tests/peers/results/).
-# Time: about 28 min on 2 cores with --threads 1 (TensorCircuit's jit compiles take ~11 of them).
+# Time, 2 cores, --threads 1: about 28 min with the release build (TensorCircuit's jit compiles take ~11 of
+# them); --quick 12.5 min with the binary built (no gradient checks, no TensorCircuit cost curve; the other
+# compiles stay).
 # Every step runs after the previous one ends; run nothing else meanwhile (timings are wall clock).
 set -uo pipefail
 all_args="$*"
