@@ -15,8 +15,9 @@ moment structure Cirq gives it when the tutorial's `generate_circuit` builds it:
 
 8 moments per layer, 5 * 8 + 3 = 43 moments; 72 weights theta and 20
 input scalings lambda (92 trainable parameters), 92 rotation angles ("symbols").
-RX(a) = exp(-i a X / 2), likewise RY, RZ (Cirq's, Qiskit's and PennyLane's
-convention). Qubit q is `cirq.LineQubit(q)`, Qiskit qubit q, PennyLane wire q.
+RX(a) = exp(-i a X / 2), likewise RY, RZ (Cirq's, Qiskit's, PennyLane's and
+TensorCircuit's convention; Qulacs' parametric rotations are exp(+i a X / 2), so
+bench_peers.py feeds it -a). Qubit q is `cirq.LineQubit(q)`, Qiskit qubit q, PennyLane wire q.
 
 Noise: Cirq's `circuit.with_noise(cirq.depolarize(p))`, p = 0.003: after every
 moment, the channel rho -> (1-p) rho + p/3 (X rho X + Y rho Y + Z rho Z) on every
