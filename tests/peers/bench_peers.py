@@ -155,33 +155,36 @@ class Bench:
             self._ref[p] = r
         return self._ref[p]
 
+    def central_difference(self, f):
+        """d/dh f(theta + h v_theta, lambda + h v_lambda) at h = 0 along the check direction v, by a central
+        difference (step FD_STEP); f evaluates the reference."""
+        w, v = self.w, self.direction
+        vt, vl = v[: C.N_THETA], v[C.N_THETA :]
+        return (f(w.theta + FD_STEP * vt, w.lmbd + FD_STEP * vl) - f(w.theta - FD_STEP * vt, w.lmbd - FD_STEP * vl)) / (
+            2 * FD_STEP
+        )
+
     def ref_directional(self, p):
-        """d/dh of W_OBS . <O>(params + h v) at h = 0 for input 0, by central difference of the reference."""
+        """The directional derivative of W_OBS . <O> for input 0."""
         key = ("dir", p)
         if key not in self._ref:
-            v = self.direction
-            vt, vl = v[: C.N_THETA], v[C.N_THETA :]
             s0 = self.w.inputs[:1]
-            fp = C.cirq_reference(self.w.theta + FD_STEP * vt, self.w.lmbd + FD_STEP * vl, s0, p)[0]
-            fm = C.cirq_reference(self.w.theta - FD_STEP * vt, self.w.lmbd - FD_STEP * vl, s0, p)[0]
-            self._ref[key] = float(W_OBS @ (fp - fm)) / (2 * FD_STEP)
+            self._ref[key] = self.central_difference(lambda t, l: float(W_OBS @ C.cirq_reference(t, l, s0, p)[0]))
         return self._ref[key]
 
     def ref_update_directional(self, p):
-        """d/dh of the DQN loss mean_i (Q(s_i, a_i; params + h v) - y_i)^2 at h = 0, y from the reference at
-        the unperturbed parameters (the target network), by central difference of the reference."""
+        """The directional derivative of the DQN loss mean_i (Q(s_i, a_i) - y_i)^2, y from the reference at the
+        unperturbed parameters (the target network)."""
         key = ("update", p)
         if key not in self._ref:
-            w, v = self.w, self.direction
-            vt, vl = v[: C.N_THETA], v[C.N_THETA :]
+            w = self.w
             y = C.dqn_targets(C.cirq_reference(w.theta, w.lmbd, w.next_inputs, p), w.rewards, w.dones)
             rows = np.arange(C.BATCH)
 
-            def loss(h):
-                q = C.cirq_reference(w.theta + h * vt, w.lmbd + h * vl, w.inputs, p)
-                return float(np.mean((q[rows, w.actions] - y) ** 2))
+            def loss(t, l):
+                return float(np.mean((C.cirq_reference(t, l, w.inputs, p)[rows, w.actions] - y) ** 2))
 
-            self._ref[key] = (loss(FD_STEP) - loss(-FD_STEP)) / (2 * FD_STEP)
+            self._ref[key] = self.central_difference(loss)
         return self._ref[key]
 
     # -- checks ------------------------------------------------------------
@@ -198,41 +201,34 @@ class Bench:
             self.failed.append(f"{peer} {what}")
         return ok
 
-    def check_gradient(self, peer, g_theta, g_lmbd, p, tol=TOL_EXACT):
+    def check_directional(self, peer, what, g_theta, g_lmbd, want, tol):
+        """A peer's gradient (theta and lambda parts) along the check direction against `want()`, the
+        reference's central difference (not computed under --quick)."""
         if self.args.quick:
-            log(f"check {peer}: gradient not checked (--quick)")
+            log(f"check {peer}: {what} not checked (--quick)")
             return True
-        g = np.concatenate([np.ravel(g_theta), np.ravel(g_lmbd)]).astype(float)
-        got = float(g @ self.direction)
-        want = self.ref_directional(p)
+        got = float(np.concatenate([np.ravel(g_theta), np.ravel(g_lmbd)]).astype(float) @ self.direction)
+        want = want()
         d = abs(got - want)
         ok = d <= tol
         log(
-            f"check {peer}: gradient p={p}, directional derivative along a random unit vector over all 92 "
-            f"parameters: {got:.9f} vs Cirq central difference {want:.9f}: |diff| = {d:.1e} "
-            f"(tolerance {tol:.0e}) {'PASS' if ok else 'FAIL'}"
+            f"check {peer}: {what}, directional derivative along a random unit vector over all 92 parameters: "
+            f"{got:.9f} vs Cirq central difference {want:.9f}: |diff| = {d:.1e} (tolerance {tol:.0e}) "
+            f"{'PASS' if ok else 'FAIL'}"
         )
         if not ok:
-            self.failed.append(f"{peer} gradient")
+            self.failed.append(f"{peer} {what.split(' p=')[0]}")
         return ok
 
+    def check_gradient(self, peer, g_theta, g_lmbd, p, tol=TOL_EXACT):
+        """The gradient of W_OBS . <O> for input 0."""
+        return self.check_directional(peer, f"gradient p={p}", g_theta, g_lmbd, lambda: self.ref_directional(p), tol)
+
     def check_update_gradient(self, peer, g_theta, g_lmbd, p, tol=TOL_EXACT):
-        """The DQN update's gradient, as a directional derivative against a central difference of the
-        reference loss (every other peer's update is built from its checked forward and gradient)."""
-        if self.args.quick:
-            log(f"check {peer}: DQN-update gradient not checked (--quick)")
-            return True
-        got = float(np.concatenate([np.ravel(g_theta), np.ravel(g_lmbd)]) @ self.direction)
-        want = self.ref_update_directional(p)
-        d = abs(got - want)
-        ok = d <= tol
-        log(
-            f"check {peer}: DQN-update gradient p={p}, directional derivative {got:.9f} vs Cirq central "
-            f"difference {want:.9f}: |diff| = {d:.1e} (tolerance {tol:.0e}) {'PASS' if ok else 'FAIL'}"
-        )
-        if not ok:
-            self.failed.append(f"{peer} update gradient")
-        return ok
+        """The DQN update's gradient against a central difference of the reference loss (every other peer's
+        update is built from its checked forward and gradient)."""
+        what = f"DQN-update gradient p={p}"
+        return self.check_directional(peer, what, g_theta, g_lmbd, lambda: self.ref_update_directional(p), tol)
 
     def go(self, ok):
         if ok:
