@@ -62,25 +62,33 @@ pub struct Checkpoint {
 impl Checkpoint {
     /// Captures an agent trained under `cfg`.
     pub fn capture(agent: &dyn Agent, cfg: &TrainConfig, metrics: Option<serde_json::Value>) -> Result<Self> {
-        let inputs = cfg.env.observation_len();
-        let outputs = cfg.algo_spec().outputs(cfg.env.action_space().outputs());
+        let mut c = Self::of_agent(agent, &cfg.agent_spec(), Some(cfg.env))?;
+        c.training = Some(cfg.clone());
+        c.metrics = metrics;
+        Ok(c)
+    }
+
+    /// Captures an agent built from `spec`, trained on `env` if it is one of the registry's (an agent trained
+    /// from Python on a Gymnasium environment has none: its checkpoint records the shapes only).
+    pub fn of_agent(agent: &dyn Agent, spec: &AgentSpec, env: Option<crate::envs::EnvSpec>) -> Result<Self> {
+        let outputs = spec.algo.outputs(spec.action_space.outputs());
         let flat = agent.params();
         if let Some((i, x)) = flat.iter().enumerate().find(|(_, x)| !x.is_finite()) {
             bail!("parameter {} of {} is {x}: training diverged, and a checkpoint cannot hold it", i + 1, flat.len());
         }
-        let (model, params) = cfg.model.record(inputs, outputs, &flat)?;
+        let (model, params) = spec.model.record(spec.inputs, outputs, &flat)?;
         Ok(Checkpoint {
             format: FORMAT.into(),
             algo: agent.algo(),
             model,
             params,
             algo_state: agent.algo_state(),
-            env: Some(cfg.env),
-            noise: Some(cfg.noise),
-            estimator: Some(cfg.estimator),
-            precision: Some(cfg.precision),
-            training: Some(cfg.clone()),
-            metrics,
+            env,
+            noise: Some(spec.noise),
+            estimator: Some(EstimatorSpec(spec.estimator)),
+            precision: Some(spec.precision),
+            training: None,
+            metrics: None,
         })
     }
 

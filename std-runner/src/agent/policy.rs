@@ -212,7 +212,14 @@ impl<T: Real, Q: ModelOps<T> + 'static, A: PolicyCore<T, Q> + 'static> Agent for
     fn observe(&mut self, t: &Transition<'_>) -> Result<Option<f64>> {
         let (obs, next) = (to_t::<T>(t.obs), to_t::<T>(t.next_obs));
         let action = A::Action::from_action(t.action, self.space)?;
-        let loss = self.core.observe(&obs, action, T::of(t.reward), &next, t.terminated, t.truncated)?;
+        let loss = match self.core.observe(&obs, action, T::of(t.reward), &next, t.terminated, t.truncated) {
+            Err(decohere_core::Error::CapacityExceeded { capacity }) if capacity == ROLLOUT_CAPACITY => bail!(
+                "the {} rollout is full ({ROLLOUT_CAPACITY} steps, the compiled capacity): the episodes of one update \
+                 are longer than that; lower episodes_per_batch (REINFORCE, A2C) or the horizon (PPO)",
+                self.algo()
+            ),
+            other => other?,
+        };
         Ok(loss.map(|l| l.as_f64()))
     }
     fn end_episode(&mut self) -> Result<Option<f64>> {
@@ -309,6 +316,32 @@ mod tests {
         c.noise.p = 0.01;
         c.validate().unwrap();
         c
+    }
+
+    /// Episodes of one update longer than the compiled rollout are refused in one line that says what to
+    /// lower (LunarLander's 1 000-step episodes overflow REINFORCE's default batch of 10).
+    #[test]
+    fn a_full_rollout_says_what_to_lower() {
+        super::super::with_agent_stack(|| {
+            let mlp: ModelSpec = MlpSpec { hidden: vec![5], ..MlpSpec::default() }.into();
+            let mut agent = super::super::build(&config("seed002-reinforce-mlp", mlp).agent_spec()).unwrap();
+            let obs = [0.0; 4];
+            let a = crate::envs::Action::Discrete(0);
+            let t = crate::agent::Transition {
+                obs: &obs,
+                action: &a,
+                reward: 1.0,
+                next_obs: &obs,
+                terminated: false,
+                truncated: false,
+            };
+            let e = (0..=super::ROLLOUT_CAPACITY).find_map(|_| agent.observe(&t).err()).unwrap();
+            assert_eq!(
+                e.0,
+                "the reinforce rollout is full (5000 steps, the compiled capacity): the episodes of one update are \
+                 longer than that; lower episodes_per_batch (REINFORCE, A2C) or the horizon (PPO)"
+            );
+        });
     }
 
     /// A policy checkpoint restores the same probabilities and value, and the same seed trains the same bits.

@@ -294,6 +294,9 @@ impl EnvKind for AcrobotSpec {
     fn observation_len(&self) -> usize {
         Acrobot::OBSERVATION_LEN
     }
+    fn observation_bounds(&self) -> Vec<(f64, f64)> {
+        vec![(-1.0, 1.0), (-1.0, 1.0), (-1.0, 1.0), (-1.0, 1.0), (-MAX_VEL_1, MAX_VEL_1), (-MAX_VEL_2, MAX_VEL_2)]
+    }
     fn action_space(&self) -> ActionSpace {
         ActionSpace::Discrete(Acrobot::ACTION_COUNT)
     }

@@ -299,6 +299,11 @@ impl EnvKind for CartPoleSpec {
     fn observation_len(&self) -> usize {
         CartPole::OBSERVATION_LEN
     }
+    fn observation_bounds(&self) -> Vec<(f64, f64)> {
+        // Gymnasium's: twice the termination thresholds, unbounded velocities.
+        let (x, v, th) = (2.0 * X_THRESHOLD, f64::INFINITY, 2.0 * THETA_THRESHOLD_RADIANS);
+        vec![(-x, x), (-v, v), (-th, th), (-v, v)]
+    }
     fn action_space(&self) -> ActionSpace {
         ActionSpace::Discrete(CartPole::ACTION_COUNT)
     }

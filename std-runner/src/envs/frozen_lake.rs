@@ -656,6 +656,9 @@ impl EnvKind for FrozenLakeSpec {
         let rows = self.map.rows();
         self.encoding.len(rows.len() * rows[0].len())
     }
+    fn observation_bounds(&self) -> Vec<(f64, f64)> {
+        vec![(0.0, 1.0); self.observation_len()]
+    }
     fn action_space(&self) -> ActionSpace {
         ActionSpace::Discrete(FrozenLake::ACTION_COUNT)
     }

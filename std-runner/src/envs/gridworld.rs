@@ -235,6 +235,9 @@ impl EnvKind for GridWorldSpec {
     fn observation_len(&self) -> usize {
         self.encoding.len(self.size.get() * self.size.get())
     }
+    fn observation_bounds(&self) -> Vec<(f64, f64)> {
+        vec![(0.0, 1.0); self.observation_len()]
+    }
     fn action_space(&self) -> ActionSpace {
         ActionSpace::Discrete(FrozenLake::ACTION_COUNT)
     }

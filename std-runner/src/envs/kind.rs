@@ -32,6 +32,10 @@ pub trait EnvKind: fmt::Display + fmt::Debug {
     /// Length of the observation vector of the environment [`make`](Self::make) builds.
     fn observation_len(&self) -> usize;
 
+    /// `(low, high)` of each observation component: Gymnasium's `observation_space` bounds, which every
+    /// observation the environment writes lies within (the Python package's `Box` spaces are these).
+    fn observation_bounds(&self) -> Vec<(f64, f64)>;
+
     /// What the environment's `step` takes.
     fn action_space(&self) -> ActionSpace;
 

@@ -62,6 +62,11 @@ impl EnvSpec {
         self.kind().observation_len()
     }
 
+    /// `(low, high)` of each observation component (Gymnasium's `observation_space`).
+    pub fn observation_bounds(&self) -> Vec<(f64, f64)> {
+        self.kind().observation_bounds()
+    }
+
     /// What the environment's `step` takes.
     pub fn action_space(&self) -> ActionSpace {
         self.kind().action_space()
@@ -184,6 +189,44 @@ mod tests {
             assert_eq!(env.max_episode_steps(), spec.max_episode_steps());
             assert_eq!(env.reward_threshold(), spec.reward_threshold());
             assert_eq!(env.solved_criterion(), spec.solved_criterion());
+        }
+    }
+
+    /// Every observation an environment writes, on resets and over episodes of varied actions, lies within
+    /// its declared `observation_bounds` (what Gymnasium's `check_env` demands of the Python package's spaces).
+    #[test]
+    fn observations_stay_within_the_declared_bounds() {
+        let mut names = EnvSpec::all_names();
+        names.extend(["FrozenLake8x8-v1:slippery:onehot".to_string(), "GridWorld-6x6:onehot".to_string()]);
+        for name in names {
+            let spec: EnvSpec = name.parse().unwrap();
+            let bounds = spec.observation_bounds();
+            assert_eq!(bounds.len(), spec.observation_len(), "{name}");
+            assert!(bounds.iter().all(|(lo, hi)| lo < hi), "{name}: {bounds:?}");
+            let mut env = spec.make(7);
+            let mut obs = vec![0.0_f64; spec.observation_len()];
+            let inside = |obs: &[f64], when: &str| {
+                for (i, (&x, &(lo, hi))) in obs.iter().zip(&bounds).enumerate() {
+                    assert!(lo <= x && x <= hi, "{name} {when}: component {i} = {x} outside [{lo}, {hi}]");
+                }
+            };
+            for episode in 0..5_usize {
+                Environment::<f64>::reset(&mut env, None, &mut obs).unwrap();
+                inside(&obs, "reset");
+                for t in 0..spec.max_episode_steps() {
+                    let action = match spec.action_space() {
+                        ActionSpace::Discrete(n) => Action::Discrete((t * 7 + episode * 3) % n),
+                        ActionSpace::Continuous { low, high, .. } => {
+                            Action::Continuous(vec![if (t / 10) % 2 == 0 { low } else { high }])
+                        }
+                    };
+                    let step = env.step_action(&action, &mut obs).unwrap().unwrap();
+                    inside(&obs, "step");
+                    if step.terminated || step.truncated {
+                        break;
+                    }
+                }
+            }
         }
     }
 

@@ -247,6 +247,9 @@ impl EnvKind for PendulumSpec {
     fn observation_len(&self) -> usize {
         Pendulum::OBSERVATION_LEN
     }
+    fn observation_bounds(&self) -> Vec<(f64, f64)> {
+        vec![(-1.0, 1.0), (-1.0, 1.0), (-MAX_SPEED, MAX_SPEED)]
+    }
     fn action_space(&self) -> ActionSpace {
         ActionSpace::Continuous { dim: Pendulum::ACTION_DIM, low: -MAX_TORQUE, high: MAX_TORQUE }
     }
