@@ -141,6 +141,16 @@ impl Agent {
         self.worker.call(f).ok_or_else(|| internal("agent"))
     }
 
+    /// Checks a transition's observations and reward; the action in the runner's form.
+    fn check_transition(&self, obs: &[f64], action: &Bound<'_, PyAny>, reward: f64, next: &[f64]) -> PyResult<Action> {
+        self.check_obs("obs", obs)?;
+        self.check_obs("next_obs", next)?;
+        if !reward.is_finite() {
+            return Err(bad(format!("reward is {reward}: rewards must be finite")));
+        }
+        action_of(self.space, action)
+    }
+
     fn check_obs(&self, what: &str, obs: &[f64]) -> PyResult<()> {
         if obs.len() != self.inputs {
             return Err(bad(format!("{what} has {} values, the agent takes {}", obs.len(), self.inputs)));
@@ -247,12 +257,7 @@ impl Agent {
         terminated: bool,
         truncated: bool,
     ) -> PyResult<Option<f64>> {
-        self.check_obs("obs", &obs)?;
-        self.check_obs("next_obs", &next_obs)?;
-        if !reward.is_finite() {
-            return Err(bad(format!("reward is {reward}: rewards must be finite")));
-        }
-        let action = action_of(self.space, action)?;
+        let action = self.check_transition(&obs, action, reward, &next_obs)?;
         self.call(move |h| {
             h.agent.observe(&Transition {
                 obs: &obs,
@@ -280,12 +285,7 @@ impl Agent {
         terminated: bool,
         truncated: bool,
     ) -> PyResult<(Option<f64>, Py<PyAny>)> {
-        self.check_obs("obs", &obs)?;
-        self.check_obs("next_obs", &next_obs)?;
-        if !reward.is_finite() {
-            return Err(bad(format!("reward is {reward}: rewards must be finite")));
-        }
-        let action = action_of(self.space, action)?;
+        let action = self.check_transition(&obs, action, reward, &next_obs)?;
         let (loss, next) = self
             .call(move |h| -> Result<(Option<f64>, Option<Action>)> {
                 let t = Transition { obs: &obs, action: &action, reward, next_obs: &next_obs, terminated, truncated };
