@@ -117,3 +117,38 @@ def test_continuous_ppo_on_gymnasium_pendulum():
     curve = decohere.train(env, agent, 2, seed=0)
     assert [e.steps for e in curve] == [200, 200]
     assert all(math.isfinite(e.episode_return) for e in curve)
+
+
+class Chain(gym.Env):
+    """A user's own environment: walk right along 5 cells to the goal, at most 20 steps."""
+
+    def __init__(self):
+        self.observation_space = gym.spaces.Box(0.0, 1.0, shape=(2,), dtype=np.float32)
+        self.action_space = gym.spaces.Discrete(2)
+
+    def _obs(self):
+        return np.array([self.pos / 4, 1.0 if self.pos == 4 else 0.0], dtype=np.float32)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.pos, self.t = 0, 0
+        return self._obs(), {}
+
+    def step(self, a):
+        self.pos = min(4, self.pos + 1) if a == 1 else max(0, self.pos - 1)
+        self.t += 1
+        done = self.pos == 4
+        return self._obs(), 1.0 if done else -0.01, done, self.t >= 20 and not done, {}
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 3])
+def test_dqn_learns_a_user_environment_that_passes_check_env(seed):
+    """float32 observations from the user's env; after 150 episodes the greedy walk goes straight right
+    (measured: every seed of 0-3; at 60 episodes two of four still wander)."""
+    from gymnasium.utils.env_checker import check_env
+
+    check_env(Chain(), skip_render_check=True)
+    env = Chain()
+    agent = decohere.DQN(env, model={"kind": "mlp", "hidden": [16]}, seed=seed, learning_starts=16, train_every=1)
+    decohere.train(env, agent, 150, seed=seed)
+    assert decohere.evaluate(env, agent, 3, seed=0) == pytest.approx([0.97] * 3)  # 4 steps right
