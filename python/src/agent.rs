@@ -5,7 +5,7 @@
 use crate::env::{action_of, space_tuple, Env};
 use crate::errors::{bad, internal, OrValueError};
 use crate::worker::Worker;
-use decohere::agent::{run_episode, Agent as RunnerAgent, AgentSpec, AlgoSpec, Mode, Transition};
+use decohere::agent::{run_episode, Agent as RunnerAgent, AgentSpec, Mode, Transition};
 use decohere::checkpoint::Checkpoint;
 use decohere::config::TrainConfig;
 use decohere::envs::{Action, ActionSpace, EnvSpec};
@@ -92,26 +92,6 @@ fn resolve(preset: Option<&str>, overrides: &str) -> PyResult<(TrainConfig, bool
     let cfg: TrainConfig = serde_json::from_value(base)
         .map_err(|e| bad(format!("invalid config: {}", decohere::config::one_line(&e.to_string()))))?;
     Ok((cfg, has_env))
-}
-
-/// The agent spec of a checkpoint, as `Checkpoint::restore` builds it.
-fn checkpoint_spec(
-    ck: &Checkpoint,
-    noise: Option<NoiseSpec>,
-    estimator: Option<EstimatorSpec>,
-    precision: Option<Precision>,
-    seed: u64,
-) -> Result<AgentSpec> {
-    Ok(AgentSpec {
-        algo: AlgoSpec::default_for(ck.algo),
-        model: ck.model_spec(),
-        inputs: ck.io_shape().0,
-        action_space: ck.action_space()?,
-        noise: noise.or(ck.noise).unwrap_or(NoiseSpec::NONE),
-        estimator: estimator.or(ck.estimator).unwrap_or_default().0,
-        precision: precision.or(ck.precision).unwrap_or_default(),
-        seed,
-    })
 }
 
 /// A decohere agent (native half; `decohere.Agent` wraps it).
@@ -226,7 +206,7 @@ impl Agent {
         let estimator: Option<EstimatorSpec> = estimator.map(str::parse::<EstimatorSpec>).transpose().py()?;
         let precision: Option<Precision> = precision.map(str::parse::<Precision>).transpose().py()?;
         Agent::start(move || {
-            let spec = checkpoint_spec(&ck, noise, estimator, precision, seed)?;
+            let spec = ck.agent_spec(noise, estimator, precision, seed)?;
             let agent = ck.restore(noise, estimator, precision, seed)?;
             Ok(Held { agent, spec, env: ck.env, cfg: ck.training.clone() })
         })

@@ -153,17 +153,18 @@ impl Checkpoint {
         Ok(flat)
     }
 
-    /// Rebuilds the agent (with the given noise, estimator and precision, or the stored ones).
-    pub fn restore(
+    /// The spec of the agent [`restore`](Self::restore) builds: the stored shapes, and the given noise,
+    /// estimator and precision or the stored ones.
+    pub fn agent_spec(
         &self,
         noise: Option<NoiseSpec>,
         estimator: Option<EstimatorSpec>,
         precision: Option<Precision>,
         seed: u64,
-    ) -> Result<Box<dyn Agent>> {
+    ) -> Result<AgentSpec> {
         let (inputs, _) = self.io_shape();
         // The algorithm's default hyperparameters: restoring evaluates, it does not resume training.
-        let spec = AgentSpec {
+        Ok(AgentSpec {
             algo: AlgoSpec::default_for(self.algo),
             model: self.model_spec(),
             inputs,
@@ -172,8 +173,18 @@ impl Checkpoint {
             estimator: estimator.or(self.estimator).unwrap_or_default().0,
             precision: precision.or(self.precision).unwrap_or_default(),
             seed,
-        };
-        let mut agent = crate::agent::build(&spec)?;
+        })
+    }
+
+    /// Rebuilds the agent (with the given noise, estimator and precision, or the stored ones).
+    pub fn restore(
+        &self,
+        noise: Option<NoiseSpec>,
+        estimator: Option<EstimatorSpec>,
+        precision: Option<Precision>,
+        seed: u64,
+    ) -> Result<Box<dyn Agent>> {
+        let mut agent = crate::agent::build(&self.agent_spec(noise, estimator, precision, seed)?)?;
         agent.set_params(&self.flat_params()?)?;
         agent.set_algo_state(&self.algo_state)?;
         Ok(agent)
