@@ -8,6 +8,7 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
 use decohere_core::grad::{parameter_shift_density, DensityTape, StateTape};
+use decohere_core::model::dense_head::DenseHead;
 use decohere_core::model::vqc::Vqc;
 use decohere_core::model::Model;
 use decohere_core::sim::measure::{apply_readout_error, sample_index, shot_estimate};
@@ -15,9 +16,9 @@ use decohere_core::sim::reupload::Reupload;
 use decohere_core::sim::rng::{seeded, uniform};
 use decohere_core::Problem;
 use decohere_core::{
-    A2c, A2cConfig, Activation, Angle, Channel, Circuit, DensityMatrix, Dqn, DqnConfig, Encoding, Estimator, GateKind,
-    GaussianHead, Horizon, Mlp, MlpShape, NoiseModel, PauliString, Ppo, PpoConfig, QuantumState, Reinforce,
-    ReinforceConfig, StateVector,
+    A2c, A2cConfig, Activation, Angle, C51Config, Channel, Circuit, DensityMatrix, Dqn, DqnConfig, Encoding, Estimator,
+    GateKind, GaussianHead, Horizon, Mlp, MlpShape, NoiseModel, OffPolicyAgent, PauliString, Ppo, PpoConfig,
+    PrioritizedConfig, PrioritizedReplay, QuantumState, Reinforce, ReinforceConfig, ReplaySampler, StateVector, C51,
 };
 
 // ---------------------------------------------------------------------------------------------------------
@@ -366,16 +367,17 @@ fn policy_models() {
 // DQN agents: act, observe, update (the training loop's hot paths)
 // ---------------------------------------------------------------------------------------------------------
 
-/// Fills an agent's replay buffer (outside any measured region), then checks every per-step call.
-/// New agent hot paths go here too.
-fn agent_hot_paths<Q: Model<f64>, const P: usize, const O: usize, const C: usize>(
+/// Fills an off-policy agent's replay buffer (outside any measured region), then checks every per-step call;
+/// `q_values_and_update` measures the agent's own Q-value query and update. New agent hot paths go here too.
+fn agent_hot_paths<A: OffPolicyAgent<f64>>(
     what: &str,
-    agent: &mut Dqn<f64, Q, P, O, C>,
+    agent: &mut A,
+    mut q_values_and_update: impl FnMut(&str, &mut A, &[f64]),
 ) {
     let mut rng = seeded(8);
     let mut obs = [0.0f64; 4];
     let mut next = [0.0f64; 4];
-    let k = agent.q_function().output_len();
+    let k = agent.action_count();
     for i in 0..64 {
         for x in next.iter_mut() {
             *x = uniform(&mut rng, -1.0, 1.0);
@@ -383,17 +385,24 @@ fn agent_hot_paths<Q: Model<f64>, const P: usize, const O: usize, const C: usize
         agent.observe(&obs, i % k, 0.5, &next, i % 13 == 12).unwrap();
         obs = next;
     }
-    let mut q = [0.0f64; 2];
-    assert_no_alloc(&format!("Dqn::act ({what})"), || agent.act(&obs).unwrap());
-    assert_no_alloc(&format!("Dqn::greedy / q_values ({what})"), || {
-        agent.q_values(&obs, &mut q).unwrap();
-        agent.greedy(&obs).unwrap()
-    });
-    assert_no_alloc(&format!("Dqn::observe ({what})"), || agent.observe(&obs, 1, -0.25, &next, false).unwrap());
-    assert_no_alloc(&format!("Dqn::update ({what})"), || agent.update().unwrap());
-    assert_no_alloc(&format!("Dqn::end_episode ({what})"), || agent.end_episode());
+    assert_no_alloc(&format!("act ({what})"), || agent.act(&obs).unwrap());
+    assert_no_alloc(&format!("greedy ({what})"), || agent.greedy(&obs).unwrap());
+    assert_no_alloc(&format!("observe ({what})"), || agent.observe(&obs, 1, -0.25, &next, false).unwrap());
+    q_values_and_update(what, agent, &obs);
+    assert_no_alloc(&format!("end_episode ({what})"), || agent.end_episode());
     // A bad observation is an error value, not an allocation.
-    assert_no_alloc(&format!("Dqn::act, bad input ({what})"), || assert!(agent.act(&[f64::NAN; 4]).is_err()));
+    assert_no_alloc(&format!("act, bad input ({what})"), || assert!(agent.act(&[f64::NAN; 4]).is_err()));
+}
+
+fn dqn_hot_paths<Q: Model<f64>, const P: usize, const O: usize, const C: usize, S: ReplaySampler>(
+    what: &str,
+    agent: &mut Dqn<f64, Q, P, O, C, S>,
+) {
+    agent_hot_paths(&format!("Dqn, {what}"), agent, |what, agent, obs| {
+        let mut q = [0.0f64; 2];
+        assert_no_alloc(&format!("q_values ({what})"), || agent.q_values(obs, &mut q).unwrap());
+        assert_no_alloc(&format!("update ({what})"), || agent.update().unwrap());
+    });
 }
 
 fn dqn_config() -> DqnConfig {
@@ -418,12 +427,55 @@ fn dqn_act_observe_and_update() {
     for (noise, estimator) in cases {
         let q = Vqc4::new(SHAPE, &observables(), noise, estimator).unwrap();
         let mut agent = Box::new(Dqn::<f64, Vqc4, 128, 4, 256>::new(q, dqn_config(), 1).unwrap());
-        agent_hot_paths(&format!("VQC, {noise:?}, {estimator:?}"), &mut *agent);
+        dqn_hot_paths(&format!("VQC, {noise:?}, {estimator:?}"), &mut *agent);
     }
     let shape = MlpShape { inputs: 4, hidden: [16, 16], outputs: 2, activation: Activation::Tanh };
     let mut agent =
         Box::new(Dqn::<f64, Mlp<f64, 16>, 512, 4, 256>::new(Mlp::new(shape).unwrap(), dqn_config(), 1).unwrap());
-    agent_hot_paths("MLP", &mut *agent);
+    dqn_hot_paths("MLP", &mut *agent);
+    let mut c = dqn_config();
+    c.prioritized = Some(PrioritizedConfig::SCHAUL);
+    let mut agent = Box::new(
+        Dqn::<f64, Mlp<f64, 16>, 512, 4, 256, PrioritizedReplay<256>>::new(Mlp::new(shape).unwrap(), c, 1).unwrap(),
+    );
+    dqn_hot_paths("MLP, prioritized replay", &mut *agent);
+}
+
+#[test]
+fn c51_act_observe_and_update_do_not_allocate() {
+    on_big_stack(c51_act_observe_and_update);
+}
+
+fn c51_act_observe_and_update() {
+    let c51 = |prioritized| C51Config { memory: 256, train_every: 1_000_000, prioritized, ..C51Config::SEED001 };
+    fn check<Q: Model<f64>, S: ReplaySampler>(what: &str, agent: &mut C51<f64, Q, 4096, 4, 256, 128, S>) {
+        agent_hot_paths(&format!("C51, {what}"), agent, |what, agent, obs| {
+            let (mut q, mut p) = ([0.0f64; 2], [0.0f64; 2 * 51]);
+            assert_no_alloc(&format!("q_values / distributions ({what})"), || {
+                agent.q_values(obs, &mut q).unwrap();
+                agent.distributions(obs, &mut p).unwrap()
+            });
+            assert_no_alloc(&format!("update ({what})"), || agent.update().unwrap());
+        });
+    }
+    let mlp = || Mlp::<f64, 128>::with_hidden(4, &[16, 16, 16], 2 * 51, Activation::Relu).unwrap();
+    let mut agent = Box::new(C51::<f64, _, 4096, 4, 256, 128>::new(mlp(), 2, c51(None), 1).unwrap());
+    check("MLP", &mut *agent);
+    let mut agent = Box::new(
+        C51::<f64, _, 4096, 4, 256, 128, PrioritizedReplay<256>>::new(
+            mlp(),
+            2,
+            c51(Some(PrioritizedConfig::SCHAUL)),
+            1,
+        )
+        .unwrap(),
+    );
+    check("MLP, prioritized replay", &mut *agent);
+    let noise = NoiseModel::per_moment_depolarize(0.003).unwrap();
+    let vqc = Vqc4::new(SHAPE, &observables(), noise, Estimator::Exact).unwrap();
+    let head = DenseHead::new(vqc, 2 * 51).unwrap();
+    let mut agent = Box::new(C51::<f64, _, 4096, 4, 256, 128>::new(head, 2, c51(None), 1).unwrap());
+    check("VQC under a dense head, noisy", &mut *agent);
 }
 
 // ---------------------------------------------------------------------------------------------------------

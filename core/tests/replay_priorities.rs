@@ -18,7 +18,12 @@ fn chi2_999(df: usize) -> f64 {
 
 fn chi2(counts: &[u64], probs: &[f64]) -> f64 {
     let n: u64 = counts.iter().sum();
-    counts.iter().zip(probs).filter(|(_, &p)| p > 0.0).map(|(&c, &p)| (c as f64 - n as f64 * p).powi(2) / (n as f64 * p)).sum()
+    counts
+        .iter()
+        .zip(probs)
+        .filter(|(_, &p)| p > 0.0)
+        .map(|(&c, &p)| (c as f64 - n as f64 * p).powi(2) / (n as f64 * p))
+        .sum()
 }
 
 const N: usize = 13; // not a power of two: the heap's leaves are out of index order

@@ -5,37 +5,13 @@
 
 use decohere_core::sim::rng::{seeded, Rng};
 use decohere_core::{
-    A2c, A2cConfig, Activation, Channel, Dqn, DqnConfig, EnvError, Environment, Estimator, Horizon, Mlp, MlpShape,
-    NoiseModel, PauliString, Ppo, PpoConfig, Reinforce, ReinforceConfig, Resumable, Reupload, StateVisitor, Step,
-    TargetUpdate, Vqc,
+    A2c, A2cConfig, Activation, C51Config, Channel, Dqn, DqnConfig, Environment, Estimator, Exploration, Horizon, Mlp,
+    MlpShape, NoiseModel, PauliString, Ppo, PpoConfig, PrioritizedConfig, PrioritizedReplay, Reinforce,
+    ReinforceConfig, Resumable, Reupload, StateVisitor, TargetUpdate, Vqc, C51,
 };
 
-/// A chain of 4 cells from 0; action 1 moves right, 0 left; reward 1 at cell 3 (terminal), cut at 12 steps.
-struct Chain {
-    pos: usize,
-    t: usize,
-}
-
-impl Environment<f64> for Chain {
-    fn observation_len(&self) -> usize {
-        2
-    }
-    fn action_count(&self) -> usize {
-        2
-    }
-    fn reset(&mut self, _seed: Option<u64>, obs: &mut [f64]) -> Result<(), EnvError> {
-        (self.pos, self.t) = (0, 0);
-        obs.copy_from_slice(&[0.0, 0.0]);
-        Ok(())
-    }
-    fn step(&mut self, action: usize, obs: &mut [f64]) -> Result<Step<f64>, EnvError> {
-        self.pos = if action == 1 { self.pos + 1 } else { self.pos.saturating_sub(1) };
-        self.t += 1;
-        obs.copy_from_slice(&[(self.pos >> 1) as f64, (self.pos & 1) as f64]);
-        let terminated = self.pos == 3;
-        Ok(Step { reward: f64::from(u8::from(terminated)), terminated, truncated: !terminated && self.t >= 12 })
-    }
-}
+mod common;
+use common::Chain;
 
 struct Save(Vec<u64>);
 impl StateVisitor for Save {
@@ -72,7 +48,7 @@ fn load<A: Resumable + ?Sized>(a: &mut A, words: &[u64]) {
 macro_rules! pg_episodes {
     ($agent:expr, $n:expr) => {
         for _ in 0..$n {
-            let mut env = Chain { pos: 0, t: 0 };
+            let mut env = Chain::new();
             let (mut obs, mut next) = ([0.0; 2], [0.0; 2]);
             env.reset(None, &mut obs).unwrap();
             loop {
@@ -109,7 +85,7 @@ macro_rules! resumes_exactly {
 macro_rules! dqn_episodes {
     ($agent:expr, $n:expr) => {
         for _ in 0..$n {
-            $agent.train_episode(&mut Chain { pos: 0, t: 0 }, None).unwrap();
+            $agent.train_episode(&mut Chain::new(), None).unwrap();
         }
     };
 }
@@ -140,6 +116,38 @@ fn dqn_resumes_to_the_same_bits() {
     let n = resumes_exactly!(dqn(3), dqn(99), dqn_episodes);
     // Parameters, target and Adam's three moment arrays of every slot, a full ring of 40 transitions.
     assert!(n > 5 * 64 + 40 * 10, "{n} words");
+}
+
+#[test]
+fn c51_and_prioritized_dqn_resume_to_the_same_bits() {
+    // A ring of 40 that has wrapped, priorities learnt from a few updates, β still annealing.
+    let per = Some(PrioritizedConfig { beta_steps: 500, ..PrioritizedConfig::SCHAUL });
+    let c = C51Config {
+        memory: 40,
+        train_every: 3,
+        learning_starts: 16,
+        batch_size: 8,
+        target: TargetUpdate::Hard { every: 7 },
+        exploration: Exploration::Multiplicative { start: 1.0, floor: 0.05, decay: 0.9 },
+        atoms: 11,
+        v_min: -1.0,
+        v_max: 1.0,
+        prioritized: per,
+        ..C51Config::SEED001
+    };
+    let c51 = |seed| {
+        let q = Mlp::<f64, 32>::with_hidden(2, &[8], 2 * 11, Activation::Tanh).unwrap();
+        Box::new(C51::<f64, _, 512, 4, 64, 32, PrioritizedReplay<64>>::new(q, 2, c, seed).unwrap())
+    };
+    let n = resumes_exactly!(c51(3), c51(99), dqn_episodes);
+    assert!(n > 3 * 200 + 40 * 7 + 64, "{n} words");
+
+    let mut dc = DqnConfig::TFQ;
+    dc.memory = 40;
+    dc.train_every = 3;
+    dc.prioritized = per;
+    let d = |seed| Box::new(Dqn::<f64, _, 64, 4, 64, PrioritizedReplay<64>>::new(mlp(2), dc, seed).unwrap());
+    resumes_exactly!(d(3), d(99), dqn_episodes);
 }
 
 #[test]

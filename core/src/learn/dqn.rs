@@ -7,7 +7,10 @@
 use crate::env::Environment;
 use crate::error::{Error, Result};
 use crate::learn::adam::{Adam, AdamConfig};
-use crate::learn::replay::{ReplayBuffer, Transition};
+use crate::learn::off_policy::{self, OffPolicyAgent, ReplaySchedule};
+use crate::learn::prioritized::PrioritizedConfig;
+use crate::learn::replay::ReplayBuffer;
+use crate::learn::sampler::{ReplaySampler, UniformReplay};
 use crate::learn::state::{self, Resumable, StateVisitor};
 use crate::model::{Model, BATCH, MAX_OUTPUTS};
 use crate::sim::rng::{below, seeded, uniform01, DefaultRng};
@@ -94,6 +97,9 @@ pub struct DqnConfig {
     pub double_dqn: bool,
     /// The optimiser.
     pub adam: AdamConfig,
+    /// Prioritized replay (Schaul et al.), for an agent built with
+    /// [`PrioritizedReplay`](crate::learn::prioritized::PrioritizedReplay); uniform draws when absent.
+    pub prioritized: Option<PrioritizedConfig>,
 }
 
 impl DqnConfig {
@@ -110,37 +116,22 @@ impl DqnConfig {
         loss: Loss::Huber,
         double_dqn: false,
         adam: AdamConfig::TFQ,
+        prioritized: None,
     };
 
     /// Checks every value's range.
     pub fn validate(&self) -> Result<()> {
-        let range = |name, value: f64, max| crate::error::check_probability(name, value, max);
-        range("gamma", self.gamma, 1.0)?;
-        if self.batch_size == 0 || self.train_every == 0 || self.memory == 0 {
-            return Err(Error::ZeroCount);
+        ReplaySchedule {
+            gamma: self.gamma,
+            batch_size: self.batch_size,
+            memory: self.memory,
+            train_every: self.train_every,
+            target: &self.target,
+            exploration: &self.exploration,
+            adam: &self.adam,
         }
-        if self.batch_size > MAX_BATCH {
-            return Err(Error::CapacityExceeded { capacity: MAX_BATCH });
-        }
-        match self.target {
-            TargetUpdate::Hard { every: 0 } => return Err(Error::ZeroCount),
-            TargetUpdate::Polyak { tau } if !(tau > 0.0 && tau <= 1.0) => {
-                return Err(Error::InvalidHyperparameter { name: "tau", value: tau, allowed: "in (0, 1]" })
-            }
-            _ => {}
-        }
-        match self.exploration {
-            Exploration::Multiplicative { start, floor, decay } => {
-                range("epsilon start", start, 1.0)?;
-                range("epsilon floor", floor, 1.0)?;
-                range("epsilon decay", decay, 1.0)?;
-            }
-            Exploration::Linear { start, end, .. } => {
-                range("epsilon start", start, 1.0)?;
-                range("epsilon end", end, 1.0)?;
-            }
-        }
-        self.adam.validate()
+        .validate()?;
+        self.prioritized.as_ref().map_or(Ok(()), PrioritizedConfig::validate)
     }
 }
 
@@ -166,8 +157,8 @@ pub struct EpisodeStats {
 }
 
 /// A DQN agent over the Q-function `Q` with up to `P` parameters, observations of up to `OBS` values and a
-/// replay buffer of `CAP` transitions.
-pub struct Dqn<T, Q, const P: usize, const OBS: usize, const CAP: usize> {
+/// replay buffer of `CAP` transitions drawn by `S` (uniformly unless said otherwise).
+pub struct Dqn<T, Q, const P: usize, const OBS: usize, const CAP: usize, S = UniformReplay> {
     q: Q,
     config: DqnConfig,
     params: [T; P],
@@ -175,6 +166,7 @@ pub struct Dqn<T, Q, const P: usize, const OBS: usize, const CAP: usize> {
     grad: [T; P],
     adam: Adam<T, P>,
     replay: ReplayBuffer<T, OBS, CAP>,
+    sampler: S,
     rng: DefaultRng,
     n: usize,
     steps: u64,
@@ -182,7 +174,9 @@ pub struct Dqn<T, Q, const P: usize, const OBS: usize, const CAP: usize> {
     epsilon: f64,
 }
 
-impl<T: Real, Q: Model<T>, const P: usize, const OBS: usize, const CAP: usize> Dqn<T, Q, P, OBS, CAP> {
+impl<T: Real, Q: Model<T>, const P: usize, const OBS: usize, const CAP: usize, S: ReplaySampler>
+    Dqn<T, Q, P, OBS, CAP, S>
+{
     /// An agent with freshly initialised parameters (target = online) from `seed`.
     pub fn new(q: Q, config: DqnConfig, seed: u64) -> Result<Self> {
         config.validate()?;
@@ -201,12 +195,11 @@ impl<T: Real, Q: Model<T>, const P: usize, const OBS: usize, const CAP: usize> D
         if config.memory > CAP {
             return Err(Error::CapacityExceeded { capacity: CAP });
         }
+        let sampler = S::new(config.memory, config.prioritized.as_ref())?;
         let mut rng = seeded(seed);
         let mut params = [T::zero(); P];
         q.init(&mut params[..n], &mut rng)?;
-        let epsilon = match config.exploration {
-            Exploration::Multiplicative { start, .. } | Exploration::Linear { start, .. } => start,
-        };
+        let epsilon = config.exploration.start();
         Ok(Dqn {
             q,
             config,
@@ -215,6 +208,7 @@ impl<T: Real, Q: Model<T>, const P: usize, const OBS: usize, const CAP: usize> D
             grad: [T::zero(); P],
             adam: Adam::new(),
             replay,
+            sampler,
             rng,
             n,
             steps: 0,
@@ -271,6 +265,10 @@ impl<T: Real, Q: Model<T>, const P: usize, const OBS: usize, const CAP: usize> D
     pub fn replay(&self) -> &ReplayBuffer<T, OBS, CAP> {
         &self.replay
     }
+    /// The replay sampler (its priorities, when prioritized).
+    pub fn sampler(&self) -> &S {
+        &self.sampler
+    }
     /// The optimiser state.
     pub fn optimizer(&self) -> &Adam<T, P> {
         &self.adam
@@ -295,9 +293,8 @@ impl<T: Real, Q: Model<T>, const P: usize, const OBS: usize, const CAP: usize> D
 
     /// ε-greedy action.
     pub fn act(&mut self, obs: &[T]) -> Result<usize> {
-        if let Exploration::Linear { start, end, steps } = self.config.exploration {
-            let f = if steps == 0 { 1.0 } else { (self.steps as f64 / steps as f64).min(1.0) };
-            self.epsilon = start + (end - start) * f;
+        if let Some(e) = self.config.exploration.at_step(self.steps) {
+            self.epsilon = e;
         }
         if uniform01(&mut self.rng) < self.epsilon {
             crate::model::check_observation(obs, self.q.input_len())?;
@@ -317,29 +314,18 @@ impl<T: Real, Q: Model<T>, const P: usize, const OBS: usize, const CAP: usize> D
         next_obs: &[T],
         terminated: bool,
     ) -> Result<Option<T>> {
-        let d = self.q.input_len();
-        crate::model::check_observation(obs, d)?;
-        crate::model::check_observation(next_obs, d)?;
-        if !reward.is_finite() {
-            return Err(Error::NonFinite);
-        }
-        if action >= self.q.output_len() {
-            return Err(Error::IndexOutOfRange { index: action, len: self.q.output_len() });
-        }
-        let mut t = Transition { action: action as u16, reward, terminated, ..Default::default() };
-        t.obs[..d].copy_from_slice(obs);
-        t.next_obs[..d].copy_from_slice(next_obs);
+        let (d, k) = (self.q.input_len(), self.q.output_len());
+        let t = off_policy::transition(obs, action, reward, next_obs, terminated, d, k)?;
         self.replay.push(t);
+        self.sampler.pushed();
         self.steps += 1;
         let mut loss = None;
         let starts = self.config.learning_starts.max(self.config.batch_size);
         if self.steps.is_multiple_of(self.config.train_every) && self.replay.len() >= starts {
             loss = Some(self.update()?);
         }
-        if let TargetUpdate::Hard { every } = self.config.target {
-            if self.steps.is_multiple_of(every) {
-                self.target = self.params;
-            }
+        if self.config.target.copies_at(self.steps) {
+            self.target = self.params;
         }
         Ok(loss)
     }
@@ -347,17 +333,18 @@ impl<T: Real, Q: Model<T>, const P: usize, const OBS: usize, const CAP: usize> D
     /// Ends an episode: decays ε on the multiplicative schedule.
     pub fn end_episode(&mut self) {
         self.episodes += 1;
-        if let Exploration::Multiplicative { floor, decay, .. } = self.config.exploration {
-            self.epsilon = (self.epsilon * decay).max(floor);
-        }
+        self.epsilon = self.config.exploration.after_episode(self.epsilon);
     }
 
-    /// One gradient step on a uniformly sampled batch: `y = r + γ·(1−done)·max_a Q_target(s', a)` (Double DQN:
-    /// the target values the online network's argmax), loss on `Q(s, a)`. Returns the batch's mean loss.
+    /// One gradient step on a sampled batch: `y = r + γ·(1−done)·max_a Q_target(s', a)` (Double DQN: the
+    /// target values the online network's argmax), loss on `Q(s, a)` weighted by the sampler's importance
+    /// weights (1 for uniform draws). Returns the batch's mean loss; a prioritized sampler then learns each
+    /// sample's |TD error|.
     pub fn update(&mut self) -> Result<T> {
         let b = self.config.batch_size;
         let mut idx = [0usize; MAX_BATCH];
-        self.replay.sample_indices(&mut self.rng, &mut idx[..b])?;
+        let mut weights = [T::one(); MAX_BATCH];
+        self.sampler.sample(&mut self.rng, self.replay.len(), self.steps, &mut idx[..b], &mut weights[..b])?;
         let k = self.q.output_len();
         let d = self.q.input_len();
         let n = self.n;
@@ -402,6 +389,7 @@ impl<T: Real, Q: Model<T>, const P: usize, const OBS: usize, const CAP: usize> D
             }
         }
         let mut total = T::zero();
+        let mut errors = [0.0f64; MAX_BATCH];
         let loss_kind = self.config.loss;
         for c0 in (0..b).step_by(BATCH) {
             let chunk = &idx[c0..b.min(c0 + BATCH)];
@@ -416,11 +404,13 @@ impl<T: Real, Q: Model<T>, const P: usize, const OBS: usize, const CAP: usize> D
             let m = chunk.len();
             let mut out = [T::zero(); BATCH * MAX_OUTPUTS];
             let mut seed = |s: usize, q: &[T], dq: &mut [T]| {
-                let (a, y) = (actions[s], targets[c0 + s]);
+                let (a, y, w) = (actions[s], targets[c0 + s], weights[c0 + s]);
                 let (l, g) = loss_and_grad(loss_kind, q[a] - y);
-                total = total + l;
+                errors[c0 + s] = (q[a] - y).as_f64();
+                // Uniform draws weigh 1, and `x·1` is `x` to the bit: the loss and gradient of before.
+                total = total + l * w;
                 dq.iter_mut().for_each(|x| *x = T::zero());
-                dq[a] = g * inv_b;
+                dq[a] = g * w * inv_b;
             };
             self.q.forward_vjp_batch(
                 &self.params[..n],
@@ -433,12 +423,8 @@ impl<T: Real, Q: Model<T>, const P: usize, const OBS: usize, const CAP: usize> D
             )?;
         }
         self.adam.step(&mut self.params[..n], &mut self.grad[..n], self.q.groups(), &self.config.adam)?;
-        if let TargetUpdate::Polyak { tau } = self.config.target {
-            let tau = T::of(tau);
-            for (t, p) in self.target[..n].iter_mut().zip(&self.params[..n]) {
-                *t = tau * *p + (T::one() - tau) * *t;
-            }
-        }
+        self.config.target.follow(&mut self.target[..n], &self.params[..n]);
+        self.sampler.update(&idx[..b], &errors[..b])?;
         Ok(total * inv_b)
     }
 
@@ -453,42 +439,30 @@ impl<T: Real, Q: Model<T>, const P: usize, const OBS: usize, const CAP: usize> D
     }
 
     fn episode<E: Environment<T>>(&mut self, env: &mut E, seed: Option<u64>, train: bool) -> Result<EpisodeStats> {
-        let d = env.observation_len();
-        if d != self.q.input_len() {
-            return Err(Error::LengthMismatch { got: d, expected: self.q.input_len() });
-        }
-        if env.action_count() != self.q.output_len() {
-            return Err(Error::LengthMismatch { got: env.action_count(), expected: self.q.output_len() });
-        }
-        let mut obs = [T::zero(); OBS];
-        let mut next = [T::zero(); OBS];
-        env.reset(seed, &mut obs[..d])?;
-        let mut stats = EpisodeStats::default();
-        let mut loss_sum = 0.0;
-        loop {
-            let a = if train { self.act(&obs[..d])? } else { self.greedy(&obs[..d])? };
-            let step = env.step(a, &mut next[..d])?;
-            stats.episode_return += step.reward.as_f64();
-            stats.steps += 1;
-            if train {
-                if let Some(l) = self.observe(&obs[..d], a, step.reward, &next[..d], step.terminated)? {
-                    stats.updates += 1;
-                    loss_sum += l.as_f64();
-                }
-            }
-            obs = next;
-            if step.terminated || step.truncated {
-                stats.terminated = step.terminated;
-                break;
-            }
-        }
-        if train {
-            self.end_episode();
-        }
-        if stats.updates > 0 {
-            stats.mean_loss = loss_sum / stats.updates as f64;
-        }
-        Ok(stats)
+        off_policy::run_episode::<T, Self, E, OBS>(self, env, seed, train)
+    }
+}
+
+impl<T: Real, Q: Model<T>, const P: usize, const OBS: usize, const CAP: usize, S: ReplaySampler> OffPolicyAgent<T>
+    for Dqn<T, Q, P, OBS, CAP, S>
+{
+    fn input_len(&self) -> usize {
+        self.q.input_len()
+    }
+    fn action_count(&self) -> usize {
+        self.q.output_len()
+    }
+    fn act(&mut self, obs: &[T]) -> Result<usize> {
+        Dqn::act(self, obs)
+    }
+    fn greedy(&mut self, obs: &[T]) -> Result<usize> {
+        Dqn::greedy(self, obs)
+    }
+    fn observe(&mut self, obs: &[T], action: usize, reward: T, next_obs: &[T], terminated: bool) -> Result<Option<T>> {
+        Dqn::observe(self, obs, action, reward, next_obs, terminated)
+    }
+    fn end_episode(&mut self) {
+        Dqn::end_episode(self)
     }
 }
 
@@ -521,15 +495,19 @@ pub fn argmax<T: Real>(v: &[T]) -> usize {
 }
 
 /// The parameter count (a state of another shape is refused), online and target parameters, Adam, the replay
-/// ring, the random stream, the counters and ε. The gradient slots are scratch that every update fills before
+/// ring, the sampler's priorities (nothing for uniform draws, so states saved before samplers existed load),
+/// the random stream, the counters and ε. The gradient slots are scratch that every update fills before
 /// reading.
-impl<T: Real, Q: Model<T>, const P: usize, const OBS: usize, const CAP: usize> Resumable for Dqn<T, Q, P, OBS, CAP> {
+impl<T: Real, Q: Model<T>, const P: usize, const OBS: usize, const CAP: usize, S: ReplaySampler> Resumable
+    for Dqn<T, Q, P, OBS, CAP, S>
+{
     fn visit_state(&mut self, v: &mut dyn StateVisitor) -> Result<()> {
         state::size(v, self.n)?;
         state::reals(v, &mut self.params);
         state::reals(v, &mut self.target);
         self.adam.visit_state(v)?;
         self.replay.visit_state(v)?;
+        self.sampler.visit_state(v)?;
         state::rng(v, &mut self.rng);
         state::counter(v, &mut self.steps);
         state::counter(v, &mut self.episodes);

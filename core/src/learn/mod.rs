@@ -4,10 +4,12 @@
 
 pub mod a2c;
 pub mod adam;
+pub mod c51;
 pub mod categorical;
 pub mod dqn;
 pub mod gaussian;
 pub mod head;
+pub mod off_policy;
 pub mod on_policy;
 pub mod pg_loss;
 pub mod policy_agent;
@@ -20,3 +22,4 @@ pub mod rollout;
 pub mod sampler;
 pub mod state;
 pub mod sum_tree;
+pub mod value_support;

@@ -44,7 +44,11 @@ impl PrioritizedConfig {
         check_probability("beta_start", self.beta_start, 1.0)?;
         check_probability("beta_end", self.beta_end, 1.0)?;
         if !(self.epsilon.is_finite() && self.epsilon > 0.0) {
-            return Err(Error::InvalidHyperparameter { name: "epsilon", value: self.epsilon, allowed: "finite and > 0" });
+            return Err(Error::InvalidHyperparameter {
+                name: "epsilon",
+                value: self.epsilon,
+                allowed: "finite and > 0",
+            });
         }
         Ok(())
     }
@@ -276,7 +280,10 @@ mod tests {
         p.sample(&mut ra, 5, 0, &mut a[..4], &mut wa[..4]).unwrap();
         crate::learn::sampler::UniformReplay.sample(&mut rb, 5, 0, &mut b[..4], &mut wb[..4]).unwrap();
         assert_eq!((a, wa), (b, wb));
-        assert_eq!(p.sample(&mut ra, 5, 0, &mut a[..6], &mut wa[..6]), Err(Error::NotEnoughSamples { requested: 6, available: 5 }));
+        assert_eq!(
+            p.sample(&mut ra, 5, 0, &mut a[..6], &mut wa[..6]),
+            Err(Error::NotEnoughSamples { requested: 6, available: 5 })
+        );
     }
 
     #[test]

@@ -51,7 +51,9 @@ impl<const CAP: usize> SumTree<CAP> {
             return Err(Error::IndexOutOfRange { index: slot, len: CAP });
         }
         if !(priority.is_finite() && priority >= 0.0) {
-            return Err(Error::InvalidHyperparameter { name: "priority", value: priority, allowed: "finite and ≥ 0" });
+            return Err(Error::InvalidHyperparameter {
+                name: "priority", value: priority, allowed: "finite and ≥ 0"
+            });
         }
         self.leaves[slot] = priority;
         let mut i = (slot + CAP) / 2;
@@ -75,7 +77,8 @@ impl<const CAP: usize> SumTree<CAP> {
     /// `priority_i / total` when `u` is uniform. Never a slot of priority 0 while the total is positive, even
     /// when rounding puts `u` at or beyond the total; `None` when every priority is 0 or `u` is not finite.
     pub fn find(&self, u: f64) -> Option<usize> {
-        if !(self.total() > 0.0) || !u.is_finite() {
+        // The total is a sum of finite non-negative priorities: never NaN, so `<= 0` means empty.
+        if self.total() <= 0.0 || !u.is_finite() {
             return None;
         }
         let mut u = u.max(0.0);

@@ -9,6 +9,10 @@ use crate::Real;
 /// The most parameter groups the inner model may have (the head adds one).
 pub const MAX_INNER_GROUPS: usize = 7;
 
+/// The most outputs a head may have: a categorical head (C51) has one per action and return atom, e.g.
+/// Acrobot's 3 × 51 = 153.
+pub const MAX_HEAD_OUTPUTS: usize = 512;
+
 /// Samples handed to the inner model's batch methods at once (features are kept on the stack in between).
 const CHUNK: usize = 16;
 
@@ -103,7 +107,7 @@ impl Linear {
     ) {
         let k = self.outputs;
         self.apply(head, f, out);
-        let mut dout = [T::zero(); MAX_OUTPUTS];
+        let mut dout = [T::zero(); MAX_HEAD_OUTPUTS];
         loss_grad(&out[..k], &mut dout[..k]);
         self.back(head, f, &dout[..k], g_head, df);
     }
@@ -139,7 +143,10 @@ impl<M> DenseHead<M> {
         if outputs == 0 || features == 0 {
             return Err(Error::ZeroCount);
         }
-        if outputs > MAX_OUTPUTS || features > MAX_OUTPUTS {
+        if outputs > MAX_HEAD_OUTPUTS {
+            return Err(Error::CapacityExceeded { capacity: MAX_HEAD_OUTPUTS });
+        }
+        if features > MAX_OUTPUTS {
             return Err(Error::CapacityExceeded { capacity: MAX_OUTPUTS });
         }
         let inner_groups = inner.groups();

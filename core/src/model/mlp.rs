@@ -122,9 +122,6 @@ impl<T: Real, const W: usize> Mlp<T, W> {
         if shape.hidden[1] > W {
             return Err(Error::CapacityExceeded { capacity: W });
         }
-        if shape.outputs > crate::model::MAX_OUTPUTS {
-            return Err(Error::CapacityExceeded { capacity: crate::model::MAX_OUTPUTS });
-        }
         let hidden = if shape.hidden[1] == 0 { &shape.hidden[..1] } else { &shape.hidden[..] };
         Self::build(shape, hidden)
     }
@@ -150,9 +147,6 @@ impl<T: Real, const W: usize> Mlp<T, W> {
             if w > W {
                 return Err(Error::CapacityExceeded { capacity: W });
             }
-        }
-        if outputs > crate::model::MAX_OUTPUTS {
-            return Err(Error::CapacityExceeded { capacity: crate::model::MAX_OUTPUTS });
         }
         Self::build(MlpShape { hidden: [hidden[0], hidden[1]], ..shape }, hidden)
     }
