@@ -3,14 +3,16 @@
 //! forwards + 16 forwards with gradients) — 4 qubits, 5 layers, exact density matrix under per-moment
 //! depolarize(0.003), and noiseless on the statevector; f64 and f32. And one PPO training iteration of seed
 //! 002's HQC (7 layers, all-pairs trainable CZ, policy and value heads; 169 parameters): a 100-step episode
-//! of act + observe, then its update (3 epochs over the episode), under the same two noise settings.
+//! of act + observe, then its update (3 epochs over the episode), under the same two noise settings. And
+//! one C51 update of seed 001's classical network (6 → 3 × 256 ReLU → 3 actions × 51 atoms, batch 64), with
+//! uniform and with prioritized replay.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use decohere_core::model::dense_head::DenseHead;
 use decohere_core::sim::rng::{seeded, uniform};
 use decohere_core::{
-    Dqn, DqnConfig, Encoding, Estimator, Hqc, Model, NoiseModel, PauliString, Ppo, PpoConfig, Readout, Real, Reupload,
-    Vqc,
+    Activation, C51Config, Dqn, DqnConfig, Encoding, Estimator, Hqc, Mlp, Model, NoiseModel, PauliString, Ppo,
+    PpoConfig, PrioritizedConfig, PrioritizedReplay, Readout, Real, Reupload, Vqc, C51,
 };
 use std::hint::black_box;
 use std::time::Duration;
@@ -99,12 +101,36 @@ fn ppo_episode<T: Real>(c: &mut Criterion, name: &str) {
     }
 }
 
+/// Seed 001's C51 network on 6 inputs, 3 actions.
+type C51Mlp<S> = C51<f64, Mlp<f64, 256>, 180_000, 8, 1000, 160, S>;
+
+fn c51_update(c: &mut Criterion) {
+    fn run<S: decohere_core::ReplaySampler>(c: &mut Criterion, name: &str, prioritized: Option<PrioritizedConfig>) {
+        let mlp = Mlp::<f64, 256>::with_hidden(6, &[256, 256, 256], 3 * 51, Activation::Relu).unwrap();
+        let cfg = C51Config { memory: 1000, train_every: 1_000_000, prioritized, ..C51Config::SEED001 };
+        let mut agent: Box<C51Mlp<S>> = Box::new(C51::new(mlp, 3, cfg, 3).unwrap());
+        let mut rng = seeded(2);
+        for i in 0..1000 {
+            let s: [f64; 6] = std::array::from_fn(|_| uniform(&mut rng, -1.0, 1.0));
+            let n: [f64; 6] = std::array::from_fn(|_| uniform(&mut rng, -1.0, 1.0));
+            agent.observe(&s, i % 3, -1.0, &n, i % 97 == 0).unwrap();
+        }
+        c.bench_function(&format!("c51_update_batch64_mlp3x256_{name}_f64"), |b| b.iter(|| agent.update().unwrap()));
+    }
+    run::<decohere_core::UniformReplay>(c, "uniform", None);
+    run::<PrioritizedReplay<1000>>(c, "prioritized", Some(PrioritizedConfig::SCHAUL));
+}
+
 fn benches(c: &mut Criterion) {
     per_sample::<f64>(c, "f64");
     per_sample::<f32>(c, "f32");
     update::<f64>(c, "f64");
     update::<f32>(c, "f32");
     ppo_episode::<f64>(c, "f64");
+    // The agent holds ~8 MB of parameters, target and moments inline: built on a thread with room for them.
+    std::thread::scope(|s| {
+        std::thread::Builder::new().stack_size(256 << 20).spawn_scoped(s, || c51_update(c)).unwrap().join().unwrap()
+    });
 }
 
 criterion_group! {

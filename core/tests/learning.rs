@@ -227,3 +227,39 @@ fn batched_updates_are_one_at_a_time_bit_for_bit() {
         assert_eq!(bits(batched.params()), bits(single.params()), "batch {batch}, double {double}");
     }
 }
+
+/// The MLP's batched passes (samples side by side in lanes) give one-at-a-time's outputs and gradients to
+/// the bit, for one to three hidden layers, both activations and batches that do and do not fill the lanes.
+#[test]
+fn batched_mlp_passes_equal_one_at_a_time_to_the_bit() {
+    use decohere_core::model::Model;
+    for (hidden, act) in
+        [(&[7][..], Activation::Tanh), (&[5, 6][..], Activation::Relu), (&[9, 4, 6][..], Activation::Tanh)]
+    {
+        let mlp = || Mlp::<f64, 16>::with_hidden(3, hidden, 5, act).unwrap();
+        let (mut batched, mut single) = (mlp(), OneAtATime(mlp()));
+        let mut params = vec![0.0; batched.param_len()];
+        batched.init(&mut params, &mut seeded(4)).unwrap();
+        params.iter_mut().enumerate().for_each(|(i, p)| *p += 0.01 * i as f64); // non-zero biases too
+        for count in [1, 3, 4, 9] {
+            let obs: Vec<f64> = (0..3 * count).map(|i| ((i * 7 % 11) as f64 - 5.0) / 3.0).collect();
+            let (mut a, mut b) = (vec![0.0; 5 * count], vec![0.0; 5 * count]);
+            batched.forward_batch(&params, &obs, count, &mut a, &mut seeded(0)).unwrap();
+            single.forward_batch(&params, &obs, count, &mut b, &mut seeded(0)).unwrap();
+            assert_eq!(
+                a.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+                b.iter().map(|x| x.to_bits()).collect::<Vec<_>>()
+            );
+            let (mut ga, mut gb) = (vec![0.0; params.len()], vec![0.0; params.len()]);
+            let mut seed = |i: usize, o: &[f64], d: &mut [f64]| {
+                d.iter_mut().zip(o).enumerate().for_each(|(j, (d, o))| *d = o * (i + j) as f64 - 0.5)
+            };
+            batched.forward_vjp_batch(&params, &obs, count, &mut a, &mut seed, &mut ga, &mut seeded(0)).unwrap();
+            let mut seed = |i: usize, o: &[f64], d: &mut [f64]| {
+                d.iter_mut().zip(o).enumerate().for_each(|(j, (d, o))| *d = o * (i + j) as f64 - 0.5)
+            };
+            single.forward_vjp_batch(&params, &obs, count, &mut b, &mut seed, &mut gb, &mut seeded(0)).unwrap();
+            assert!(ga.iter().zip(&gb).all(|(x, y)| x.to_bits() == y.to_bits()), "{hidden:?}, {count} samples");
+        }
+    }
+}

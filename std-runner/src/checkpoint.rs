@@ -71,7 +71,7 @@ impl Checkpoint {
     /// Captures an agent built from `spec`, trained on `env` if it is one of the registry's (an agent trained
     /// from Python on a Gymnasium environment has none: its checkpoint records the shapes only).
     pub fn of_agent(agent: &dyn Agent, spec: &AgentSpec, env: Option<crate::envs::EnvSpec>) -> Result<Self> {
-        let outputs = spec.algo.outputs(spec.action_space.outputs());
+        let outputs = spec.algo.outputs(spec.action_space.outputs(), &spec.model);
         let flat = agent.params();
         if let Some((i, x)) = flat.iter().enumerate().find(|(_, x)| !x.is_finite()) {
             bail!("parameter {} of {} is {x}: training diverged, and a checkpoint cannot hold it", i + 1, flat.len());
@@ -128,8 +128,23 @@ impl Checkpoint {
     /// (inputs, actions) of the model: its outputs less those the algorithm reads besides actions (a critic's
     /// value); for a continuous policy the actions are its action dimensions.
     pub fn io_shape(&self) -> (usize, usize) {
-        let (_, inputs, outputs) = self.model.spec();
-        (inputs, outputs.saturating_sub(AlgoSpec::default_for(self.algo).outputs(0)))
+        let (model, inputs, outputs) = self.model.spec();
+        let algo = self.algo_spec().unwrap_or_else(|_| AlgoSpec::default_for(self.algo));
+        (inputs, algo.actions_of(outputs, &model))
+    }
+
+    /// The algorithm with its default hyperparameters (restoring evaluates, it does not resume training),
+    /// except what gives the outputs their meaning: a C51 agent's return support, from `algo_state`.
+    pub fn algo_spec(&self) -> Result<AlgoSpec> {
+        Ok(match AlgoSpec::default_for(self.algo) {
+            AlgoSpec::C51(c) => match self.algo_state.get(crate::agent::c51::SUPPORT) {
+                Some(s) => AlgoSpec::C51(crate::agent::c51::with_support(c, s)?),
+                None => {
+                    bail!("a c51 checkpoint needs algo_state.{}: [atoms, v_min, v_max]", crate::agent::c51::SUPPORT)
+                }
+            },
+            spec => spec,
+        })
     }
 
     /// The actions of the environment the agent was trained on; without a recorded environment, as many
@@ -163,9 +178,8 @@ impl Checkpoint {
         seed: u64,
     ) -> Result<AgentSpec> {
         let (inputs, _) = self.io_shape();
-        // The algorithm's default hyperparameters: restoring evaluates, it does not resume training.
         Ok(AgentSpec {
-            algo: AlgoSpec::default_for(self.algo),
+            algo: self.algo_spec()?,
             model: self.model_spec(),
             inputs,
             action_space: self.action_space()?,
@@ -207,7 +221,7 @@ mod tests {
             }
         });
         let inputs = cfg.env.observation_len();
-        let outputs = cfg.algo_spec().outputs(cfg.env.action_space().outputs());
+        let outputs = cfg.algo_spec().outputs(cfg.env.action_space().outputs(), &cfg.model);
         let mut flat = agent;
         flat[3] = f64::NAN;
         let (model, params) = cfg.model.record(inputs, outputs, &flat).unwrap();

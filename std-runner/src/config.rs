@@ -7,7 +7,7 @@ use crate::envs::{AnyEnv, EnvSpec};
 use crate::error::Result;
 use crate::model::ModelSpec;
 use crate::spec::{EstimatorSpec, NoiseSpec, Precision};
-use decohere_core::{A2cConfig, DqnConfig, PpoConfig, ReinforceConfig};
+use decohere_core::{A2cConfig, C51Config, DqnConfig, PpoConfig, ReinforceConfig};
 use serde::{Deserialize, Serialize};
 
 /// When training stops before its episode budget.
@@ -40,6 +40,12 @@ pub enum StopRule {
         every: usize,
         /// Greedy episodes per check (1 suffices for deterministic environments).
         episodes: usize,
+    },
+    /// Stop after the episode in which the agent's environment steps reach `steps`: a budget in steps, as
+    /// TF-Agents' `num_iterations` of one collect step each (seed 001's classical runs).
+    StepBudget {
+        /// Environment steps.
+        steps: u64,
     },
 }
 
@@ -79,6 +85,9 @@ pub struct TrainConfig {
     /// PPO's hyperparameters, read when `algo = "ppo"` (defaults: CleanRL's).
     #[serde(default)]
     pub ppo: PpoConfig,
+    /// C51's hyperparameters, read when `algo = "c51"` (defaults: TF-Agents' as seed 001 ran them).
+    #[serde(default)]
+    pub c51: C51Config,
     /// Training episodes (the budget).
     pub episodes: usize,
     /// Seed of parameters, exploration, sampling and the environment.
@@ -108,7 +117,10 @@ impl TrainConfig {
     /// Checks every value that the types do not.
     pub fn validate(&self) -> Result<()> {
         self.algo_spec().check_space(&self.env, self.env.action_space())?;
-        self.model.validate(self.env.observation_len(), self.algo_spec().outputs(self.env.action_space().outputs()))?;
+        self.model.validate(
+            self.env.observation_len(),
+            self.algo_spec().outputs(self.env.action_space().outputs(), &self.model),
+        )?;
         if let Some(e) = &self.eval_env {
             if e.observation_len() != self.env.observation_len() || e.action_space() != self.env.action_space() {
                 bail!("eval_env {e} does not have the observation and action shape of env {}", self.env);
@@ -123,7 +135,8 @@ impl TrainConfig {
             StopRule::TrainingMean { window: 0, .. }
             | StopRule::TrainingLength { window: 0, .. }
             | StopRule::Greedy { every: 0, .. }
-            | StopRule::Greedy { episodes: 0, .. } => {
+            | StopRule::Greedy { episodes: 0, .. }
+            | StopRule::StepBudget { steps: 0 } => {
                 bail!("stop rule {:?} needs positive counts", self.stop)
             }
             _ => {}
@@ -138,6 +151,7 @@ impl TrainConfig {
             Algo::Reinforce => AlgoSpec::Reinforce(self.reinforce),
             Algo::A2c => AlgoSpec::A2c(self.a2c),
             Algo::Ppo => AlgoSpec::Ppo(self.ppo),
+            Algo::C51 => AlgoSpec::C51(self.c51),
         }
     }
 
@@ -149,6 +163,7 @@ impl TrainConfig {
             AlgoSpec::Reinforce(c) => self.reinforce = c,
             AlgoSpec::A2c(c) => self.a2c = c,
             AlgoSpec::Ppo(c) => self.ppo = c,
+            AlgoSpec::C51(c) => self.c51 = c,
         }
     }
 

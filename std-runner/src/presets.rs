@@ -12,7 +12,9 @@ use crate::model::softmax_pqc::SoftmaxPqcSpec;
 use crate::model::vqc::VqcSpec;
 use crate::model::ModelSpec;
 use crate::spec::{EstimatorSpec, NoiseSpec, Precision};
-use decohere_core::{A2cConfig, Activation, DqnConfig, Exploration, PpoConfig, ReinforceConfig, TargetUpdate};
+use decohere_core::{
+    A2cConfig, Activation, C51Config, DqnConfig, Exploration, PpoConfig, ReinforceConfig, TargetUpdate,
+};
 
 /// The training presets and what each reproduces.
 pub const TRAIN_PRESETS: &[(&str, &str)] = &[
@@ -49,6 +51,16 @@ pub const TRAIN_PRESETS: &[(&str, &str)] = &[
         "pendulum-ppo",
         "continuous PPO (Gaussian policy) on Pendulum-v1: seed 004's network (one hidden layer of 128) and settings",
     ),
+    (
+        "seed001-acrobot-vqc",
+        "seed 001: Acrobot-v1, 6-qubit 8-layer VQC deep-Q agent (213 parameters), batch 32, θ rate 1e-4, 600 episodes",
+    ),
+    ("seed001-acrobot-vqc-long", "seed 001's quantum agent for the 20 000 episodes the thesis could not afford"),
+    (
+        "seed001-acrobot-c51",
+        "seed 001: C51 (TF-Agents), MLP 3 × 256, batch 64, lr 1e-5, 20 000 iterations of one step and one update",
+    ),
+    ("seed001-acrobot-c51-600", "seed 001's 600-episode classical variant: C51, MLP 3 × 600, batch 1 000"),
     ("smoke", "a few seconds of FrozenLake-v1 for tests"),
 ];
 
@@ -89,6 +101,7 @@ pub fn train_preset(name: &str) -> Result<TrainConfig> {
         reinforce: ReinforceConfig::default(),
         a2c: A2cConfig::default(),
         ppo: PpoConfig::default(),
+        c51: C51Config::default(),
         episodes,
         seed: 0,
         stop,
@@ -182,6 +195,39 @@ pub fn train_preset(name: &str) -> Result<TrainConfig> {
             c.set_algo_spec(AlgoSpec::Ppo(PpoConfig::SEED004_CONTINUOUS));
             c
         }
+        "seed001-acrobot-vqc" | "seed001-acrobot-vqc-long" => {
+            // The TFQ tutorial's deep-Q loop and circuit as seed 001 ran them on Acrobot-v1: one qubit per
+            // observation value (cos θ1, sin θ1, cos θ2, sin θ2, θ̇1, θ̇2), each encoded as rx(tanh(λ·s)) (the
+            // tutorial's trainable scaling; the velocities, up to ±4π and ±9π, are left to λ rather than
+            // rescaled by hand), Q-values w_a·⟨Z0Z1⟩, ⟨Z2Z3⟩, ⟨Z4Z5⟩, 8 layers. Batch 32; the variational rate
+            // 1e-4, the input and output rates the tutorial's 0.001 and 0.1.
+            let mut d = DqnConfig::TFQ;
+            d.batch_size = 32;
+            d.learning_starts = 32;
+            d.adam.learning_rates = [0.001, 1e-4, 0.1, 0.001];
+            let episodes = if name.ends_with("-long") { 20_000 } else { 600 };
+            let model = VqcSpec { layers: 8, ..VqcSpec::default() }.into();
+            base("Acrobot-v1", model, d, episodes, StopRule::Never)
+        }
+        "seed001-acrobot-c51" | "seed001-acrobot-c51-600" => {
+            // TF-Agents' CategoricalDqnAgent as seed 001 configured it: 51 atoms on [−500, 0], ReLU layers.
+            // Seed 001's "20 000 episodes" are its loop's iterations (its log prints `Episode = {step}` with
+            // step = train_step_counter), one collect step and one update each: a budget of 20 000 steps.
+            let short = name.ends_with("-600");
+            let width = if short { 600 } else { 256 };
+            let model: ModelSpec = MlpSpec { hidden: vec![width; 3], activation: Activation::Relu }.into();
+            let mut c51 = C51Config::SEED001;
+            let (episodes, stop) = if short {
+                c51.batch_size = 1000;
+                c51.learning_starts = 1000;
+                (600, StopRule::Never)
+            } else {
+                (20_000, StopRule::StepBudget { steps: 20_000 })
+            };
+            let mut c = base("Acrobot-v1", model, DqnConfig::TFQ, episodes, stop);
+            c.set_algo_spec(AlgoSpec::C51(c51));
+            c
+        }
         "smoke" => {
             let mut c = base("FrozenLake-v1", ModelSpec::vqc(), discrete_dqn(), 20, StopRule::Never);
             c.model = VqcSpec { layers: 2, ..VqcSpec::default() }.into();
@@ -206,5 +252,45 @@ mod tests {
         }
         let e = train_preset("nope").unwrap_err();
         assert!(e.0.contains("unknown preset 'nope'") && e.0.contains("tfq-tutorial"), "{e}");
+    }
+
+    /// Seed 001's quantum agent: 3·(L+1)·6 rotations, 6·L input scalings and 3 output weights, for the layer
+    /// counts the thesis tried; its classical C51 network: 6 → 256 → 256 → 256 → 3 × 51.
+    #[test]
+    fn seed001_parameter_counts() {
+        crate::agent::with_agent_stack(|| {
+            for (layers, expected) in [(6, 165), (8, 213), (10, 261), (14, 357)] {
+                let mut c = train_preset("seed001-acrobot-vqc").unwrap();
+                c.model = VqcSpec { layers, ..VqcSpec::default() }.into();
+                let agent = crate::agent::build(&c.agent_spec()).unwrap();
+                assert_eq!(agent.param_len(), expected, "{layers} layers");
+                println!("seed001 VQC, {layers} layers: {} parameters", agent.param_len());
+            }
+            let c51 = crate::agent::build(&train_preset("seed001-acrobot-c51").unwrap().agent_spec()).unwrap();
+            assert_eq!(c51.param_len(), 7 * 256 + 2 * 257 * 256 + 257 * 153);
+            // C51 on the VQC: the model keeps its three ⟨Z⟩ and a dense 3 → 3 × 51 head goes on top.
+            let mut c = train_preset("seed001-acrobot-vqc").unwrap();
+            c.set_algo_spec(AlgoSpec::C51(C51Config::SEED001));
+            let agent = crate::agent::build(&c.agent_spec()).unwrap();
+            assert_eq!(agent.params().len(), 213);
+            assert_eq!(agent.algo_state()["categorical_head"].len(), 3 * 153 + 153);
+        });
+    }
+
+    /// A step budget ends training at the episode where the steps run out, and says nothing about solving.
+    #[test]
+    fn a_step_budget_stops_at_its_steps() {
+        crate::agent::with_agent_stack(|| {
+            let mut c = train_preset("seed001-acrobot-c51").unwrap();
+            c.model = MlpSpec { hidden: vec![8], activation: Activation::Relu }.into();
+            c.stop = StopRule::StepBudget { steps: 600 };
+            c.eval_episodes = 1;
+            let mut agent = crate::agent::build(&c.agent_spec()).unwrap();
+            let out = crate::train::train(&mut *agent, &c, &mut |_, _| Ok(())).unwrap();
+            let steps: usize = out.curve.iter().map(|r| r.steps).sum();
+            let last = out.curve.last().unwrap().steps;
+            assert!(steps >= 600 && steps - last < 600, "{steps} steps, the last episode {last}");
+            assert_eq!(out.episodes_to_solve, None);
+        });
     }
 }

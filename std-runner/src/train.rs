@@ -174,8 +174,10 @@ pub fn train_from(
             StopRule::Greedy { every, episodes } => {
                 episode.is_multiple_of(every) && evaluate(agent, &mut p.check_env, &cfg.env, episodes)?.solved
             }
+            StopRule::StepBudget { steps } => agent.steps() >= steps,
         };
-        if stop {
+        // A spent step budget ends training without saying the task is solved.
+        if stop && !matches!(cfg.stop, StopRule::StepBudget { .. }) {
             p.solved_at = Some(episode);
         }
         p.finished = stop || episode >= cfg.episodes;

@@ -326,3 +326,44 @@ fn policy_checkpoints_round_trip_and_bad_policy_input_is_refused() {
     fails(&["policy", "--checkpoint", bad.to_str().unwrap(), "--obs", "1,0,0"], "log_std has 2 values");
     assert!(!Path::new(o).exists(), "a failed run must not leave files");
 }
+
+/// C51 trains from the command line (an MLP's logits; a VQC under its categorical head), its checkpoint
+/// evaluates and answers Q-values, and its bad inputs are one line with exit 2: atoms < 2, v_min ≥ v_max,
+/// α < 0, β outside [0, 1], more layers than compiled.
+#[test]
+fn c51_trains_checkpoints_and_refuses_bad_hyperparameters() {
+    let d = tmp("c51");
+    for (model, extra) in [("mlp", &["--hidden", "16,16"][..]), ("vqc", &["--layers", "2"][..])] {
+        let out = d.join(model);
+        let o = out.to_str().unwrap();
+        let mut args = vec!["train", "--env", "CartPole-v1", "--algo", "c51", "--model", model];
+        args.extend_from_slice(extra);
+        args.extend_from_slice(&["--episodes", "3", "--v-min", "0", "--v-max", "100", "--prioritized", "--out", o]);
+        args.extend_from_slice(&["--quiet", "--eval-episodes", "2"]);
+        let s: serde_json::Value = serde_json::from_str(ok(&args).trim()).unwrap();
+        assert_eq!(s["episodes_trained"], 3, "{model}");
+        let ck = out.join("checkpoint.json");
+        let c: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&ck).unwrap()).unwrap();
+        assert_eq!(c["algo"], "c51");
+        assert_eq!(c["algo_state"]["support"], serde_json::json!([51.0, 0.0, 100.0]));
+        assert_eq!(c["algo_state"].get("categorical_head").is_some(), model == "vqc");
+        let q = ok(&["q-values", "--checkpoint", ck.to_str().unwrap(), "--obs", "0.01,0.02,0.03,0.04"]);
+        let q: serde_json::Value = serde_json::from_str(q.trim()).unwrap();
+        let qv = q["q_values"].as_array().unwrap();
+        assert_eq!(qv.len(), 2, "{model}: one mean return per action");
+        assert!(qv.iter().all(|v| (0.0..=100.0).contains(&v.as_f64().unwrap())), "{model}: {qv:?}");
+        ok(&["eval", "--checkpoint", ck.to_str().unwrap(), "--episodes", "1"]);
+    }
+    let c51 = ["train", "--preset", "seed001-acrobot-c51", "--episodes", "1", "--quiet"];
+    let with = |extra: &[&'static str]| [&c51[..], extra].concat();
+    fails(&with(&["--atoms", "1"]), "atoms = 1 is not allowed: atoms must be an integer in 2..=101");
+    fails(&with(&["--v-min", "0", "--v-max", "0"]), "v_max = 0 is not allowed: v_max must be finite and > v_min");
+    fails(&with(&["--per-alpha", "-0.5"]), "alpha = -0.5 is not allowed");
+    fails(&with(&["--per-beta", "1.5"]), "beta_start = 1.5 is outside the allowed range [0, 1]");
+    fails(&with(&["--loss", "mse"]), "--loss does not apply to --algo c51");
+    fails(
+        &["train", "--preset", "seed001-acrobot-vqc", "--layers", "15", "--episodes", "1", "--quiet"],
+        "layers = 15 is not allowed: use 1..=14",
+    );
+    fails(&["train", "--preset", "seed001-acrobot-vqc", "--atoms", "11", "--quiet"], "--atoms does not apply to --algo dqn");
+}

@@ -12,7 +12,7 @@
 use crate::env::Environment;
 use crate::error::{Error, Result};
 use crate::learn::adam::{Adam, AdamConfig};
-use crate::learn::dqn::{argmax, EpisodeStats, Exploration, TargetUpdate, MAX_BATCH};
+use crate::learn::dqn::{argmax, EpisodeStats, Exploration, TargetUpdate};
 use crate::learn::off_policy::{self, OffPolicyAgent, ReplaySchedule};
 use crate::learn::prioritized::PrioritizedConfig;
 use crate::learn::replay::ReplayBuffer;
@@ -22,6 +22,10 @@ use crate::learn::value_support::{cross_entropy, softmax, ValueSupport};
 use crate::model::{Model, BATCH, MAX_OUTPUTS};
 use crate::sim::rng::{below, seeded, uniform01, DefaultRng};
 use crate::Real;
+
+/// The most samples in one C51 update: seed 001's 600-episode classical run used 1 000 (DQN's
+/// [`MAX_BATCH`](crate::learn::dqn::MAX_BATCH) stays small for microcontrollers, which C51 is not built for).
+pub const MAX_C51_BATCH: usize = 1024;
 
 /// Every C51 hyperparameter.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -75,7 +79,8 @@ impl C51Config {
         atoms: 51,
         v_min: -500.0,
         v_max: 0.0,
-        adam: AdamConfig { learning_rates: [1e-5; 4], ..AdamConfig::TFQ },
+        // TF-Agents' tutorials use plain Adam (`tf.keras.optimizers.Adam`), not the TFQ tutorial's AMSGrad.
+        adam: AdamConfig { learning_rates: [1e-5; 4], amsgrad: false, epsilon: 1e-7, ..AdamConfig::TFQ },
         prioritized: None,
     };
 
@@ -91,6 +96,7 @@ impl C51Config {
             batch_size: self.batch_size,
             memory: self.memory,
             train_every: self.train_every,
+            max_batch: MAX_C51_BATCH,
             target: &self.target,
             exploration: &self.exploration,
             adam: &self.adam,
@@ -326,13 +332,13 @@ impl<T: Real, Q: Model<T>, const P: usize, const OBS: usize, const CAP: usize, c
         let b = self.config.batch_size;
         let (k, d, n, atoms, actions) =
             (self.q.output_len(), self.q.input_len(), self.n, self.support.atoms, self.actions);
-        let mut idx = [0usize; MAX_BATCH];
-        let mut weights = [T::one(); MAX_BATCH];
+        let mut idx = [0usize; MAX_C51_BATCH];
+        let mut weights = [T::one(); MAX_C51_BATCH];
         self.sampler.sample(&mut self.rng, self.replay.len(), self.steps, &mut idx[..b], &mut weights[..b])?;
         let inv_b = T::one() / T::of(b as f64);
         self.grad[..n].iter_mut().for_each(|g| *g = T::zero());
         let mut total = T::zero();
-        let mut errors = [0.0f64; MAX_BATCH];
+        let mut errors = [0.0f64; MAX_C51_BATCH];
         // Chunk by chunk: targets from the target network (and the online one for Double DQN), then the
         // chunk's cross-entropy gradients, so no `MAX_BATCH × K` table of targets is needed.
         for c0 in (0..b).step_by(BATCH) {

@@ -126,6 +126,7 @@ impl DqnConfig {
             batch_size: self.batch_size,
             memory: self.memory,
             train_every: self.train_every,
+            max_batch: MAX_BATCH,
             target: &self.target,
             exploration: &self.exploration,
             adam: &self.adam,

@@ -5,7 +5,7 @@
 use crate::env::Environment;
 use crate::error::{Error, Result};
 use crate::learn::adam::AdamConfig;
-use crate::learn::dqn::{EpisodeStats, Exploration, TargetUpdate, MAX_BATCH};
+use crate::learn::dqn::{EpisodeStats, Exploration, TargetUpdate};
 use crate::learn::replay::Transition;
 use crate::Real;
 
@@ -148,6 +148,8 @@ pub(crate) struct ReplaySchedule<'a> {
     pub batch_size: usize,
     pub memory: usize,
     pub train_every: u64,
+    /// The agent's compiled batch capacity.
+    pub max_batch: usize,
     pub target: &'a TargetUpdate,
     pub exploration: &'a Exploration,
     pub adam: &'a AdamConfig,
@@ -160,8 +162,8 @@ impl ReplaySchedule<'_> {
         if self.batch_size == 0 || self.train_every == 0 || self.memory == 0 {
             return Err(Error::ZeroCount);
         }
-        if self.batch_size > MAX_BATCH {
-            return Err(Error::CapacityExceeded { capacity: MAX_BATCH });
+        if self.batch_size > self.max_batch {
+            return Err(Error::CapacityExceeded { capacity: self.max_batch });
         }
         self.target.validate()?;
         self.exploration.validate()?;

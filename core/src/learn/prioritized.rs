@@ -163,21 +163,16 @@ impl<const CAP: usize> ReplaySampler for PrioritizedReplay<CAP> {
         let k = out.len();
         let segment = total / k as f64;
         let beta = cfg.beta(step);
-        let mut largest = 0.0f64;
-        let mut w64 = [0.0f64; crate::learn::dqn::MAX_BATCH];
-        if k > w64.len() {
-            return Err(Error::CapacityExceeded { capacity: w64.len() });
-        }
-        for j in 0..k {
+        // w_i / max_batch w = (p_min / p_i)^β, with p_min the batch's smallest priority: no scratch of weights.
+        let mut smallest = f64::INFINITY;
+        for (j, o) in out.iter_mut().enumerate() {
             let u = (j as f64 + uniform01(rng)) * segment;
             let slot = self.tree.find(u).ok_or(Error::NotEnoughSamples { requested: k, available: 0 })?;
-            out[j] = self.index(slot);
-            let p = self.tree.get(slot)? / total;
-            w64[j] = libm::pow(len as f64 * p, -beta);
-            largest = largest.max(w64[j]);
+            *o = self.index(slot);
+            smallest = smallest.min(self.tree.get(slot)?);
         }
-        for (w, &x) in weights.iter_mut().zip(&w64[..k]) {
-            *w = T::of(x / largest);
+        for (w, &i) in weights.iter_mut().zip(out.iter()) {
+            *w = T::of(libm::pow(smallest / self.tree.get(self.slot(i))?, beta));
         }
         Ok(())
     }

@@ -5,7 +5,7 @@
 //! outputs, 4-12-3 (99 parameters), are both one hidden layer.
 
 use crate::error::{Error, Result};
-use crate::model::{check_observation, Model, ParamGroup};
+use crate::model::{check_observation, BatchLossGrad, Model, ParamGroup, BATCH};
 use crate::sim::rng::{uniform, DefaultRng};
 use crate::Real;
 use heapless::Vec;
@@ -104,8 +104,9 @@ pub struct Mlp<T, const W: usize> {
     hidden: Vec<usize, MAX_HIDDEN>,
     param_len: usize,
     groups: [ParamGroup; 1],
-    z: [[T; W]; MAX_HIDDEN],
-    a: [[T; W]; MAX_HIDDEN],
+    /// Pre-activations and activations of the hidden layers, per sample of a batch (lane 0 for one sample).
+    z: [[[T; W]; MAX_HIDDEN]; BATCH],
+    a: [[[T; W]; MAX_HIDDEN]; BATCH],
 }
 
 impl<T: Real, const W: usize> Mlp<T, W> {
@@ -160,8 +161,8 @@ impl<T: Real, const W: usize> Mlp<T, W> {
             hidden,
             param_len,
             groups: [ParamGroup { name: "weights", start: 0, end: param_len }],
-            z: [[T::zero(); W]; MAX_HIDDEN],
-            a: [[T::zero(); W]; MAX_HIDDEN],
+            z: [[[T::zero(); W]; MAX_HIDDEN]; BATCH],
+            a: [[[T::zero(); W]; MAX_HIDDEN]; BATCH],
         })
     }
 
@@ -190,16 +191,109 @@ impl<T: Real, const W: usize> Mlp<T, W> {
             off += (fi + 1) * fo;
             let last = li + 1 == k;
             for o in 0..fo {
-                let input: &[T] = if li == 0 { obs } else { &self.a[li - 1][..fi] };
+                let input: &[T] = if li == 0 { obs } else { &self.a[0][li - 1][..fi] };
                 let s = w[o * fi..(o + 1) * fi].iter().zip(input).fold(b[o], |acc, (wi, xi)| acc + *wi * *xi);
                 if last {
                     out[o] = s;
                 } else {
-                    self.z[li][o] = s;
-                    self.a[li][o] = self.shape.activation.apply(s);
+                    self.z[0][li][o] = s;
+                    self.a[0][li][o] = self.shape.activation.apply(s);
                 }
             }
         }
+    }
+
+    /// [`run`](Self::run) for `count ≤ BATCH` samples side by side, each in its lane: every output's sum runs
+    /// over the inputs in the same order as `run`'s, so each sample gets `run`'s bits, but the lanes are
+    /// independent chains of additions that the CPU overlaps (and the compiler packs into vectors), where one
+    /// sample's sum waits on each addition in turn.
+    fn run_batch(&mut self, params: &[T], obs: &[T], count: usize, out: &mut [T]) {
+        let layers = self.layers();
+        let k = layers.len();
+        let (d, nout) = (self.shape.inputs, self.shape.outputs);
+        // The layer's input, transposed: x[i][lane]. Unused lanes stay 0.
+        let mut x = [[T::zero(); BATCH]; W];
+        for s in 0..count {
+            for i in 0..d {
+                x[i][s] = obs[s * d + i];
+            }
+        }
+        let mut off = 0;
+        for (li, &(fi, fo)) in layers.iter().enumerate() {
+            let (w, rest) = params[off..].split_at(fi * fo);
+            let b = &rest[..fo];
+            off += (fi + 1) * fo;
+            let last = li + 1 == k;
+            for o in 0..fo {
+                let mut acc = [b[o]; BATCH];
+                for (wi, xi) in w[o * fi..(o + 1) * fi].iter().zip(&x[..fi]) {
+                    for (a, v) in acc.iter_mut().zip(xi) {
+                        *a = *a + *wi * *v;
+                    }
+                }
+                for s in 0..count {
+                    if last {
+                        out[s * nout + o] = acc[s];
+                    } else {
+                        self.z[s][li][o] = acc[s];
+                        self.a[s][li][o] = self.shape.activation.apply(acc[s]);
+                    }
+                }
+            }
+            if !last {
+                for (s, a) in self.a.iter().enumerate().take(count) {
+                    for (o, &v) in a[li][..fo].iter().enumerate() {
+                        x[o][s] = v;
+                    }
+                }
+            }
+        }
+    }
+
+    /// The backward pass of the sample in `lane` (its forward pass just ran): adds `Σ δ·∂out/∂params` to
+    /// `grad`, `delta` holding dL/dout on entry (and scratch after).
+    fn backward(&self, params: &[T], obs: &[T], lane: usize, delta: &mut [T; W], grad: &mut [T]) {
+        let layers = self.layers();
+        let k = layers.len();
+        let mut offs = [0usize; MAX_HIDDEN + 1];
+        for li in 1..k {
+            offs[li] = offs[li - 1] + (layers[li - 1].0 + 1) * layers[li - 1].1;
+        }
+        let (z, a) = (&self.z[lane], &self.a[lane]);
+        for li in (0..k).rev() {
+            let (fi, fo) = layers[li];
+            let off = offs[li];
+            let input: &[T] = if li == 0 { obs } else { &a[li - 1][..fi] };
+            let mut prev = [T::zero(); W];
+            for o in 0..fo {
+                let d = delta[o];
+                for i in 0..fi {
+                    grad[off + o * fi + i] = grad[off + o * fi + i] + d * input[i];
+                    prev[i] = prev[i] + d * params[off + o * fi + i];
+                }
+                grad[off + fi * fo + o] = grad[off + fi * fo + o] + d;
+            }
+            if li > 0 {
+                for i in 0..fi {
+                    delta[i] = prev[i] * self.shape.activation.derivative(z[li - 1][i], a[li - 1][i]);
+                }
+            }
+        }
+    }
+
+    /// Checks a batch's slices: `count ≤ BATCH` rows of observations and outputs.
+    fn check_batch(&self, params: &[T], obs: &[T], count: usize, out: &[T]) -> Result<()> {
+        let (d, k) = (self.shape.inputs, self.shape.outputs);
+        if params.len() != self.param_len {
+            return Err(Error::LengthMismatch { got: params.len(), expected: self.param_len });
+        }
+        if obs.len() < count * d {
+            return Err(Error::LengthMismatch { got: obs.len(), expected: count * d });
+        }
+        if out.len() < count * k {
+            return Err(Error::LengthMismatch { got: out.len(), expected: count * k });
+        }
+        obs[..count * d].chunks_exact(d.max(1)).try_for_each(|o| check_observation(o, d))
     }
 
     fn check(&self, params: &[T], obs: &[T], out: &[T]) -> Result<()> {
@@ -265,32 +359,54 @@ impl<T: Real, const W: usize> Model<T> for Mlp<T, W> {
             return Err(Error::LengthMismatch { got: grad.len(), expected: self.param_len() });
         }
         self.run(params, obs, out);
-        let layers = self.layers();
-        let k = layers.len();
         // δ of the current layer's outputs; starts as dL/dout.
         let mut delta = [T::zero(); W];
         loss_grad(&out[..self.shape.outputs], &mut delta[..self.shape.outputs]);
-        let mut offs = [0usize; MAX_HIDDEN + 1];
-        for li in 1..k {
-            offs[li] = offs[li - 1] + (layers[li - 1].0 + 1) * layers[li - 1].1;
+        self.backward(params, obs, 0, &mut delta, grad);
+        Ok(())
+    }
+
+    fn forward_batch(
+        &mut self,
+        params: &[T],
+        obs: &[T],
+        count: usize,
+        out: &mut [T],
+        _rng: &mut DefaultRng,
+    ) -> Result<()> {
+        self.check_batch(params, obs, count, out)?;
+        let (d, k) = (self.shape.inputs, self.shape.outputs);
+        for c0 in (0..count).step_by(BATCH) {
+            let m = BATCH.min(count - c0);
+            self.run_batch(params, &obs[c0 * d..(c0 + m) * d], m, &mut out[c0 * k..(c0 + m) * k]);
         }
-        for li in (0..k).rev() {
-            let (fi, fo) = layers[li];
-            let off = offs[li];
-            let input: &[T] = if li == 0 { obs } else { &self.a[li - 1][..fi] };
-            let mut prev = [T::zero(); W];
-            for o in 0..fo {
-                let d = delta[o];
-                for i in 0..fi {
-                    grad[off + o * fi + i] = grad[off + o * fi + i] + d * input[i];
-                    prev[i] = prev[i] + d * params[off + o * fi + i];
-                }
-                grad[off + fi * fo + o] = grad[off + fi * fo + o] + d;
-            }
-            if li > 0 {
-                for i in 0..fi {
-                    delta[i] = prev[i] * self.shape.activation.derivative(self.z[li - 1][i], self.a[li - 1][i]);
-                }
+        Ok(())
+    }
+
+    /// The forward passes of up to [`BATCH`] samples side by side, then each sample's backward pass in
+    /// turn: the loss callbacks and the gradient's additions come in the order of one sample at a time.
+    fn forward_vjp_batch(
+        &mut self,
+        params: &[T],
+        obs: &[T],
+        count: usize,
+        out: &mut [T],
+        loss_grad: &mut BatchLossGrad<'_, T>,
+        grad: &mut [T],
+        _rng: &mut DefaultRng,
+    ) -> Result<()> {
+        self.check_batch(params, obs, count, out)?;
+        if grad.len() != self.param_len() {
+            return Err(Error::LengthMismatch { got: grad.len(), expected: self.param_len() });
+        }
+        let (d, k) = (self.shape.inputs, self.shape.outputs);
+        for c0 in (0..count).step_by(BATCH) {
+            let m = BATCH.min(count - c0);
+            self.run_batch(params, &obs[c0 * d..(c0 + m) * d], m, &mut out[c0 * k..(c0 + m) * k]);
+            for s in 0..m {
+                let mut delta = [T::zero(); W];
+                loss_grad(c0 + s, &out[(c0 + s) * k..(c0 + s + 1) * k], &mut delta[..k]);
+                self.backward(params, &obs[(c0 + s) * d..(c0 + s + 1) * d], s, &mut delta, grad);
             }
         }
         Ok(())

@@ -35,7 +35,7 @@ impl AlgoFamily for A2cConfig {
         Ok(())
     }
 
-    fn outputs(&self, actions: usize) -> usize {
+    fn outputs(&self, actions: usize, _quantum: bool) -> usize {
         actions + 1
     }
 

@@ -27,9 +27,13 @@ pub trait AlgoFamily: Copy + fmt::Debug + PartialEq + Send + Sync + 'static {
     /// another algorithm's by name.
     fn apply_flags(&mut self, flags: &AlgoFlags) -> Result<()>;
     /// How many outputs the model must have for `actions` policy outputs (actions, or action dimensions; a
-    /// critic adds one).
-    fn outputs(&self, actions: usize) -> usize {
+    /// critic adds one), for a `quantum` model or a classical one.
+    fn outputs(&self, actions: usize, _quantum: bool) -> usize {
         actions
+    }
+    /// The policy outputs (actions) of a model with `outputs` outputs: the inverse of [`outputs`](Self::outputs).
+    fn actions_of(&self, outputs: usize, quantum: bool) -> usize {
+        outputs.saturating_sub(self.outputs(0, quantum))
     }
     /// Whether it learns continuous actions (a Gaussian policy); discrete ones every algorithm learns.
     fn continuous(&self) -> bool {
@@ -102,10 +106,19 @@ macro_rules! algos {
                 }
             }
 
-            /// How many outputs the model must have for `actions` actions.
-            pub fn outputs(&self, actions: usize) -> usize {
+            /// How many outputs `model` must have for `actions` actions.
+            pub fn outputs(&self, actions: usize, model: &$crate::model::ModelSpec) -> usize {
+                let quantum = model.kind().is_quantum();
                 match self {
-                    $(AlgoSpec::$variant(c) => <$cfg as $crate::agent::AlgoFamily>::outputs(c, actions),)+
+                    $(AlgoSpec::$variant(c) => <$cfg as $crate::agent::AlgoFamily>::outputs(c, actions, quantum),)+
+                }
+            }
+
+            /// The actions of `model` when it has `outputs` outputs.
+            pub fn actions_of(&self, outputs: usize, model: &$crate::model::ModelSpec) -> usize {
+                let quantum = model.kind().is_quantum();
+                match self {
+                    $(AlgoSpec::$variant(c) => <$cfg as $crate::agent::AlgoFamily>::actions_of(c, outputs, quantum),)+
                 }
             }
 
@@ -207,7 +220,7 @@ mod tests {
         }
         assert_eq!(
             "ppo2".parse::<Algo>().unwrap_err().0,
-            "unknown algorithm 'ppo2': allowed are dqn, reinforce, a2c, ppo"
+            "unknown algorithm 'ppo2': allowed are dqn, reinforce, a2c, ppo, c51"
         );
     }
 }

@@ -23,7 +23,7 @@ impl ModelVisitor for AlgoVisitor<'_> {
 pub fn build(spec: &AgentSpec) -> Result<Box<dyn Agent>> {
     spec.algo.check_space(&"the environment", spec.action_space)?;
     let actions = spec.action_space.outputs();
-    let outputs = spec.algo.outputs(actions);
+    let outputs = spec.algo.outputs(actions, &spec.model);
     spec.model.validate(spec.inputs, outputs)?;
     spec.noise.validate()?;
     let ctx = BuildContext {

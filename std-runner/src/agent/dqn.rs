@@ -10,7 +10,7 @@ use crate::model::ModelOps;
 use crate::spec::NoiseSpec;
 use decohere_core::learn::state::{self, Resumable, StateVisitor};
 use decohere_core::sim::rng::{seeded, DefaultRng};
-use decohere_core::{Dqn, DqnConfig, EpisodeStats, Estimator, Exploration, Loss, Real, TargetUpdate};
+use decohere_core::{Dqn, DqnConfig, EpisodeStats, Estimator, Loss, PrioritizedReplay, Real, TargetUpdate};
 
 /// Replay capacity compiled in; `DqnConfig::memory` may be smaller.
 pub const REPLAY_CAPACITY: usize = 10_000;
@@ -44,16 +44,8 @@ impl AlgoFamily for DqnConfig {
         if let Some(tau) = f.tau {
             self.target = TargetUpdate::Polyak { tau };
         }
-        if f.epsilon_start.is_some() || f.epsilon_min.is_some() || f.epsilon_decay.is_some() {
-            let (mut s, mut floor, mut k) = match self.exploration {
-                Exploration::Multiplicative { start, floor, decay } => (start, floor, decay),
-                Exploration::Linear { start, end, .. } => (start, end, 0.99),
-            };
-            set(&mut s, f.epsilon_start);
-            set(&mut floor, f.epsilon_min);
-            set(&mut k, f.epsilon_decay);
-            self.exploration = Exploration::Multiplicative { start: s, floor, decay: k };
-        }
+        f.apply_exploration(&mut self.exploration);
+        f.apply_prioritized(&mut self.prioritized);
         if f.double_dqn {
             self.double_dqn = true;
         }
@@ -89,11 +81,14 @@ const OWN_FLAGS: &[&str] = &[
     "--epsilon-decay",
     "--double-dqn",
     "--loss",
+    "--prioritized",
+    "--per-alpha",
+    "--per-beta",
 ];
 
 /// The core's DQN over model `Q` with `P` parameters and observations of up to `O` values.
 struct DqnAgent<T, Q, const P: usize, const O: usize> {
-    dqn: Box<Dqn<T, Q, P, O, REPLAY_CAPACITY>>,
+    dqn: Box<Dqn<T, Q, P, O, REPLAY_CAPACITY, PrioritizedReplay<REPLAY_CAPACITY>>>,
     /// Draws of one-off queries (expectations), apart from the stream training and evaluation use.
     query_rng: DefaultRng,
 }
@@ -175,12 +170,15 @@ fn boxed<T: Real, Q: ModelOps<T> + 'static, const P: usize, const O: usize>(
     cfg: &DqnConfig,
     seed: u64,
 ) -> Result<Box<dyn Agent>> {
-    let dqn = Box::new(Dqn::<T, Q, P, O, REPLAY_CAPACITY>::new(q, *cfg, seed).map_err(|e| match e {
-        decohere_core::Error::CapacityExceeded { capacity } if cfg.memory > REPLAY_CAPACITY => {
-            CliError(format!("memory = {} exceeds the compiled replay capacity {capacity}", cfg.memory))
-        }
-        e => CliError(format!("invalid DQN configuration: {e}")),
-    })?);
+    let dqn =
+        Box::new(Dqn::<T, Q, P, O, REPLAY_CAPACITY, PrioritizedReplay<REPLAY_CAPACITY>>::new(q, *cfg, seed).map_err(
+            |e| match e {
+                decohere_core::Error::CapacityExceeded { capacity } if cfg.memory > REPLAY_CAPACITY => {
+                    CliError(format!("memory = {} exceeds the compiled replay capacity {capacity}", cfg.memory))
+                }
+                e => CliError(format!("invalid DQN configuration: {e}")),
+            },
+        )?);
     Ok(Box::new(DqnAgent { dqn, query_rng: seeded(crate::seeds::query_rng_seed(seed)) }))
 }
 

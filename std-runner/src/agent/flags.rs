@@ -5,7 +5,7 @@
 use crate::bail;
 use crate::error::Result;
 use clap::Args;
-use decohere_core::AdamConfig;
+use decohere_core::{AdamConfig, Exploration, PrioritizedConfig};
 
 /// Hyperparameter flags of every algorithm; each applies its own and refuses the rest.
 #[derive(Args, Debug, Clone, Default)]
@@ -74,6 +74,25 @@ pub struct AlgoFlags {
     /// DQN: loss, huber or mse.
     #[arg(long)]
     pub loss: Option<String>,
+    /// DQN, C51: prioritized replay (Schaul et al.: α 0.6, β 0.4 annealed to 1).
+    #[arg(long)]
+    pub prioritized: bool,
+    /// DQN, C51: prioritized replay's α (implies --prioritized).
+    #[arg(long, allow_negative_numbers = true)]
+    pub per_alpha: Option<f64>,
+    /// DQN, C51: prioritized replay's β at the start, annealed to 1 (implies --prioritized).
+    #[arg(long, allow_negative_numbers = true)]
+    pub per_beta: Option<f64>,
+
+    /// C51: number of return atoms.
+    #[arg(long)]
+    pub atoms: Option<usize>,
+    /// C51: the smallest return on the support.
+    #[arg(long, allow_negative_numbers = true)]
+    pub v_min: Option<f64>,
+    /// C51: the largest return on the support.
+    #[arg(long, allow_negative_numbers = true)]
+    pub v_max: Option<f64>,
 
     /// Policy gradient: inverse temperature β of the softmax policy.
     #[arg(long, allow_negative_numbers = true)]
@@ -141,6 +160,12 @@ impl AlgoFlags {
         add(self.epsilon_decay.is_some(), "--epsilon-decay");
         add(self.double_dqn, "--double-dqn");
         add(self.loss.is_some(), "--loss");
+        add(self.prioritized, "--prioritized");
+        add(self.per_alpha.is_some(), "--per-alpha");
+        add(self.per_beta.is_some(), "--per-beta");
+        add(self.atoms.is_some(), "--atoms");
+        add(self.v_min.is_some(), "--v-min");
+        add(self.v_max.is_some(), "--v-max");
         add(self.beta.is_some(), "--beta");
         add(self.episodes_per_update.is_some(), "--episodes-per-update");
         add(self.normalise_returns.is_some(), "--normalise-returns");
@@ -201,6 +226,34 @@ impl AlgoFlags {
             adam.clip_norm = Some(cn);
         }
         Ok(())
+    }
+}
+
+impl AlgoFlags {
+    /// The ε flags onto a schedule (DQN, C51): any of them makes it multiplicative from the values given and
+    /// the schedule's own.
+    pub fn apply_exploration(&self, e: &mut Exploration) {
+        if self.epsilon_start.is_some() || self.epsilon_min.is_some() || self.epsilon_decay.is_some() {
+            let (mut s, mut floor, mut k) = match *e {
+                Exploration::Multiplicative { start, floor, decay } => (start, floor, decay),
+                Exploration::Linear { start, end, .. } => (start, end, 0.99),
+            };
+            set(&mut s, self.epsilon_start);
+            set(&mut floor, self.epsilon_min);
+            set(&mut k, self.epsilon_decay);
+            *e = Exploration::Multiplicative { start: s, floor, decay: k };
+        }
+    }
+
+    /// Prioritized replay (DQN, C51): `--prioritized` switches it on with Schaul et al.'s values (or keeps the
+    /// configuration's), `--per-alpha` and `--per-beta` set them and imply it.
+    pub fn apply_prioritized(&self, slot: &mut Option<PrioritizedConfig>) {
+        if self.prioritized || self.per_alpha.is_some() || self.per_beta.is_some() {
+            let mut c = slot.unwrap_or(PrioritizedConfig::SCHAUL);
+            set(&mut c.alpha, self.per_alpha);
+            set(&mut c.beta_start, self.per_beta);
+            *slot = Some(c);
+        }
     }
 }
 

@@ -1,5 +1,5 @@
-//! The algorithm axis: an object-safe [`Agent`] every learning algorithm implements (DQN today; REINFORCE,
-//! A2C, PPO and C51 next), the [`Algo`] registry that names them, and [`build`], where run-time sizes
+//! The algorithm axis: an object-safe [`Agent`] every learning algorithm implements (DQN, REINFORCE,
+//! A2C, PPO and C51), the [`Algo`] registry that names them, and [`build`], where run-time sizes
 //! meet the core's const generics.
 //!
 //! ```text
@@ -13,6 +13,7 @@
 
 mod a2c;
 mod algo;
+pub mod c51;
 mod dispatch;
 pub mod dqn;
 mod flags;
@@ -37,6 +38,8 @@ algo::algos! {
     A2c(decohere_core::A2cConfig) = "a2c",
     /// Proximal policy optimisation, clipped surrogate with GAE (Schulman et al. 2017; seeds 000, 002, 004).
     Ppo(decohere_core::PpoConfig) = "ppo",
+    /// Categorical (distributional) DQN, 51 atoms (Bellemare et al. 2017; TF-Agents, seed 001).
+    C51(decohere_core::C51Config) = "c51",
 }
 pub use dispatch::build;
 pub use interface::{run_episode, Agent, AlgoState, AlgoStats, Mode, Transition};

@@ -69,7 +69,7 @@ impl AlgoFamily for PpoConfig {
         Ok(())
     }
 
-    fn outputs(&self, actions: usize) -> usize {
+    fn outputs(&self, actions: usize, _quantum: bool) -> usize {
         actions + 1
     }
 

@@ -2,10 +2,16 @@
 //! [`ModelSpec::validate`](super::ModelSpec::validate) refuses anything larger, so both sides read one list.
 
 /// The most re-uploading layers (the gate and parameter capacities are sized for it).
-pub const MAX_LAYERS: usize = 10;
+pub const MAX_LAYERS: usize = 14;
 /// The most qubits a VQC may have: density matrices beyond 10 qubits (16 MiB each) are not compiled in.
 pub const MAX_VQC_QUBITS: usize = 10;
 /// The widest hidden layer of an MLP (seed 004's actor-critic: 128).
 pub const MLP_WIDTH: usize = 128;
 /// The longest MLP input (one-hot positions of a 16×16 GridWorld).
 pub const MLP_MAX_INPUTS: usize = 256;
+/// The widest hidden layer of a wide MLP: up to three layers of 600, seed 001's 600-episode C51 network.
+pub const MLP_WIDE_WIDTH: usize = 600;
+/// The most outputs of a wide MLP: a C51 network's actions × atoms (Acrobot: 3 × 51 = 153).
+pub const MLP_WIDE_OUTPUTS: usize = 256;
+/// The most outputs of the small MLPs (one per action, a critic's value).
+pub const MLP_OUTPUTS: usize = 8;

@@ -1,7 +1,7 @@
 //! The constrained classical baseline (seed 003's MLP), runner side: its shape, flags, the two compiled
 //! sizes, and its checkpoint arrays.
 
-use super::capacity::{MLP_MAX_INPUTS, MLP_WIDTH};
+use super::capacity::{MLP_MAX_INPUTS, MLP_OUTPUTS, MLP_WIDE_OUTPUTS, MLP_WIDE_WIDTH, MLP_WIDTH};
 use super::{BuildContext, ModelFamily, ModelFlags, ModelOps, ModelVisitor};
 use crate::bail;
 use crate::error::Result;
@@ -14,7 +14,7 @@ use serde::{Deserialize, Serialize};
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MlpSpec {
-    /// Hidden widths (one or two; seed 003: [13], or [9, 4] on CartPole).
+    /// Hidden widths: one to three layers (seed 003: [13], or [9, 4] on CartPole; seed 001: [256, 256, 256]).
     #[serde(default = "default_hidden")]
     pub hidden: Vec<usize>,
     /// Hidden nonlinearity.
@@ -39,7 +39,7 @@ impl Default for MlpSpec {
 pub struct MlpRecord {
     /// Input length.
     pub inputs: usize,
-    /// Hidden widths (one or two).
+    /// Hidden widths (one to three).
     pub hidden: Vec<usize>,
     /// Outputs (actions).
     pub outputs: usize,
@@ -85,13 +85,24 @@ impl ModelFamily for MlpSpec {
         MlpSpec::default()
     }
 
-    fn validate(&self, inputs: usize, _outputs: usize) -> Result<()> {
+    fn validate(&self, inputs: usize, outputs: usize) -> Result<()> {
         let hidden = &self.hidden;
-        if hidden.is_empty() || hidden.len() > 2 || hidden.iter().any(|&h| h == 0 || h > MLP_WIDTH) {
-            bail!("hidden = {hidden:?} is not allowed: one or two layers of 1..={MLP_WIDTH} units");
+        if hidden.is_empty() || hidden.len() > 3 || hidden.iter().any(|&h| h == 0 || h > MLP_WIDE_WIDTH) {
+            bail!("hidden = {hidden:?} is not allowed: one to three layers of 1..={MLP_WIDE_WIDTH} units");
         }
         if inputs > MLP_MAX_INPUTS {
             bail!("{inputs} inputs: the MLP is compiled for at most {MLP_MAX_INPUTS}");
+        }
+        if self.is_wide(outputs) {
+            if inputs > SMALL_OBS {
+                bail!(
+                    "hidden = {hidden:?} with {outputs} outputs needs the wide MLP, compiled for at most {SMALL_OBS} \
+                     inputs ({inputs} given): use at most two layers of 1..={MLP_WIDTH} units"
+                );
+            }
+            if outputs > MLP_WIDE_OUTPUTS {
+                bail!("{outputs} outputs: the MLP is compiled for at most {MLP_WIDE_OUTPUTS}");
+            }
         }
         Ok(())
     }
@@ -165,7 +176,23 @@ impl ModelFamily for MlpSpec {
 /// Observation capacity of small MLPs (CartPole, Acrobot, FrozenLake positions).
 const SMALL_OBS: usize = 16;
 
+impl MlpSpec {
+    /// Whether the network needs the wide compiled size: three layers, a layer over [`MLP_WIDTH`], or more
+    /// outputs than the small sizes hold (a C51 network's actions × atoms).
+    fn is_wide(&self, outputs: usize) -> bool {
+        self.hidden.len() > 2 || self.hidden.iter().any(|&h| h > MLP_WIDTH) || outputs > MLP_OUTPUTS
+    }
+}
+
 fn compiled<T: Real, V: ModelVisitor>(spec: &MlpSpec, ctx: &BuildContext<'_>, visitor: V) -> Result<V::Output> {
+    if spec.is_wide(ctx.outputs) {
+        // Seed 001's C51 networks: 3 × 256 (and 3 × 600) on Acrobot's 6 inputs with 3 × 51 outputs.
+        const P: usize = (SMALL_OBS + 1) * MLP_WIDE_WIDTH
+            + 2 * (MLP_WIDE_WIDTH + 1) * MLP_WIDE_WIDTH
+            + (MLP_WIDE_WIDTH + 1) * MLP_WIDE_OUTPUTS;
+        let mlp = Mlp::<T, MLP_WIDE_WIDTH>::with_hidden(ctx.inputs, &spec.hidden, ctx.outputs, spec.activation)?;
+        return visitor.visit::<T, _, P, SMALL_OBS>(mlp);
+    }
     let shape = MlpShape {
         inputs: ctx.inputs,
         hidden: [spec.hidden[0], spec.hidden.get(1).copied().unwrap_or(0)],

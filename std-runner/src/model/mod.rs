@@ -5,9 +5,11 @@
 
 mod bounds;
 pub mod capacity;
+mod dyn_model;
 mod family;
 mod flags;
 mod ops;
+pub use dyn_model::DynModel;
 mod qubits;
 mod registry;
 

@@ -31,6 +31,10 @@ pub struct Task {
     /// Overrides the sweep's noise grid for this task (e.g. `[0.0]`: noiseless only).
     #[serde(default)]
     pub noise: Option<Vec<f64>>,
+    /// The task's name in results, for inline configurations that differ only in hyperparameters (a batch
+    /// size study); otherwise the preset's name or env + model.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub label: Option<String>,
 }
 
 impl Task {
@@ -60,6 +64,9 @@ impl Task {
     /// A short label: the preset's name, or env + model (env + algo + model for algorithms other than DQN;
     /// DQN's labels stay as they were before the axis, so old results directories resume).
     pub fn label(&self) -> Result<String> {
+        if let Some(l) = &self.label {
+            return Ok(l.clone());
+        }
         Ok(match &self.preset {
             Some(p) if self.env.is_some() => format!("{p}@{}", self.base()?.env),
             Some(p) => p.clone(),

@@ -1,5 +1,5 @@
-//! Named sweeps: `default` (the README's main job), `seed003`, `seed002`, `pg-vs-dqn`, `bias-variance`, and
-//! `tiny` for tests.
+//! Named sweeps: `default` (the README's main job), `seed003`, `seed002`, `seed001`, `pg-vs-dqn`,
+//! `bias-variance`, and `tiny` for tests.
 
 use super::config::{SweepConfig, Task};
 use crate::bail;
@@ -21,6 +21,10 @@ pub const SWEEP_PRESETS: &[(&str, &str)] = &[
     (
         "bias-variance",
         "FrozenLake and CartPole-v0 at p = 0, 0.15, 0.3, 1 % with exact, trajectories:100, shots:1000; 3 seeds",
+    ),
+    (
+        "seed001",
+        "seed 001's studies on Acrobot-v1 (batch, width/depth, learning rate; quantum 600 episodes, C51 20 000 steps), 10 seeds, and its 8-layer VQC at p = 0–0.5 % (use --shard)",
     ),
     ("tiny", "seconds-long sweep for tests"),
 ];
@@ -44,7 +48,67 @@ fn task(preset: &str) -> Task {
         env: None,
         eval_episodes: None,
         noise: None,
+        label: None,
     }
+}
+
+/// Seed 001's three studies as inline variants of its presets, each noiseless, plus the 8-layer quantum
+/// agent under noise. The thesis's own settings per study: quantum batch sizes at 10 layers, layer counts
+/// at batch 32, variational rates at 8 layers and batch 32; classical batch sizes and widths at rate 5e-5,
+/// rates at batch 64 and 3 × 256; each point plotted from one run there, 10 seeds here.
+fn seed001_tasks() -> Result<Vec<Task>> {
+    use crate::agent::AlgoSpec;
+    let variant = |label: String, preset: &str, edit: &dyn Fn(&mut crate::config::TrainConfig)| -> Result<Task> {
+        let mut c = crate::presets::train_preset(preset)?;
+        edit(&mut c);
+        Ok(Task { preset: None, config: Some(c), label: Some(label), noise: Some(vec![0.0]), ..task(preset) })
+    };
+    let vqc = |label: String, batch: usize, layers: usize, lr: f64| {
+        variant(label, "seed001-acrobot-vqc", &move |c| {
+            c.dqn.batch_size = batch;
+            c.dqn.learning_starts = batch;
+            c.dqn.adam.learning_rates[1] = lr;
+            c.model = crate::model::vqc::VqcSpec { layers, ..Default::default() }.into();
+        })
+    };
+    let c51 = |label: String, batch: usize, width: usize, lr: f64| {
+        variant(label, "seed001-acrobot-c51", &move |c| {
+            if let AlgoSpec::C51(mut a) = c.algo_spec() {
+                a.batch_size = batch;
+                a.learning_starts = a.learning_starts.max(batch);
+                a.adam.learning_rates = [lr; 4];
+                c.set_algo_spec(AlgoSpec::C51(a));
+            }
+            c.model =
+                crate::model::mlp::MlpSpec { hidden: vec![width; 3], activation: decohere_core::Activation::Relu }
+                    .into();
+        })
+    };
+    let mut tasks = Vec::new();
+    for b in [16, 32, 64] {
+        tasks.push(vqc(format!("seed001-vqc-batch{b}"), b, 10, 1e-4)?);
+    }
+    for l in [6, 14] {
+        tasks.push(vqc(format!("seed001-vqc-layers{l}"), 32, l, 1e-4)?);
+    }
+    for lr in [0.95e-4, 1.02e-4, 1.05e-4] {
+        tasks.push(vqc(format!("seed001-vqc-lr{lr:e}"), 32, 8, lr)?);
+    }
+    for b in [32, 64, 128, 256] {
+        tasks.push(c51(format!("seed001-c51-batch{b}"), b, 256, 5e-5)?);
+    }
+    for w in [32, 64, 128] {
+        tasks.push(c51(format!("seed001-c51-width{w}"), 64, w, 5e-5)?);
+    }
+    for lr in [3e-5, 8e-5, 1e-4] {
+        tasks.push(c51(format!("seed001-c51-lr{lr:e}"), 64, 256, lr)?);
+    }
+    // The thesis's final agents; the 8-layer quantum one (also the layer study's 8 and the rate study's
+    // 1e-4) on the sweep's noise grid.
+    tasks.push(task("seed001-acrobot-vqc"));
+    tasks.push(Task { noise: Some(vec![0.0]), ..task("seed001-acrobot-c51") });
+    tasks.push(Task { noise: Some(vec![0.0]), ..task("seed001-acrobot-c51-600") });
+    Ok(tasks)
 }
 
 /// Evaluate CartPole-v0 agents on v0 itself (the seed-003 presets test generalisation to v1).
@@ -133,6 +197,15 @@ pub fn sweep_preset(name: &str) -> Result<SweepConfig> {
             // 0.3 ms exact), so 5 seeds would be ≈ 5 core-hours.
             seeds: (0..3).collect(),
             tasks: vec![task("seed003-frozenlake"), Task { eval_env: v0(), ..task("seed003-cartpole") }],
+        },
+        "seed001" => SweepConfig {
+            name: "seed001".into(),
+            noise: vec![0.0, 0.0005, 0.001, 0.0015, 0.003, 0.005],
+            channel: ChannelKind::Depolarize,
+            placements: vec![Placement::PerMoment],
+            estimators: exact,
+            seeds: (0..10).collect(),
+            tasks: seed001_tasks()?,
         },
         "tiny" => SweepConfig {
             name: "tiny".into(),
