@@ -3,7 +3,7 @@
 A thin skin over the Rust core and runner that the ``decohere`` CLI uses: the same seed gives the same bits.
 
 - :class:`Model` / :func:`VQC`: the simulator — batched outputs, expectations and exact VJPs through noise.
-- :class:`Agent` (:func:`DQN`, :func:`REINFORCE`, :func:`A2C`, :func:`PPO`): the agents, on any Gymnasium
+- :class:`Agent` (:func:`DQN`, :func:`C51`, :func:`REINFORCE`, :func:`A2C`, :func:`PPO`): the agents, on any Gymnasium
   environment, with :func:`train` and :func:`evaluate` or your own loop.
 - ``gymnasium.make("decohere/GridWorld-5x5-v0")`` and :class:`DecohereVectorEnv`: decohere's environments.
 - :func:`cli`: the ``decohere`` command line in-process (sweeps, training runs, ``eval``).
@@ -13,7 +13,7 @@ A thin skin over the Rust core and runner that the ``decohere`` CLI uses: the sa
 from __future__ import annotations
 
 from . import _native
-from .agent import A2C, DQN, PPO, REINFORCE, Agent, Episode, evaluate, run_episode, train
+from .agent import A2C, C51, DQN, PPO, REINFORCE, Agent, Episode, evaluate, run_episode, train
 from .envs import DecohereEnv, DecohereVectorEnv, register_all, registered_ids
 from .model import VQC, Model
 
@@ -57,7 +57,7 @@ def eval_env_seed(seed: int) -> int:
 register_all()
 
 __all__ = [
-    "A2C", "DQN", "PPO", "REINFORCE", "VQC", "Agent", "DecohereEnv", "DecohereVectorEnv", "Episode", "Model",
+    "A2C", "C51", "DQN", "PPO", "REINFORCE", "VQC", "Agent", "DecohereEnv", "DecohereVectorEnv", "Episode", "Model",
     "cli", "env_names", "env_seed", "eval_env_seed", "evaluate", "preset_config", "presets", "registered_ids", "run_episode",
     "train",
 ]

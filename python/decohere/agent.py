@@ -13,7 +13,7 @@ from . import _native
 from ._checks import observation
 from .model import noise_json, precision_name
 
-ALGOS = ("dqn", "reinforce", "a2c", "ppo")
+ALGOS = ("dqn", "reinforce", "a2c", "ppo", "c51")
 
 
 def _space_of(space) -> tuple:
@@ -309,6 +309,14 @@ def A2C(env=None, **kwargs) -> Agent:
 def PPO(env=None, **kwargs) -> Agent:
     """PPO with the clipped surrogate and GAE; discrete or Gaussian (Box) actions."""
     return Agent(env, algo="ppo", **kwargs)
+
+
+def C51(env=None, **kwargs) -> Agent:
+    """Categorical (distributional) DQN, 51 atoms on ``[v_min, v_max]`` (TF-Agents' C51, seed 001); an MLP
+    gives the logits itself, a quantum model gets a dense categorical head on its expectations.
+    ``prioritized={"alpha": 0.6, ...}`` (or ``{}`` for Schaul et al.'s values) turns on prioritized replay,
+    as it does for :func:`DQN`."""
+    return Agent(env, algo="c51", **kwargs)
 
 
 @dataclass

@@ -152,3 +152,23 @@ def test_dqn_learns_a_user_environment_that_passes_check_env(seed):
     agent = decohere.DQN(env, model={"kind": "mlp", "hidden": [16]}, seed=seed, learning_starts=16, train_every=1)
     decohere.train(env, agent, 150, seed=seed)
     assert decohere.evaluate(env, agent, 3, seed=0) == pytest.approx([0.97] * 3)  # 4 steps right
+
+
+def test_c51_on_a_gymnasium_env_and_its_checkpoint_keeps_the_support(tmp_path):
+    """C51 with prioritized replay on Gymnasium's Acrobot: an MLP's logits and a VQC under its categorical
+    head; Q-values are means over the support, and a checkpoint without an env restores them exactly."""
+    env = gym.make("Acrobot-v1")
+    for model in ({"kind": "mlp", "hidden": [32, 32]}, {"kind": "vqc", "layers": 2}):
+        agent = decohere.C51(
+            env, model=model, seed=0, atoms=21, v_min=-500.0, v_max=0.0, prioritized={}, learning_starts=64, batch_size=16
+        )
+        decohere.train(env, agent, 2, seed=0)
+        q = agent.q_values(env.reset(seed=1)[0])
+        assert q.shape == (3,) and np.all((q >= -500) & (q <= 0)), q
+        agent.save(tmp_path / "c.json")
+        ck = load_json(tmp_path / "c.json")
+        assert ck["algo"] == "c51" and ck["algo_state"]["support"] == [21.0, -500.0, 0.0]
+        assert ("categorical_head" in ck["algo_state"]) == (model["kind"] == "vqc")
+        back = decohere.Agent.load(tmp_path / "c.json")
+        obs = env.reset(seed=2)[0]
+        assert np.array_equal(back.q_values(obs), agent.q_values(obs))

@@ -60,7 +60,7 @@ pub const TRAIN_PRESETS: &[(&str, &str)] = &[
         "seed001-acrobot-c51",
         "seed 001: C51 (TF-Agents), MLP 3 × 256, batch 64, lr 1e-5, 20 000 iterations of one step and one update",
     ),
-    ("seed001-acrobot-c51-600", "seed 001's 600-episode classical variant: C51, MLP 3 × 600, batch 1 000"),
+    ("seed001-acrobot-c51-600", "seed 001's 600-\"episode\" classical variant: C51, MLP 3 × 600, batch 1 000, 600 iterations"),
     ("smoke", "a few seconds of FrozenLake-v1 for tests"),
 ];
 
@@ -211,20 +211,17 @@ pub fn train_preset(name: &str) -> Result<TrainConfig> {
         }
         "seed001-acrobot-c51" | "seed001-acrobot-c51-600" => {
             // TF-Agents' CategoricalDqnAgent as seed 001 configured it: 51 atoms on [−500, 0], ReLU layers.
-            // Seed 001's "20 000 episodes" are its loop's iterations (its log prints `Episode = {step}` with
-            // step = train_step_counter), one collect step and one update each: a budget of 20 000 steps.
+            // Seed 001's "episodes" on this side are its loop's iterations (its log prints `Episode = {step}`
+            // with step = train_step_counter): one collect step and one update each, after an initial collect
+            // (1 000 steps here). So the budget is in steps: 1 000 + 20 000, and 1 000 + 600 for the
+            // 600-"episode" variant, whose batch of 1 000 made up for its 600 updates.
             let short = name.ends_with("-600");
-            let width = if short { 600 } else { 256 };
+            let (width, batch, iterations) = if short { (600, 1000, 600) } else { (256, 64, 20_000) };
             let model: ModelSpec = MlpSpec { hidden: vec![width; 3], activation: Activation::Relu }.into();
             let mut c51 = C51Config::SEED001;
-            let (episodes, stop) = if short {
-                c51.batch_size = 1000;
-                c51.learning_starts = 1000;
-                (600, StopRule::Never)
-            } else {
-                (20_000, StopRule::StepBudget { steps: 20_000 })
-            };
-            let mut c = base("Acrobot-v1", model, DqnConfig::TFQ, episodes, stop);
+            c51.batch_size = batch;
+            let stop = StopRule::StepBudget { steps: (c51.learning_starts + iterations) as u64 };
+            let mut c = base("Acrobot-v1", model, DqnConfig::TFQ, 20_000, stop);
             c.set_algo_spec(AlgoSpec::C51(c51));
             c
         }
@@ -292,5 +289,13 @@ mod tests {
             assert!(steps >= 600 && steps - last < 600, "{steps} steps, the last episode {last}");
             assert_eq!(out.episodes_to_solve, None);
         });
+    }
+
+    /// The file `docs/seed001/run.sh` trains from is the preset.
+    #[test]
+    fn the_seed001_c51_file_is_the_preset() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/docs/seed001/seed001-acrobot-c51.toml");
+        let file = TrainConfig::from_toml(&std::fs::read_to_string(path).unwrap()).unwrap();
+        assert_eq!(file, train_preset("seed001-acrobot-c51").unwrap());
     }
 }
