@@ -250,7 +250,8 @@ def _ppo(trial, sec: dict, out: dict) -> None:
         out["horizon"] = {"episodes": trial.suggest_int("horizon_episodes", 1, max(4, n))}
 
 
-_ALGO_SPACES = {"dqn": _dqn, "reinforce": _reinforce, "a2c": _a2c, "ppo": _ppo}
+# C51 shares DQN's replay-loop keys (batch, target, ε); its support stays fixed, as it sets the task's returns.
+_ALGO_SPACES = {"dqn": _dqn, "reinforce": _reinforce, "a2c": _a2c, "ppo": _ppo, "c51": _dqn}
 
 
 def search_space(trial, config: dict) -> dict:
