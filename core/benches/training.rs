@@ -105,16 +105,25 @@ fn ppo_episode<T: Real>(c: &mut Criterion, name: &str) {
 type C51Mlp<S> = C51<f64, Mlp<f64, 256>, 180_000, 8, 1000, 160, S>;
 
 fn c51_update(c: &mut Criterion) {
-    fn run<S: decohere_core::ReplaySampler>(c: &mut Criterion, name: &str, prioritized: Option<PrioritizedConfig>) {
-        let mlp = Mlp::<f64, 256>::with_hidden(6, &[256, 256, 256], 3 * 51, Activation::Relu).unwrap();
-        let cfg = C51Config { memory: 1000, train_every: 1_000_000, prioritized, ..C51Config::SEED001 };
-        let mut agent: Box<C51Mlp<S>> = Box::new(C51::new(mlp, 3, cfg, 3).unwrap());
-        let mut rng = seeded(2);
-        for i in 0..1000 {
-            let s: [f64; 6] = std::array::from_fn(|_| uniform(&mut rng, -1.0, 1.0));
-            let n: [f64; 6] = std::array::from_fn(|_| uniform(&mut rng, -1.0, 1.0));
-            agent.observe(&s, i % 3, -1.0, &n, i % 97 == 0).unwrap();
-        }
+    fn run<S: decohere_core::ReplaySampler + Send + 'static>(
+        c: &mut Criterion,
+        name: &str,
+        prioritized: Option<PrioritizedConfig>,
+    ) {
+        // The agent holds ~8 MB of parameters, target and moments inline: built on a thread with room for them.
+        let build = move || {
+            let mlp = Mlp::<f64, 256>::with_hidden(6, &[256, 256, 256], 3 * 51, Activation::Relu).unwrap();
+            let cfg = C51Config { memory: 1000, train_every: 1_000_000, prioritized, ..C51Config::SEED001 };
+            let mut agent: Box<C51Mlp<S>> = Box::new(C51::new(mlp, 3, cfg, 3).unwrap());
+            let mut rng = seeded(2);
+            for i in 0..1000 {
+                let s: [f64; 6] = std::array::from_fn(|_| uniform(&mut rng, -1.0, 1.0));
+                let n: [f64; 6] = std::array::from_fn(|_| uniform(&mut rng, -1.0, 1.0));
+                agent.observe(&s, i % 3, -1.0, &n, i % 97 == 0).unwrap();
+            }
+            agent
+        };
+        let mut agent = std::thread::Builder::new().stack_size(256 << 20).spawn(build).unwrap().join().unwrap();
         c.bench_function(&format!("c51_update_batch64_mlp3x256_{name}_f64"), |b| b.iter(|| agent.update().unwrap()));
     }
     run::<decohere_core::UniformReplay>(c, "uniform", None);
@@ -127,10 +136,7 @@ fn benches(c: &mut Criterion) {
     update::<f64>(c, "f64");
     update::<f32>(c, "f32");
     ppo_episode::<f64>(c, "f64");
-    // The agent holds ~8 MB of parameters, target and moments inline: built on a thread with room for them.
-    std::thread::scope(|s| {
-        std::thread::Builder::new().stack_size(256 << 20).spawn_scoped(s, || c51_update(c)).unwrap().join().unwrap()
-    });
+    c51_update(c);
 }
 
 criterion_group! {

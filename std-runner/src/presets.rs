@@ -60,7 +60,10 @@ pub const TRAIN_PRESETS: &[(&str, &str)] = &[
         "seed001-acrobot-c51",
         "seed 001: C51 (TF-Agents), MLP 3 × 256, batch 64, lr 1e-5, 20 000 iterations of one step and one update",
     ),
-    ("seed001-acrobot-c51-600", "seed 001's 600-\"episode\" classical variant: C51, MLP 3 × 600, batch 1 000, 600 iterations"),
+    (
+        "seed001-acrobot-c51-600",
+        "seed 001's 600-\"episode\" classical variant: C51, MLP 3 × 600, batch 1 000, 600 iterations",
+    ),
     ("smoke", "a few seconds of FrozenLake-v1 for tests"),
 ];
 

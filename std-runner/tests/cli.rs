@@ -365,5 +365,8 @@ fn c51_trains_checkpoints_and_refuses_bad_hyperparameters() {
         &["train", "--preset", "seed001-acrobot-vqc", "--layers", "15", "--episodes", "1", "--quiet"],
         "layers = 15 is not allowed: use 1..=14",
     );
-    fails(&["train", "--preset", "seed001-acrobot-vqc", "--atoms", "11", "--quiet"], "--atoms does not apply to --algo dqn");
+    fails(
+        &["train", "--preset", "seed001-acrobot-vqc", "--atoms", "11", "--quiet"],
+        "--atoms does not apply to --algo dqn",
+    );
 }
