@@ -120,11 +120,13 @@ impl AlgoFamily for C51Config {
         }
         let invalid = |e| CliError(format!("invalid C51 configuration: {e}"));
         // One compiled C51 per precision and observation size, over whichever model (see `DynModel`).
-        let (model, head_len) = if q.output_len() == outputs {
-            (DynModel(Box::new(q)), 0)
+        // The head goes on the boxed model too, so it is compiled once per precision rather than per VQC.
+        let inner_len = q.param_len();
+        let model = DynModel(Box::new(q));
+        let (model, head_len) = if model.output_len() == outputs {
+            (model, 0)
         } else {
-            let inner_len = q.param_len();
-            let head = DenseHead::new(q, outputs).map_err(invalid)?;
+            let head = DenseHead::new(model, outputs).map_err(invalid)?;
             let head_len = head.param_len() - inner_len;
             (DynModel(Box::new(head)), head_len)
         };
