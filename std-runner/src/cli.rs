@@ -415,8 +415,11 @@ fn restore_for_query(a: &QValuesArgs) -> Result<(Checkpoint, Box<dyn crate::agen
 
 fn policy_cmd(a: QValuesArgs) -> Result<()> {
     let (ck, mut agent) = restore_for_query(&a)?;
-    if ck.algo == Algo::Dqn {
-        bail!("the checkpoint was trained by dqn, which has no policy: use q-values (policy answers for reinforce, a2c, ppo)");
+    if ck.algo.is_value_based() {
+        bail!(
+            "the checkpoint was trained by {}, which has no policy: use q-values (policy answers for reinforce, a2c, ppo)",
+            ck.algo
+        );
     }
     // With a sampled estimator (trajectories, shots) each of the three is its own draw.
     let e = agent.expectations(&a.obs)?.unwrap_or_default();
@@ -435,14 +438,15 @@ fn policy_cmd(a: QValuesArgs) -> Result<()> {
 
 fn q_values_cmd(a: QValuesArgs) -> Result<()> {
     let (ck, mut agent) = restore_for_query(&a)?;
-    if ck.algo != Algo::Dqn {
+    if !ck.algo.is_value_based() {
         bail!("the checkpoint was trained by {}, whose outputs are a policy: use policy", ck.algo);
     }
     // The VQC's Q-values are its rescaled expectations, Q_a = (⟨O_a⟩ + 1)/2 · w_a, so one draw gives both and
     // a stochastic estimator stays consistent. Any other quantum model (the HQC's dense head) is asked for
-    // its outputs apart: with a sampled estimator those are a second draw.
+    // its outputs apart: with a sampled estimator those are a second draw. C51's Q-values are the means of
+    // its distributions, its outputs too.
     let (e, q) = match agent.expectations(&a.obs)? {
-        Some(e) if ck.model.spec().0.kind() == ModelKind::Vqc => {
+        Some(e) if ck.algo == Algo::Dqn && ck.model.spec().0.kind() == ModelKind::Vqc => {
             let flat = ck.flat_params()?;
             let w = &flat[flat.len() - e.len()..];
             let q: Vec<f64> = e.iter().zip(w).map(|(e, w)| (e + 1.0) * 0.5 * w).collect();

@@ -158,6 +158,11 @@ impl Algo {
         Algo::ALL.iter().map(|a| a.name()).collect::<Vec<_>>().join(", ")
     }
 
+    /// Whether its outputs are Q-values (DQN, C51) rather than a policy.
+    pub fn is_value_based(self) -> bool {
+        matches!(self, Algo::Dqn | Algo::C51)
+    }
+
     /// The names of the algorithms that learn continuous actions, comma-separated.
     pub fn allowed_continuous() -> String {
         let names = Algo::ALL.iter().filter(|&&a| AlgoSpec::default_for(a).continuous()).map(|a| a.name());
