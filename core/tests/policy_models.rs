@@ -2,7 +2,7 @@
 //! and the state-bounds input scaling — gradients against f64 central differences (1e-7 relative), batches
 //! against one sample at a time (same bits), and the parameter counts of seeds 002's agents.
 
-use decohere_core::model::dense_head::DenseHead;
+use decohere_core::model::dense_head::{DenseHead, MAX_HEAD_OUTPUTS};
 use decohere_core::model::scaled_input::{ScaledInput, CARTPOLE_BOUNDS};
 use decohere_core::model::{OneAtATime, MAX_OUTPUTS};
 use decohere_core::sim::rng::{seeded, uniform};
@@ -404,8 +404,10 @@ fn dense_head_batches_are_one_at_a_time() {
 fn dense_head_refuses_bad_sizes_and_lengths() {
     let mut q = hqc_features(1, NoiseModel::Noiseless);
     assert_eq!(DenseHead::new(&mut *q, 0).err(), Some(Error::ZeroCount));
-    let too_many = DenseHead::new(&mut *q, MAX_OUTPUTS + 1).err();
-    assert_eq!(too_many, Some(Error::CapacityExceeded { capacity: MAX_OUTPUTS }));
+    // Up to MAX_HEAD_OUTPUTS outputs (a C51 head has actions × atoms of them), not MAX_OUTPUTS.
+    assert!(DenseHead::new(&mut *q, MAX_OUTPUTS + 1).is_ok());
+    let too_many = DenseHead::new(&mut *q, MAX_HEAD_OUTPUTS + 1).err();
+    assert_eq!(too_many, Some(Error::CapacityExceeded { capacity: MAX_HEAD_OUTPUTS }));
     assert_eq!(DenseHead::actor_critic(&mut *q, 0).err(), Some(Error::ZeroCount));
     let mut head = DenseHead::new(&mut *q, 2).unwrap();
     let p = params_of(&head, 22);
