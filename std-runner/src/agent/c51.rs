@@ -5,7 +5,7 @@
 //! keeps as `algo_state.categorical_head`.
 
 use super::dqn::REPLAY_CAPACITY;
-use super::flags::set;
+use super::flags::{set, ReplayLoop};
 use super::{Agent, AlgoFamily, AlgoFlags, AlgoState, AlgoStats, Mode, Transition};
 use crate::bail;
 use crate::envs::{Action, ActionSpace, AnyEnv};
@@ -15,7 +15,7 @@ use crate::spec::NoiseSpec;
 use decohere_core::learn::state::{self, StateVisitor};
 use decohere_core::model::dense_head::DenseHead;
 use decohere_core::sim::rng::{seeded, DefaultRng};
-use decohere_core::{C51Config, EpisodeStats, Estimator, Model, PrioritizedReplay, Real, TargetUpdate, C51};
+use decohere_core::{C51Config, EpisodeStats, Estimator, Model, PrioritizedReplay, Real, C51};
 
 /// The most categorical outputs (actions × atoms) compiled in: Acrobot's 3 × 51 = 153 fits, so do 10 actions
 /// of 51 atoms.
@@ -64,26 +64,19 @@ impl AlgoFamily for C51Config {
     fn apply_flags(&mut self, f: &AlgoFlags) -> Result<()> {
         f.refuse_others("c51", OWN_FLAGS)?;
         f.apply_shared(&mut self.gamma, &mut self.adam)?;
-        if let Some(b) = f.batch_size {
-            self.batch_size = b;
-            self.learning_starts = self.learning_starts.max(b);
-        }
-        set(&mut self.memory, f.memory);
-        set(&mut self.train_every, f.train_every);
-        if let Some(t) = f.target_every {
-            self.target = TargetUpdate::Hard { every: t };
-        }
-        if let Some(tau) = f.tau {
-            self.target = TargetUpdate::Polyak { tau };
-        }
-        f.apply_exploration(&mut self.exploration);
-        if f.double_dqn {
-            self.double_dqn = true;
-        }
+        f.apply_replay_loop(ReplayLoop {
+            batch_size: &mut self.batch_size,
+            learning_starts: &mut self.learning_starts,
+            memory: &mut self.memory,
+            train_every: &mut self.train_every,
+            target: &mut self.target,
+            exploration: &mut self.exploration,
+            double_dqn: &mut self.double_dqn,
+            prioritized: &mut self.prioritized,
+        });
         set(&mut self.atoms, f.atoms);
         set(&mut self.v_min, f.v_min);
         set(&mut self.v_max, f.v_max);
-        f.apply_prioritized(&mut self.prioritized);
         Ok(())
     }
 

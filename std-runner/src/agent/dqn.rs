@@ -1,7 +1,7 @@
 //! DQN behind the [`Agent`] trait: the core's `Dqn` over any model, with its replay capacity, its checks and
 //! its one algorithm-specific number (ε).
 
-use super::flags::set;
+use super::flags::ReplayLoop;
 use super::{Agent, Algo, AlgoFamily, AlgoFlags, AlgoStats, Mode, Transition};
 use crate::bail;
 use crate::envs::{Action, ActionSpace, AnyEnv};
@@ -10,7 +10,7 @@ use crate::model::ModelOps;
 use crate::spec::NoiseSpec;
 use decohere_core::learn::state::{self, Resumable, StateVisitor};
 use decohere_core::sim::rng::{seeded, DefaultRng};
-use decohere_core::{Dqn, DqnConfig, EpisodeStats, Estimator, Loss, PrioritizedReplay, Real, TargetUpdate};
+use decohere_core::{Dqn, DqnConfig, EpisodeStats, Estimator, Loss, PrioritizedReplay, Real};
 
 /// Replay capacity compiled in; `DqnConfig::memory` may be smaller.
 pub const REPLAY_CAPACITY: usize = 10_000;
@@ -32,23 +32,16 @@ impl AlgoFamily for DqnConfig {
     fn apply_flags(&mut self, f: &AlgoFlags) -> Result<()> {
         f.refuse_others("dqn", OWN_FLAGS)?;
         f.apply_shared(&mut self.gamma, &mut self.adam)?;
-        if let Some(b) = f.batch_size {
-            self.batch_size = b;
-            self.learning_starts = self.learning_starts.max(b);
-        }
-        set(&mut self.memory, f.memory);
-        set(&mut self.train_every, f.train_every);
-        if let Some(t) = f.target_every {
-            self.target = TargetUpdate::Hard { every: t };
-        }
-        if let Some(tau) = f.tau {
-            self.target = TargetUpdate::Polyak { tau };
-        }
-        f.apply_exploration(&mut self.exploration);
-        f.apply_prioritized(&mut self.prioritized);
-        if f.double_dqn {
-            self.double_dqn = true;
-        }
+        f.apply_replay_loop(ReplayLoop {
+            batch_size: &mut self.batch_size,
+            learning_starts: &mut self.learning_starts,
+            memory: &mut self.memory,
+            train_every: &mut self.train_every,
+            target: &mut self.target,
+            exploration: &mut self.exploration,
+            double_dqn: &mut self.double_dqn,
+            prioritized: &mut self.prioritized,
+        });
         if let Some(l) = &f.loss {
             self.loss = match l.as_str() {
                 "huber" => Loss::Huber,

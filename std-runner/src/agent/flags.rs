@@ -5,7 +5,7 @@
 use crate::bail;
 use crate::error::Result;
 use clap::Args;
-use decohere_core::{AdamConfig, Exploration, PrioritizedConfig};
+use decohere_core::{AdamConfig, Exploration, PrioritizedConfig, TargetUpdate};
 
 /// Hyperparameter flags of every algorithm; each applies its own and refuses the rest.
 #[derive(Args, Debug, Clone, Default)]
@@ -229,10 +229,51 @@ impl AlgoFlags {
     }
 }
 
+/// The replay loop's settings DQN and C51 both have, borrowed from either's configuration.
+pub struct ReplayLoop<'a> {
+    /// Transitions per update.
+    pub batch_size: &'a mut usize,
+    /// Updates start once the buffer holds this many (raised to the batch size).
+    pub learning_starts: &'a mut usize,
+    /// Replay memory size.
+    pub memory: &'a mut usize,
+    /// Steps between updates.
+    pub train_every: &'a mut u64,
+    /// Target network schedule.
+    pub target: &'a mut TargetUpdate,
+    /// ε schedule.
+    pub exploration: &'a mut Exploration,
+    /// Double DQN.
+    pub double_dqn: &'a mut bool,
+    /// Prioritized replay.
+    pub prioritized: &'a mut Option<PrioritizedConfig>,
+}
+
 impl AlgoFlags {
+    /// The replay loop's flags (DQN, C51): batch, memory, update period, target, ε, Double DQN, priorities.
+    pub fn apply_replay_loop(&self, l: ReplayLoop<'_>) {
+        if let Some(b) = self.batch_size {
+            *l.batch_size = b;
+            *l.learning_starts = (*l.learning_starts).max(b);
+        }
+        set(l.memory, self.memory);
+        set(l.train_every, self.train_every);
+        if let Some(t) = self.target_every {
+            *l.target = TargetUpdate::Hard { every: t };
+        }
+        if let Some(tau) = self.tau {
+            *l.target = TargetUpdate::Polyak { tau };
+        }
+        self.apply_exploration(l.exploration);
+        self.apply_prioritized(l.prioritized);
+        if self.double_dqn {
+            *l.double_dqn = true;
+        }
+    }
+
     /// The ε flags onto a schedule (DQN, C51): any of them makes it multiplicative from the values given and
     /// the schedule's own.
-    pub fn apply_exploration(&self, e: &mut Exploration) {
+    fn apply_exploration(&self, e: &mut Exploration) {
         if self.epsilon_start.is_some() || self.epsilon_min.is_some() || self.epsilon_decay.is_some() {
             let (mut s, mut floor, mut k) = match *e {
                 Exploration::Multiplicative { start, floor, decay } => (start, floor, decay),
@@ -247,7 +288,7 @@ impl AlgoFlags {
 
     /// Prioritized replay (DQN, C51): `--prioritized` switches it on with Schaul et al.'s values (or keeps the
     /// configuration's), `--per-alpha` and `--per-beta` set them and imply it.
-    pub fn apply_prioritized(&self, slot: &mut Option<PrioritizedConfig>) {
+    fn apply_prioritized(&self, slot: &mut Option<PrioritizedConfig>) {
         if self.prioritized || self.per_alpha.is_some() || self.per_beta.is_some() {
             let mut c = slot.unwrap_or(PrioritizedConfig::SCHAUL);
             set(&mut c.alpha, self.per_alpha);
