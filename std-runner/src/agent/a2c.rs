@@ -6,7 +6,7 @@ use super::policy::{PolicyAgent, ROLLOUT_CAPACITY};
 use super::{Agent, Algo, AlgoFamily, AlgoFlags};
 use crate::envs::ActionSpace;
 use crate::error::{CliError, Result};
-use crate::model::ModelOps;
+use crate::model::DynModel;
 use decohere_core::{A2c, A2cConfig, Real};
 
 /// A2C's own flags (besides the shared optimiser and discount ones).
@@ -39,14 +39,14 @@ impl AlgoFamily for A2cConfig {
         actions + 1
     }
 
-    fn boxed<T: Real, Q: ModelOps<T> + 'static, const P: usize, const O: usize>(
+    fn boxed<T: Real, const P: usize, const O: usize>(
         &self,
-        q: Q,
+        q: DynModel<T>,
         space: ActionSpace,
         seed: u64,
     ) -> Result<Box<dyn Agent>> {
         let core = Box::new(
-            A2c::<T, Q, P, O, ROLLOUT_CAPACITY>::new(q, *self, seed)
+            A2c::<T, DynModel<T>, P, O, ROLLOUT_CAPACITY>::new(q, *self, seed)
                 .map_err(|e| CliError(format!("invalid A2C configuration: {e}")))?,
         );
         Ok(PolicyAgent::boxed(Algo::A2c, core, space, seed))

@@ -11,7 +11,7 @@ use super::{Agent, Algo, AlgoFlags, AlgoSpec};
 use crate::bail;
 use crate::envs::ActionSpace;
 use crate::error::{CliError, Result};
-use crate::model::ModelOps;
+use crate::model::DynModel;
 use decohere_core::Real;
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 use std::fmt;
@@ -41,9 +41,9 @@ pub trait AlgoFamily: Copy + fmt::Debug + PartialEq + Send + Sync + 'static {
     }
     /// The agent over a compiled model (`P` parameters, observations of up to `O` values) for an environment
     /// whose actions are `space`.
-    fn boxed<T: Real, Q: ModelOps<T> + 'static, const P: usize, const O: usize>(
+    fn boxed<T: Real, const P: usize, const O: usize>(
         &self,
-        model: Q,
+        model: DynModel<T>,
         space: ActionSpace,
         seed: u64,
     ) -> Result<Box<dyn Agent>>;
@@ -130,14 +130,14 @@ macro_rules! algos {
             }
 
             /// The agent over a compiled model.
-            pub fn boxed<T: decohere_core::Real, Q: $crate::model::ModelOps<T> + 'static, const P: usize, const O: usize>(
+            pub fn boxed<T: decohere_core::Real, const P: usize, const O: usize>(
                 &self,
-                model: Q,
+                model: $crate::model::DynModel<T>,
                 space: $crate::envs::ActionSpace,
                 seed: u64,
             ) -> $crate::error::Result<Box<dyn $crate::agent::Agent>> {
                 match self {
-                    $(AlgoSpec::$variant(c) => <$cfg as $crate::agent::AlgoFamily>::boxed::<T, Q, P, O>(c, model, space, seed),)+
+                    $(AlgoSpec::$variant(c) => <$cfg as $crate::agent::AlgoFamily>::boxed::<T, P, O>(c, model, space, seed),)+
                 }
             }
         }

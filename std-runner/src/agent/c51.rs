@@ -96,9 +96,9 @@ impl AlgoFamily for C51Config {
         }
     }
 
-    fn boxed<T: Real, Q: ModelOps<T> + 'static, const P: usize, const O: usize>(
+    fn boxed<T: Real, const P: usize, const O: usize>(
         &self,
-        q: Q,
+        q: DynModel<T>,
         space: ActionSpace,
         seed: u64,
     ) -> Result<Box<dyn Agent>> {
@@ -112,10 +112,9 @@ impl AlgoFamily for C51Config {
             );
         }
         let invalid = |e| CliError(format!("invalid C51 configuration: {e}"));
-        // One compiled C51 per precision and observation size, over whichever model (see `DynModel`).
-        // The head goes on the boxed model too, so it is compiled once per precision rather than per VQC.
+        // The head goes on the boxed model, so it is compiled once per precision rather than per VQC.
         let inner_len = q.param_len();
-        let model = DynModel(Box::new(q));
+        let model = q;
         let (model, head_len) = if model.output_len() == outputs {
             (model, 0)
         } else {

@@ -6,7 +6,7 @@ use super::{Agent, Algo, AlgoFamily, AlgoFlags, AlgoStats, Mode, Transition};
 use crate::bail;
 use crate::envs::{Action, ActionSpace, AnyEnv};
 use crate::error::{CliError, Result};
-use crate::model::ModelOps;
+use crate::model::{DynModel, ModelOps};
 use crate::spec::NoiseSpec;
 use decohere_core::learn::state::{self, Resumable, StateVisitor};
 use decohere_core::sim::rng::{seeded, DefaultRng};
@@ -52,13 +52,13 @@ impl AlgoFamily for DqnConfig {
         Ok(())
     }
 
-    fn boxed<T: Real, Q: ModelOps<T> + 'static, const P: usize, const O: usize>(
+    fn boxed<T: Real, const P: usize, const O: usize>(
         &self,
-        q: Q,
+        q: DynModel<T>,
         _space: ActionSpace,
         seed: u64,
     ) -> Result<Box<dyn Agent>> {
-        boxed::<T, Q, P, O>(q, self, seed)
+        boxed::<T, P, O>(q, self, seed)
     }
 }
 
@@ -158,20 +158,21 @@ impl<T: Real, Q: ModelOps<T>, const P: usize, const O: usize> Agent for DqnAgent
 }
 
 /// A DQN agent over `q`, built in place on the heap.
-fn boxed<T: Real, Q: ModelOps<T> + 'static, const P: usize, const O: usize>(
-    q: Q,
+fn boxed<T: Real, const P: usize, const O: usize>(
+    q: DynModel<T>,
     cfg: &DqnConfig,
     seed: u64,
 ) -> Result<Box<dyn Agent>> {
-    let dqn =
-        Box::new(Dqn::<T, Q, P, O, REPLAY_CAPACITY, PrioritizedReplay<REPLAY_CAPACITY>>::new(q, *cfg, seed).map_err(
+    let dqn = Box::new(
+        Dqn::<T, DynModel<T>, P, O, REPLAY_CAPACITY, PrioritizedReplay<REPLAY_CAPACITY>>::new(q, *cfg, seed).map_err(
             |e| match e {
                 decohere_core::Error::CapacityExceeded { capacity } if cfg.memory > REPLAY_CAPACITY => {
                     CliError(format!("memory = {} exceeds the compiled replay capacity {capacity}", cfg.memory))
                 }
                 e => CliError(format!("invalid DQN configuration: {e}")),
             },
-        )?);
+        )?,
+    );
     Ok(Box::new(DqnAgent { dqn, query_rng: seeded(crate::seeds::query_rng_seed(seed)) }))
 }
 

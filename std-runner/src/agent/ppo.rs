@@ -8,7 +8,7 @@ use super::{Agent, Algo, AlgoFamily, AlgoFlags};
 use crate::bail;
 use crate::envs::ActionSpace;
 use crate::error::{CliError, Result};
-use crate::model::ModelOps;
+use crate::model::DynModel;
 use decohere_core::{GaussianHead, Horizon, Ppo, PpoConfig, Real};
 
 /// PPO's own flags (besides the shared optimiser and discount ones).
@@ -77,21 +77,22 @@ impl AlgoFamily for PpoConfig {
         true
     }
 
-    fn boxed<T: Real, Q: ModelOps<T> + 'static, const P: usize, const O: usize>(
+    fn boxed<T: Real, const P: usize, const O: usize>(
         &self,
-        q: Q,
+        q: DynModel<T>,
         space: ActionSpace,
         seed: u64,
     ) -> Result<Box<dyn Agent>> {
         let invalid = |e| CliError(format!("invalid PPO configuration: {e}"));
         Ok(match space {
             ActionSpace::Discrete(_) => {
-                let core = Box::new(Ppo::<T, Q, P, O, ROLLOUT_CAPACITY>::new(q, *self, seed).map_err(invalid)?);
+                let core =
+                    Box::new(Ppo::<T, DynModel<T>, P, O, ROLLOUT_CAPACITY>::new(q, *self, seed).map_err(invalid)?);
                 PolicyAgent::boxed(Algo::Ppo, core, space, seed)
             }
             ActionSpace::Continuous { dim, .. } => {
                 let core = Box::new(
-                    Ppo::<T, Q, P, O, ROLLOUT_CAPACITY, GaussianHead>::gaussian(q, dim, *self, seed)
+                    Ppo::<T, DynModel<T>, P, O, ROLLOUT_CAPACITY, GaussianHead>::gaussian(q, dim, *self, seed)
                         .map_err(invalid)?,
                 );
                 PolicyAgent::boxed(Algo::Ppo, core, space, seed)

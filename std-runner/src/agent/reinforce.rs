@@ -5,7 +5,7 @@ use super::policy::{PolicyAgent, ROLLOUT_CAPACITY};
 use super::{Agent, Algo, AlgoFamily, AlgoFlags};
 use crate::envs::ActionSpace;
 use crate::error::{CliError, Result};
-use crate::model::ModelOps;
+use crate::model::DynModel;
 use decohere_core::{Real, Reinforce, ReinforceConfig};
 
 /// REINFORCE's own flags (besides the shared optimiser and discount ones).
@@ -31,14 +31,14 @@ impl AlgoFamily for ReinforceConfig {
         Ok(())
     }
 
-    fn boxed<T: Real, Q: ModelOps<T> + 'static, const P: usize, const O: usize>(
+    fn boxed<T: Real, const P: usize, const O: usize>(
         &self,
-        q: Q,
+        q: DynModel<T>,
         space: ActionSpace,
         seed: u64,
     ) -> Result<Box<dyn Agent>> {
         let core = Box::new(
-            Reinforce::<T, Q, P, O, ROLLOUT_CAPACITY>::new(q, *self, seed)
+            Reinforce::<T, DynModel<T>, P, O, ROLLOUT_CAPACITY>::new(q, *self, seed)
                 .map_err(|e| CliError(format!("invalid REINFORCE configuration: {e}")))?,
         );
         Ok(PolicyAgent::boxed(Algo::Reinforce, core, space, seed))

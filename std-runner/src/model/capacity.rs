@@ -15,3 +15,7 @@ pub const MLP_WIDE_WIDTH: usize = 600;
 pub const MLP_WIDE_OUTPUTS: usize = 256;
 /// The most outputs of the small MLPs (one per action, a critic's value).
 pub const MLP_OUTPUTS: usize = 8;
+/// The parameter capacity every quantum-model agent is compiled for, whatever the kind and qubit count: one
+/// size, so each algorithm is compiled once per precision for all of them rather than once per circuit (each
+/// kind asserts its largest circuit fits). The largest is the 10-qubit HQC's 1 366.
+pub const QUANTUM_PARAMS: usize = 1_366;

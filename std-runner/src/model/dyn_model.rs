@@ -1,7 +1,7 @@
-//! A compiled model behind a trait object, for an algorithm that would otherwise be compiled once per model
-//! type: C51 over every VQC size, precision and head would multiply the build time; over `DynModel<T>` it is
-//! compiled once per precision. The virtual call is per sample or per batch, against microseconds of
-//! simulation or a dense network's thousands of multiply-adds.
+//! A compiled model behind a trait object: what every algorithm learns (`agent::dispatch` boxes the model),
+//! so an algorithm is compiled once per precision and capacity class rather than once per model type — every
+//! VQC size, kind and head would multiply the build time. The virtual call is per sample or per batch,
+//! against microseconds of simulation or a dense network's thousands of multiply-adds.
 
 use super::ModelOps;
 use crate::error::Result;

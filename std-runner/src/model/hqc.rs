@@ -4,7 +4,7 @@
 //! value (its own Glorot row, as a separate Keras layer). Seed 002: 4 qubits, 7 layers, 164 parameters for
 //! REINFORCE, 169 with the value head.
 
-use super::capacity::{MAX_LAYERS, MAX_VQC_QUBITS};
+use super::capacity::{MAX_LAYERS, MAX_VQC_QUBITS, QUANTUM_PARAMS};
 use super::qubits::{by_qubits, OBS};
 use super::{BuildContext, ModelFamily, ModelFlags, ModelOps, ModelVisitor};
 use crate::bail;
@@ -192,11 +192,12 @@ const fn gate_capacity(n: usize) -> usize {
 const fn param_capacity(n: usize) -> usize {
     MAX_LAYERS * (4 * n + n * (n - 1) / 2) + 16 * (n + 1)
 }
+const _: () = assert!(param_capacity(MAX_VQC_QUBITS) <= QUANTUM_PARAMS);
 
 /// The compiled model: the head on the raw ⟨Z_i⟩, behind the input scaling.
 type Compiled<T, const D: usize, const K: usize, const CAP: usize> = ScaledInput<T, DenseHead<Vqc<T, D, K, CAP>>>;
 
-fn compiled<T: Real, V: ModelVisitor, const D: usize, const K: usize, const CAP: usize, const P: usize>(
+fn compiled<T: Real, V: ModelVisitor, const D: usize, const K: usize, const CAP: usize>(
     spec: &HqcSpec,
     ctx: &BuildContext<'_>,
     visitor: V,
@@ -213,11 +214,11 @@ fn compiled<T: Real, V: ModelVisitor, const D: usize, const K: usize, const CAP:
     };
     let bounds: Vec<T> = super::bounds::or_ones(&spec.bounds, n).iter().map(|&b| T::of(b)).collect();
     let q: Compiled<T, D, K, CAP> = ScaledInput::new(head, &bounds)?;
-    visitor.visit::<T, _, P, OBS>(q)
+    visitor.visit::<T, _, QUANTUM_PARAMS, OBS>(q)
 }
 
 fn by_qubits<T: Real, V: ModelVisitor>(spec: &HqcSpec, ctx: &BuildContext<'_>, visitor: V) -> Result<V::Output> {
-    by_qubits!(compiled::<T, V>, spec, ctx, visitor, gate_capacity, param_capacity)
+    by_qubits!(compiled::<T, V>, spec, ctx, visitor, gate_capacity)
 }
 
 impl<T: Real, const D: usize, const K: usize, const CAP: usize> ModelOps<T> for Compiled<T, D, K, CAP> {

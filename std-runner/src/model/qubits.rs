@@ -5,18 +5,19 @@
 /// Observation capacity of quantum-model agents: at most [`MAX_VQC_QUBITS`](super::MAX_VQC_QUBITS) values.
 pub const OBS: usize = 16;
 
-/// `by_qubits!(compiled::<T, V>, spec, ctx, visitor, gate_capacity, param_capacity)` calls
-/// `compiled::<T, V, { 1 << n }, K, { gate_capacity(n) }, { param_capacity(n) }>(spec, ctx, visitor)` for
-/// `n = ctx.inputs`, or fails naming the allowed qubit counts.
+/// `by_qubits!(compiled::<T, V>, spec, ctx, visitor, gate_capacity)` calls
+/// `compiled::<T, V, { 1 << n }, K, { gate_capacity(n) }>(spec, ctx, visitor)` for `n = ctx.inputs`, or fails
+/// naming the allowed qubit counts. Every size hands its model on with the one parameter capacity
+/// [`QUANTUM_PARAMS`](super::capacity::QUANTUM_PARAMS).
 macro_rules! by_qubits {
-    ($compiled:ident::<$T:ty, $V:ty>, $spec:expr, $ctx:expr, $visitor:expr, $gates:ident, $params:ident) => {
-        $crate::model::qubits::by_qubits!(@arms $compiled, $T, $V, $spec, $ctx, $visitor, $gates, $params,
+    ($compiled:ident::<$T:ty, $V:ty>, $spec:expr, $ctx:expr, $visitor:expr, $gates:ident) => {
+        $crate::model::qubits::by_qubits!(@arms $compiled, $T, $V, $spec, $ctx, $visitor, $gates,
             1 => 64, 2 => 64, 3 => 64, 4 => 64, 5 => 64, 6 => 64, 7 => 32, 8 => 16, 9 => 8, 10 => 4)
     };
-    (@arms $compiled:ident, $T:ty, $V:ty, $spec:expr, $ctx:expr, $visitor:expr, $gates:ident, $params:ident,
+    (@arms $compiled:ident, $T:ty, $V:ty, $spec:expr, $ctx:expr, $visitor:expr, $gates:ident,
         $($n:literal => $k:literal),*) => {
         match $ctx.inputs {
-            $($n => $compiled::<$T, $V, { 1 << $n }, $k, { $gates($n) }, { $params($n) }>($spec, $ctx, $visitor),)*
+            $($n => $compiled::<$T, $V, { 1 << $n }, $k, { $gates($n) }>($spec, $ctx, $visitor),)*
             n => $crate::bail!(
                 "a quantum model on {n} qubits is not compiled in: allowed are 1..={}",
                 $crate::model::MAX_VQC_QUBITS

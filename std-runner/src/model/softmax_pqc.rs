@@ -3,7 +3,7 @@
 //! `z_a = w_a·⟨O_a⟩` (the tutorial's one observable shared by the actions, weights initialised +1, −1, …);
 //! the algorithm's softmax makes it a policy.
 
-use super::capacity::MAX_LAYERS;
+use super::capacity::{MAX_LAYERS, MAX_VQC_QUBITS, QUANTUM_PARAMS};
 use super::qubits::{by_qubits, OBS};
 use super::vqc::{parse_observable, VqcParams};
 use super::{BuildContext, ModelFamily, ModelFlags, ModelOps, ModelVisitor};
@@ -147,11 +147,12 @@ const fn gate_capacity(n: usize) -> usize {
 const fn param_capacity(n: usize) -> usize {
     MAX_LAYERS * n + (MAX_LAYERS + 1) * 3 * n + 16
 }
+const _: () = assert!(param_capacity(MAX_VQC_QUBITS) <= QUANTUM_PARAMS);
 
 /// The compiled model: the VQC behind the input scaling.
 type Compiled<T, const D: usize, const K: usize, const CAP: usize> = ScaledInput<T, Vqc<T, D, K, CAP>>;
 
-fn compiled<T: Real, V: ModelVisitor, const D: usize, const K: usize, const CAP: usize, const P: usize>(
+fn compiled<T: Real, V: ModelVisitor, const D: usize, const K: usize, const CAP: usize>(
     spec: &SoftmaxPqcSpec,
     ctx: &BuildContext<'_>,
     visitor: V,
@@ -167,11 +168,11 @@ fn compiled<T: Real, V: ModelVisitor, const D: usize, const K: usize, const CAP:
     )?;
     let bounds: Vec<T> = spec.bounds(ctx.inputs).iter().map(|&b| T::of(b)).collect();
     let q: Compiled<T, D, K, CAP> = ScaledInput::new(vqc, &bounds)?;
-    visitor.visit::<T, _, P, OBS>(q)
+    visitor.visit::<T, _, QUANTUM_PARAMS, OBS>(q)
 }
 
 fn by_qubits<T: Real, V: ModelVisitor>(spec: &SoftmaxPqcSpec, ctx: &BuildContext<'_>, visitor: V) -> Result<V::Output> {
-    by_qubits!(compiled::<T, V>, spec, ctx, visitor, gate_capacity, param_capacity)
+    by_qubits!(compiled::<T, V>, spec, ctx, visitor, gate_capacity)
 }
 
 impl<T: Real, const D: usize, const K: usize, const CAP: usize> ModelOps<T> for Compiled<T, D, K, CAP> {

@@ -1,7 +1,7 @@
 //! The re-uploading VQC (seed 003, the TFQ tutorial), runner side: its shape, flags, the qubit-count
 //! dispatch to `Vqc<T, 2^n, K, CAP>`, and its checkpoint arrays.
 
-use super::capacity::{MAX_LAYERS, MAX_VQC_QUBITS};
+use super::capacity::{MAX_LAYERS, MAX_VQC_QUBITS, QUANTUM_PARAMS};
 use super::qubits::{by_qubits, OBS};
 use super::{BuildContext, ModelFamily, ModelFlags, ModelOps, ModelVisitor};
 use crate::bail;
@@ -221,7 +221,8 @@ const fn gate_capacity(n: usize) -> usize {
 const fn param_capacity(n: usize) -> usize {
     MAX_LAYERS * n + (MAX_LAYERS + 1) * 3 * n + 8
 }
-fn compiled<T: Real, V: ModelVisitor, const D: usize, const K: usize, const CAP: usize, const P: usize>(
+const _: () = assert!(param_capacity(MAX_VQC_QUBITS) <= QUANTUM_PARAMS);
+fn compiled<T: Real, V: ModelVisitor, const D: usize, const K: usize, const CAP: usize>(
     spec: &VqcSpec,
     ctx: &BuildContext<'_>,
     visitor: V,
@@ -229,11 +230,11 @@ fn compiled<T: Real, V: ModelVisitor, const D: usize, const K: usize, const CAP:
     let shape = Reupload { qubits: ctx.inputs, layers: spec.layers, encoding: spec.encoding };
     let observables = spec.observables(ctx.inputs, ctx.outputs)?;
     let q = Vqc::<T, D, K, CAP>::new(shape, &observables, ctx.noise.model::<T>()?, ctx.estimator)?;
-    visitor.visit::<T, _, P, OBS>(q)
+    visitor.visit::<T, _, QUANTUM_PARAMS, OBS>(q)
 }
 
 fn by_qubits<T: Real, V: ModelVisitor>(spec: &VqcSpec, ctx: &BuildContext<'_>, visitor: V) -> Result<V::Output> {
-    by_qubits!(compiled::<T, V>, spec, ctx, visitor, gate_capacity, param_capacity)
+    by_qubits!(compiled::<T, V>, spec, ctx, visitor, gate_capacity)
 }
 
 impl<T: Real, const D: usize, const K: usize, const CAP: usize> ModelOps<T> for Vqc<T, D, K, CAP> {
