@@ -6,6 +6,7 @@
 //!
 //! ```text
 //! error, io, seeds, spec    one-line errors, whole files, named RNG streams, noise / estimator / precision
+//! provenance                which commit, command and machine produced a result
 //! envs                      the environment registry (EnvSpec, AnyEnv) and each environment's file
 //! model                     the model registry (ModelKind, ModelSpec), one file per model kind, capacities
 //! agent                     the Agent trait, the algorithm registry (Algo), the boundary, one file per algorithm
@@ -29,6 +30,7 @@ pub mod io;
 pub mod model;
 pub mod plot;
 pub mod presets;
+pub mod provenance;
 pub mod resume;
 pub mod seeds;
 pub mod spec;

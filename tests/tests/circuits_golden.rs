@@ -199,3 +199,67 @@ fn statevector_matches_cirq_on_noiseless_circuits() {
     }
     assert!(count >= 10);
 }
+
+/// Quantum trajectories: on every noisy circuit, the mean of 4 000 trajectories (`Circuit::run_trajectory`,
+/// one seeded stream) of each Pauli expectation lies within 4 standard errors of Cirq's density-matrix value,
+/// for every channel and placement the file holds. Each trajectory's value is exact for its sampled Kraus
+/// path, so the mean is unbiased and the standard error is the sample standard deviation over √4 000.
+#[test]
+fn trajectory_means_match_cirq_within_four_standard_errors() {
+    use decohere_core::sim::rng::seeded;
+    use decohere_core::StateVector;
+    const SHOTS: usize = 4_000;
+    fn traj<const D: usize>(g: &Golden, seed: u64) -> usize {
+        let circ = build::<f64>(g);
+        let noise = noise_model::<f64>(&g.noise);
+        let mut psi = StateVector::<f64, D>::new();
+        let mut rng = seeded(seed);
+        let (mut sum, mut sq) = (vec![0.0; g.observables.len()], vec![0.0; g.observables.len()]);
+        for _ in 0..SHOTS {
+            circ.run_trajectory(&mut psi, &[], &[], &noise, &mut rng, None).unwrap();
+            for (k, o) in g.observables.iter().enumerate() {
+                let v = psi.expectation(o).unwrap();
+                sum[k] += v;
+                sq[k] += v * v;
+            }
+        }
+        for (k, (o, want)) in g.observables.iter().zip(&g.expectations).enumerate() {
+            let mean = sum[k] / SHOTS as f64;
+            let var = (sq[k] / SHOTS as f64 - mean * mean).max(0.0) * SHOTS as f64 / (SHOTS - 1) as f64;
+            let se = (var / SHOTS as f64).sqrt();
+            assert!(
+                (mean - want).abs() <= 4.0 * se + 1e-9,
+                "{} ⟨{o}⟩: trajectory mean {mean} ± {se}, Cirq {want}",
+                g.name
+            );
+        }
+        g.observables.len()
+    }
+    let mut kinds: Vec<String> = Vec::new();
+    let mut checked = 0;
+    for (i, g) in load().iter().filter(|g| g.noise["placement"] != "none").enumerate() {
+        for part in ["single", "pair"] {
+            if let Some(k) = g.noise[part]["kind"].as_str() {
+                let name = format!("{} {k}", g.noise["placement"].as_str().unwrap());
+                if !kinds.contains(&name) {
+                    kinds.push(name);
+                }
+            }
+        }
+        let seed = 1_000 + i as u64;
+        checked += match g.n {
+            1 => traj::<2>(g, seed),
+            2 => traj::<4>(g, seed),
+            3 => traj::<8>(g, seed),
+            4 => traj::<16>(g, seed),
+            5 => traj::<32>(g, seed),
+            6 => traj::<64>(g, seed),
+            n => panic!("no dispatch for {n} qubits"),
+        };
+    }
+    kinds.sort();
+    eprintln!("{checked} trajectory expectations checked over {kinds:?}");
+    for k in ["depolarize", "amplitude_damp", "phase_damp", "bit_flip", "pauli", "depolarize2"] {
+        assert!(kinds.iter().any(|n| n.ends_with(k)), "no noisy circuit with channel {k}: {kinds:?}");
+    }
+}

@@ -829,6 +829,7 @@ fn block_forward<T: Real, const D: usize>(c: &mut [[T; D]; D], m: usize, a: &Aff
         by_mask!(
             m,
             M,
+            D,
             groups::<T, D, M>(c, m, |_, x, y, z| {
                 let (vx, vy, vz) = (*x, *y, *z);
                 *x = a00 * vx + a01 * vy + a02 * vz;
@@ -841,6 +842,7 @@ fn block_forward<T: Real, const D: usize>(c: &mut [[T; D]; D], m: usize, a: &Aff
         by_mask!(
             m,
             M,
+            D,
             groups::<T, D, M>(c, m, |i, x, y, z| {
                 let (vx, vy, vz, vi) = (*x, *y, *z, *i);
                 *x = a00 * vx + a01 * vy + a02 * vz + t0 * vi;
@@ -865,6 +867,7 @@ fn block_backward_rotation<T: Real, const D: usize>(
         by_mask!(
             m,
             M,
+            D,
             groups2::<T, D, M>(c, lambda, m, |[_, cx, cy, cz], _, x, y, z| {
                 let (lx, ly, lz) = (*x, *y, *z);
                 let nx = a00 * lx + a10 * ly + a20 * lz;
@@ -882,6 +885,7 @@ fn block_backward_rotation<T: Real, const D: usize>(
         by_mask!(
             m,
             M,
+            D,
             groups::<T, D, M>(lambda, m, |_, x, y, z| {
                 let (lx, ly, lz) = (*x, *y, *z);
                 *x = a00 * lx + a10 * ly + a20 * lz;
@@ -900,6 +904,7 @@ fn block_transpose<T: Real, const D: usize>(lambda: &mut [[T; D]; D], m: usize, 
     by_mask!(
         m,
         M,
+        D,
         groups::<T, D, M>(lambda, m, |i, x, y, z| {
             let (lx, ly, lz) = (*x, *y, *z);
             *x = a00 * lx + a10 * ly + a20 * lz;

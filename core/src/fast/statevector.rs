@@ -911,7 +911,7 @@ fn block_backward<T: Real, const D: usize, const L: usize>(
             &shared
         }
     };
-    by_mask!(m, M, block_backward_m::<T, D, L, M>(psi, lambda, m, u, want))
+    by_mask!(m, M, D, block_backward_m::<T, D, L, M>(psi, lambda, m, u, want))
 }
 
 fn block_backward_m<T: Real, const D: usize, const L: usize, const M: usize>(
@@ -982,7 +982,7 @@ fn block_apply<T: Real, const D: usize, const L: usize>(
             &shared
         }
     };
-    by_mask!(m, M, block_apply_m::<T, D, L, M>(src, dst, m, u))
+    by_mask!(m, M, D, block_apply_m::<T, D, L, M>(src, dst, m, u))
 }
 
 fn block_apply_m<T: Real, const D: usize, const L: usize, const M: usize>(

@@ -3,10 +3,11 @@
 use super::config::SweepConfig;
 use super::plan::Shard;
 use super::record::{RunLine, TimingLine};
-use super::run::{canonicalise, run_sweep, RunOptions};
+use super::run::{canonicalise, run_sweep, RunOptions, PROVENANCE};
 use crate::bail;
 use crate::error::{CliError, Result};
 use crate::io::read_jsonl;
+use crate::provenance::{Provenance, Started};
 use clap::Args;
 use std::path::PathBuf;
 
@@ -82,6 +83,8 @@ pub fn sweep_cmd(a: SweepArgs) -> Result<()> {
 
 /// Runs `decohere merge`.
 pub fn merge_cmd(a: MergeArgs) -> Result<()> {
+    let provenance = Started::start("merge");
+    let mut records: Vec<Provenance> = Vec::new();
     let mut cfg: Option<SweepConfig> = None;
     let mut lines: Vec<RunLine> = Vec::new();
     let mut timings: Vec<TimingLine> = Vec::new();
@@ -95,6 +98,7 @@ pub fn merge_cmd(a: MergeArgs) -> Result<()> {
         }
         lines.extend(read_jsonl::<RunLine>(&d.join("runs.jsonl"), false)?);
         timings.extend(read_jsonl::<TimingLine>(&d.join("timings.jsonl"), false)?);
+        records.extend(read_jsonl::<Provenance>(&d.join(PROVENANCE), false)?);
     }
     let cfg = cfg.ok_or_else(|| CliError("merge needs at least one directory".into()))?;
     std::fs::create_dir_all(&a.out)?;
@@ -106,6 +110,10 @@ pub fn merge_cmd(a: MergeArgs) -> Result<()> {
     crate::io::write_atomic(&a.out.join("runs.jsonl"), enc(&runs).as_bytes())?;
     crate::io::write_atomic(&a.out.join("timings.jsonl"), enc(&times).as_bytes())?;
     canonicalise(&cfg, &a.out)?;
+    // The shards' invocations, then this merge: the merged directory says how every part was produced.
+    records.push(provenance.finish());
+    let prov: Vec<String> = records.iter().filter_map(|p| serde_json::to_string(p).ok()).collect();
+    crate::io::write_atomic(&a.out.join(PROVENANCE), enc(&prov).as_bytes())?;
     super::summary::write_summary(&cfg, &a.out)?;
     let n = read_jsonl::<RunLine>(&a.out.join("runs.jsonl"), false)?.len();
     let total = super::plan::plan(&cfg)?.len();

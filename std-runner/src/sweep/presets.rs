@@ -193,8 +193,9 @@ pub fn sweep_preset(name: &str) -> Result<SweepConfig> {
             channel: ChannelKind::Depolarize,
             placements: vec![Placement::PerMoment],
             estimators: ["exact", "trajectories:100", "shots:1000"].iter().filter_map(|s| s.parse().ok()).collect(),
-            // Three seeds: a sampled-estimator cell trains 3–6 min on one core (an update is 20–40 ms against
-            // 0.3 ms exact), so 5 seeds would be ≈ 5 core-hours.
+            // Three seeds: a sampled-estimator cell trains up to 4 min on one core (an update is 11–14 ms with
+            // trajectories:100 or shots:1000 against 0.3 ms exact; README's bias-variance section has the
+            // committed run's 2 990 cell-seconds for 72 cells).
             seeds: (0..3).collect(),
             tasks: vec![task("seed003-frozenlake"), Task { eval_env: v0(), ..task("seed003-cartpole") }],
         },

@@ -90,6 +90,12 @@ pub struct TimingLine {
     pub key: CellKey,
     /// Wall time of training and evaluation, seconds.
     pub wall_seconds: f64,
+    /// The source commit of the invocation that ran the cell ([`Provenance::commit_label`]); absent in rows
+    /// written before it was recorded.
+    ///
+    /// [`Provenance::commit_label`]: crate::provenance::Provenance::commit_label
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub commit: Option<String>,
 }
 
 #[cfg(test)]

@@ -8,6 +8,7 @@ use super::record::{CellResult, RunLine, TimingLine};
 use crate::bail;
 use crate::error::{CliError, Result};
 use crate::io::{append_line, read_jsonl};
+use crate::provenance::{Provenance, Started};
 use crate::resume::STATE_FILE;
 use crate::train::Progress;
 use rayon::prelude::*;
@@ -92,6 +93,8 @@ pub struct RunOptions {
 
 /// Runs (or resumes) a sweep into `opts.dir` and writes its summary.
 pub fn run_sweep(cfg: &SweepConfig, opts: &RunOptions) -> Result<()> {
+    let provenance = Started::start("sweep");
+    let commit = provenance.commit_label();
     let dir = &opts.dir;
     std::fs::create_dir_all(dir).map_err(|e| CliError(format!("cannot create {}: {e}", dir.display())))?;
     let cfg_path = dir.join("sweep.toml");
@@ -133,8 +136,12 @@ pub fn run_sweep(cfg: &SweepConfig, opts: &RunOptions) -> Result<()> {
                 .map_err(|e| CliError(format!("cell {} failed: {e}", cell.key.id())))?;
             let line = serde_json::to_string(&RunLine { key: cell.key.clone(), result })
                 .map_err(|e| CliError(format!("cannot encode result: {e}")))?;
-            let timing = serde_json::to_string(&TimingLine { key: cell.key.clone(), wall_seconds: secs })
-                .map_err(|e| CliError(format!("cannot encode timing: {e}")))?;
+            let timing = serde_json::to_string(&TimingLine {
+                key: cell.key.clone(),
+                wall_seconds: secs,
+                commit: Some(commit.clone()),
+            })
+            .map_err(|e| CliError(format!("cannot encode timing: {e}")))?;
             let _guard = writer.lock().unwrap_or_else(|p| p.into_inner());
             append_line(&runs_path, &line)?;
             append_line(&dir.join("timings.jsonl"), &timing)?;
@@ -148,8 +155,18 @@ pub fn run_sweep(cfg: &SweepConfig, opts: &RunOptions) -> Result<()> {
     })?;
     bar.finish_and_clear();
     canonicalise(cfg, dir)?;
+    append_provenance(dir, &provenance.finish())?;
     super::summary::write_summary(cfg, dir)
 }
+
+/// Appends an invocation's record to the directory's `provenance.jsonl`.
+pub fn append_provenance(dir: &Path, p: &Provenance) -> Result<()> {
+    let line = serde_json::to_string(p).map_err(|e| CliError(format!("cannot encode provenance: {e}")))?;
+    append_line(&dir.join(PROVENANCE), &line)
+}
+
+/// The file of [`Provenance`] lines beside a sweep's results.
+pub const PROVENANCE: &str = "provenance.jsonl";
 
 /// Rewrites `runs.jsonl` in plan order (atomically), so finished sweeps compare byte for byte.
 pub fn canonicalise(cfg: &SweepConfig, dir: &Path) -> Result<()> {

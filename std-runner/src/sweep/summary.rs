@@ -1,13 +1,18 @@
-//! Aggregating a sweep over seeds: solved % with a 95 % interval, episodes to solve, returns and path
-//! lengths per env × algo × model × estimator × placement × p; as Markdown, CSV and plots.
+//! Aggregating a sweep over seeds: solved % with a 95 % interval, episodes to solve, returns (mean and
+//! interquartile mean with a bootstrap interval) and path lengths per env × algo × model × estimator ×
+//! placement × p; the probability that each quantum row improves on each classical one; as Markdown, CSV and
+//! plots (including performance profiles), with the provenance of every invocation that wrote the results.
 
 use super::config::SweepConfig;
 use super::record::{RunLine, TimingLine};
+use super::run::PROVENANCE;
+use super::stats;
 use crate::agent::Algo;
 use crate::error::Result;
 use crate::io::read_jsonl;
 use crate::model::ModelKind;
 use crate::plot::{Chart, Point, Series};
+use crate::provenance::Provenance;
 use serde::Serialize;
 use std::path::Path;
 
@@ -54,6 +59,12 @@ pub struct Row {
     pub step_reward_median: Option<f64>,
     /// Median over seeds of the evaluation's interquartile range of per-step rewards.
     pub step_reward_iqr: Option<f64>,
+    /// Interquartile mean over seeds of the evaluation return ([`stats::iqm`]).
+    pub return_iqm: Option<f64>,
+    /// Its bootstrap 95 % interval.
+    pub return_iqm_ci: Option<(f64, f64)>,
+    /// The source commits that ran the row's cells (space-separated; `unknown` for cells timed without one).
+    pub commits: String,
     /// Mean wall time per cell, seconds (absent when timings are missing).
     pub mean_wall_seconds: Option<f64>,
 }
@@ -84,8 +95,9 @@ fn mean(v: &[f64]) -> f64 {
     v.iter().sum::<f64>() / v.len().max(1) as f64
 }
 
-/// Groups result lines (in plan order) into summary rows.
-pub fn rows(lines: &[RunLine], timings: &[TimingLine]) -> Vec<Row> {
+/// The result lines of each row (the seeds of one task × estimator × placement × p × algo × model), in plan
+/// order.
+fn grouped(lines: &[RunLine]) -> Vec<Vec<&RunLine>> {
     let mut out: Vec<(String, Vec<&RunLine>)> = Vec::new();
     for l in lines {
         let k = &l.key;
@@ -95,8 +107,14 @@ pub fn rows(lines: &[RunLine], timings: &[TimingLine]) -> Vec<Row> {
             None => out.push((id, vec![l])),
         }
     }
-    out.into_iter()
-        .map(|(_, group)| {
+    out.into_iter().map(|(_, v)| v).collect()
+}
+
+/// Groups result lines (in plan order) into summary rows.
+pub fn rows(lines: &[RunLine], timings: &[TimingLine]) -> Vec<Row> {
+    grouped(lines)
+        .into_iter()
+        .map(|group| {
             let k = &group[0].key;
             let n = group.len();
             let solved = group.iter().filter(|l| l.result.solved).count();
@@ -105,8 +123,13 @@ pub fn rows(lines: &[RunLine], timings: &[TimingLine]) -> Vec<Row> {
             let sd =
                 (returns.iter().map(|r| (r - m) * (r - m)).sum::<f64>() / n.max(2).saturating_sub(1) as f64).sqrt();
             let paths: Vec<f64> = group.iter().filter_map(|l| l.result.mean_success_length).collect();
-            let secs: Vec<f64> =
-                group.iter().filter_map(|l| timings.iter().find(|t| t.key == l.key).map(|t| t.wall_seconds)).collect();
+            let timed: Vec<&TimingLine> =
+                group.iter().filter_map(|l| timings.iter().find(|t| t.key == l.key)).collect();
+            let secs: Vec<f64> = timed.iter().map(|t| t.wall_seconds).collect();
+            let mut commits: Vec<&str> = timed.iter().map(|t| t.commit.as_deref().unwrap_or("unknown")).collect();
+            commits.sort_unstable();
+            commits.dedup();
+            let iqm = stats::iqm_with_ci(&returns);
             Row {
                 task: k.task.clone(),
                 env: k.env.clone(),
@@ -130,6 +153,9 @@ pub fn rows(lines: &[RunLine], timings: &[TimingLine]) -> Vec<Row> {
                 mean_path_length: (!paths.is_empty()).then(|| mean(&paths)),
                 step_reward_median: median(group.iter().filter_map(|l| l.result.step_reward_median).collect()),
                 step_reward_iqr: median(group.iter().filter_map(|l| l.result.step_reward_iqr).collect()),
+                return_iqm: iqm.map(|x| x.0),
+                return_iqm_ci: iqm.map(|x| x.1),
+                commits: commits.join(" "),
                 mean_wall_seconds: (secs.len() == n).then(|| mean(&secs)),
             }
         })
@@ -146,14 +172,17 @@ pub fn markdown(name: &str, rows: &[Row]) -> String {
         "# Sweep `{name}`\n\nSolved % is over seeds, with a Wilson 95 % interval. p is the depolarizing probability \
          per qubit per moment (per-moment placement) or per gate. Solved means the greedy evaluation met the \
          environment's threshold; converged, that training met the task's stop rule (the median episode is over \
-         those seeds; the converged fraction has its Wilson 95 % interval).\n\n\
-         | task | env → eval | algo | model | params | estimator | placement | p (%) | seeds | solved % | 95 % CI | median ep. to solve (converged) | success % | mean return ± sd | path length | step reward median (IQR) | s/cell |\n\
-         |---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n"
+         those seeds; the converged fraction has its Wilson 95 % interval). The IQM is the interquartile mean of \
+         the seeds' evaluation returns with a stratified-bootstrap 95 % interval (Agarwal et al. 2021, as \
+         rliable computes it; {reps} replicates).\n\n\
+         | task | env → eval | algo | model | params | estimator | placement | p (%) | seeds | solved % | 95 % CI | median ep. to solve (converged) | success % | mean return ± sd | return IQM (95 % CI) | path length | step reward median (IQR) | s/cell |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+        reps = stats::BOOTSTRAP_REPS
     );
     for r in rows {
         let env = if r.env == r.eval_env { r.env.clone() } else { format!("{} → {}", r.env, r.eval_env) };
         s.push_str(&format!(
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.0} | {:.0}–{:.0} | {} | {:.1} | {:.2} ± {:.2} | {} | {} | {} |\n",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.0} | {:.0}–{:.0} | {} | {:.1} | {:.2} ± {:.2} | {} | {} | {} | {} |\n",
             r.task,
             env,
             r.algo,
@@ -173,6 +202,10 @@ pub fn markdown(name: &str, rows: &[Row]) -> String {
             r.success_pct,
             r.mean_return,
             r.return_sd,
+            match (r.return_iqm, r.return_iqm_ci) {
+                (Some(m), Some((lo, hi))) => format!("{m:.2} ({lo:.2} – {hi:.2})"),
+                _ => "–".into(),
+            },
             opt(r.mean_path_length, 1),
             match (r.step_reward_median, r.step_reward_iqr) {
                 (Some(m), Some(q)) => format!("{m:.3} ({q:.3})"),
@@ -192,12 +225,12 @@ fn trim(x: f64) -> String {
 /// The summary as CSV.
 pub fn csv(rows: &[Row]) -> String {
     let mut s = String::from(
-        "task,env,eval_env,algo,model,params,estimator,placement,p,seeds,solved_pct,solved_ci_lo,solved_ci_hi,converged,median_episodes_to_solve,success_pct,mean_return,return_sd,mean_path_length,step_reward_median,step_reward_iqr,mean_wall_seconds\n",
+        "task,env,eval_env,algo,model,params,estimator,placement,p,seeds,solved_pct,solved_ci_lo,solved_ci_hi,converged,median_episodes_to_solve,success_pct,mean_return,return_sd,mean_path_length,step_reward_median,step_reward_iqr,return_iqm,return_iqm_ci_lo,return_iqm_ci_hi,commits,mean_wall_seconds\n",
     );
     let o = |v: Option<f64>| v.map(|x| x.to_string()).unwrap_or_default();
     for r in rows {
         s.push_str(&format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
             r.task,
             r.env,
             r.eval_env,
@@ -219,7 +252,120 @@ pub fn csv(rows: &[Row]) -> String {
             o(r.mean_path_length),
             o(r.step_reward_median),
             o(r.step_reward_iqr),
+            o(r.return_iqm),
+            o(r.return_iqm_ci.map(|c| c.0)),
+            o(r.return_iqm_ci.map(|c| c.1)),
+            r.commits,
             o(r.mean_wall_seconds)
+        ));
+    }
+    s
+}
+
+/// One quantum row against one classical row of the same environment: `P(quantum return > classical return)`
+/// for a seed of each, with its bootstrap 95 % interval.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Improvement {
+    /// The environments trained and evaluated on.
+    pub env: String,
+    /// The quantum row (task, algo, model, estimator, placement, p).
+    pub quantum: String,
+    /// The classical row (task, algo, model).
+    pub classical: String,
+    /// The probability of improvement.
+    pub p: f64,
+    /// Its interval.
+    pub ci: (f64, f64),
+}
+
+/// Every quantum row against every classical row trained and evaluated on the same environments.
+pub fn improvements(lines: &[RunLine]) -> Vec<Improvement> {
+    let groups = grouped(lines);
+    let returns = |g: &[&RunLine]| g.iter().map(|l| l.result.mean_return).collect::<Vec<f64>>();
+    let envs = |g: &[&RunLine]| (g[0].key.env.clone(), g[0].result.eval_env.clone());
+    let mut out = Vec::new();
+    for q in groups.iter().filter(|g| g[0].key.model.is_quantum()) {
+        for c in groups.iter().filter(|g| !g[0].key.model.is_quantum() && envs(g) == envs(q)) {
+            let (k, kc) = (&q[0].key, &c[0].key);
+            let Some((p, ci)) = stats::improvement_with_ci(&returns(q), &returns(c)) else { continue };
+            let (env, eval) = envs(q);
+            out.push(Improvement {
+                env: if env == eval { env } else { format!("{env} → {eval}") },
+                quantum: format!(
+                    "{} {} {} {} {} p = {} %",
+                    k.task,
+                    k.algo,
+                    k.model,
+                    k.estimator,
+                    k.placement,
+                    trim(k.p * 100.0)
+                ),
+                classical: format!("{} {} {}", kc.task, kc.algo, kc.model),
+                p,
+                ci,
+            });
+        }
+    }
+    out
+}
+
+/// The probability-of-improvement section of summary.md.
+fn improvement_markdown(rows: &[Improvement]) -> String {
+    if rows.is_empty() {
+        return String::new();
+    }
+    let mut s = String::from(
+        "\n## Probability of improvement\n\nP(quantum > classical): the chance that a seed of the quantum row ends \
+         with a higher mean evaluation return than a seed of the classical row (ties count half; Mann-Whitney U \
+         over all pairs), with a bootstrap 95 % interval resampling both rows' seeds independently (rliable's \
+         probability of improvement). Above 0.5 favours the quantum row; an interval containing 0.5 does not \
+         separate them.\n\n| env → eval | quantum row | classical row | P(quantum > classical) | 95 % CI |\n|---|---|---|---|---|\n",
+    );
+    for r in rows {
+        s.push_str(&format!(
+            "| {} | {} | {} | {:.2} | {:.2}–{:.2} |\n",
+            r.env, r.quantum, r.classical, r.p, r.ci.0, r.ci.1
+        ));
+    }
+    s
+}
+
+/// The probabilities of improvement as CSV.
+pub fn improvement_csv(rows: &[Improvement]) -> String {
+    let mut s = String::from("env,quantum,classical,p_improvement,ci_lo,ci_hi\n");
+    for r in rows {
+        s.push_str(&format!("{},{},{},{},{},{}\n", r.env, r.quantum, r.classical, r.p, r.ci.0, r.ci.1));
+    }
+    s
+}
+
+/// The provenance section of summary.md: every invocation that wrote the results.
+fn provenance_markdown(records: &[Provenance]) -> String {
+    let mut s = String::from("\n## Provenance\n\n");
+    if records.is_empty() {
+        s.push_str(&format!(
+            "No `{PROVENANCE}` beside these results: they were written before decohere recorded provenance.\n"
+        ));
+        return s;
+    }
+    s.push_str(
+        "Every invocation that wrote these results (`provenance.jsonl`); the `commits` column of summary.csv \
+         names the one that ran each row's cells.\n\n\
+         | action | commit | started (UTC) | ended (UTC) | wall s | CPU s | machine | command |\n|---|---|---|---|---|---|---|---|\n",
+    );
+    for p in records {
+        s.push_str(&format!(
+            "| {} | {} | {} | {} | {:.0} | {} | {} ({} cores, {}) | `{}` |\n",
+            p.action,
+            p.commit_label(),
+            p.started,
+            p.ended,
+            p.wall_seconds,
+            opt(p.cpu_seconds, 0),
+            p.cpu.as_deref().unwrap_or("unknown CPU"),
+            p.cores,
+            p.os,
+            p.command.join(" ")
         ));
     }
     s
@@ -255,13 +401,46 @@ fn series_for(rows: &[&Row], ps: &[f64], metric: impl Fn(&Row) -> Option<(f64, O
     out
 }
 
+/// Performance profiles of one environment's rows (Agarwal et al. 2021, Fig. 3): the fraction of seeds whose
+/// mean evaluation return exceeds τ, over 41 values of τ spanning the returns seen.
+fn performance_profiles(lines: &[RunLine], env: &str) -> Vec<Series> {
+    let groups: Vec<Vec<&RunLine>> = grouped(lines).into_iter().filter(|g| g[0].key.env == env).collect();
+    let all: Vec<f64> = groups.iter().flatten().map(|l| l.result.mean_return).collect();
+    let (lo, hi) = all.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
+    if !(lo.is_finite() && hi.is_finite()) {
+        return vec![];
+    }
+    let taus: Vec<f64> = (0..=40).map(|i| lo + (hi - lo) * i as f64 / 40.0).collect();
+    groups
+        .iter()
+        .map(|g| {
+            let k = &g[0].key;
+            let returns: Vec<f64> = g.iter().map(|l| l.result.mean_return).collect();
+            let name = if k.model.is_quantum() {
+                format!("{} {} {} {} p = {} %", k.algo, k.model, k.estimator, k.placement, trim(k.p * 100.0))
+            } else {
+                format!("{} {} (noiseless reference)", k.algo, k.model)
+            };
+            let points =
+                taus.iter().map(|&t| Point { x: t, y: stats::fraction_above(&returns, t), interval: None }).collect();
+            Series { name, points }
+        })
+        .collect()
+}
+
 /// Writes summary.md, summary.csv and the plots from the directory's results.
 pub fn write_summary(cfg: &SweepConfig, dir: &Path) -> Result<()> {
     let lines: Vec<RunLine> = read_jsonl(&dir.join("runs.jsonl"), false)?;
     let timings: Vec<TimingLine> = read_jsonl(&dir.join("timings.jsonl"), false)?;
+    let records: Vec<Provenance> = read_jsonl(&dir.join(PROVENANCE), false)?;
     let rows = rows(&lines, &timings);
-    crate::io::write_atomic(&dir.join("summary.md"), markdown(&cfg.name, &rows).as_bytes())?;
+    let improvements = improvements(&lines);
+    let md = markdown(&cfg.name, &rows) + &improvement_markdown(&improvements) + &provenance_markdown(&records);
+    crate::io::write_atomic(&dir.join("summary.md"), md.as_bytes())?;
     crate::io::write_atomic(&dir.join("summary.csv"), csv(&rows).as_bytes())?;
+    if !improvements.is_empty() {
+        crate::io::write_atomic(&dir.join("improvement.csv"), improvement_csv(&improvements).as_bytes())?;
+    }
     let plots = dir.join("plots");
     let mut envs: Vec<String> = rows.iter().map(|r| r.env.clone()).collect();
     envs.dedup();
@@ -307,6 +486,20 @@ pub fn write_summary(cfg: &SweepConfig, dir: &Path) -> Result<()> {
                 y_range: None,
             },
         )?;
+        let profiles = performance_profiles(&lines, env);
+        if !profiles.is_empty() {
+            crate::plot::line_chart(
+                &plots.join(format!("profile-{f}")),
+                &Chart {
+                    title: &format!("{shown}: performance profiles"),
+                    x_label: "evaluation return τ",
+                    y_label: "fraction of seeds with return > τ",
+                    series: &profiles,
+                    x_log: false,
+                    y_range: Some((0.0, 1.0)),
+                },
+            )?;
+        }
         if env.parse::<crate::envs::EnvSpec>().is_ok_and(|s| s.kind().has_goal()) {
             let path = series_for(&er, &ps, |r| r.mean_path_length.map(|l| (l, None)));
             crate::plot::line_chart(
