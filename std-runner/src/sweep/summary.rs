@@ -416,10 +416,20 @@ fn performance_profiles(lines: &[RunLine], env: &str) -> Vec<Series> {
         .map(|g| {
             let k = &g[0].key;
             let returns: Vec<f64> = g.iter().map(|l| l.result.mean_return).collect();
+            // The task names the row too: an environment can have several classical baselines (seed 003's
+            // CartPole MLPs of 93 and 95 parameters) or quantum shapes.
             let name = if k.model.is_quantum() {
-                format!("{} {} {} {} p = {} %", k.algo, k.model, k.estimator, k.placement, trim(k.p * 100.0))
+                format!(
+                    "{}: {} {} {} {} p = {} %",
+                    k.task,
+                    k.algo,
+                    k.model,
+                    k.estimator,
+                    k.placement,
+                    trim(k.p * 100.0)
+                )
             } else {
-                format!("{} {} (noiseless reference)", k.algo, k.model)
+                format!("{}: {} {} (noiseless reference)", k.task, k.algo, k.model)
             };
             let points =
                 taus.iter().map(|&t| Point { x: t, y: stats::fraction_above(&returns, t), interval: None }).collect();
