@@ -470,59 +470,37 @@ pub fn write_summary(cfg: &SweepConfig, dir: &Path) -> Result<()> {
             Some(e) if e != env && er.iter().all(|r| &r.eval_env == e) => format!("{env} → {e}"),
             _ => env.clone(),
         };
+        // One chart per metric, named `<stem>-<env>`.
+        let draw = |stem: &str, title: &str, x_label: &str, y_label: &str, series: &[Series], x_log: bool, y_range| {
+            crate::plot::line_chart(
+                &plots.join(format!("{stem}-{f}")),
+                &Chart { title: &format!("{shown}: {title}"), x_label, y_label, series, x_log, y_range },
+            )
+        };
         let solved = series_for(&er, &ps, |r| Some((r.solved_pct, Some(r.solved_ci))));
-        crate::plot::line_chart(
-            &plots.join(format!("solved-{f}")),
-            &Chart {
-                title: &format!("{shown}: seeds solved vs depolarizing noise"),
-                x_label: "p (%)",
-                y_label: "solved (% of seeds, 95 % CI)",
-                series: &solved,
-                x_log: true,
-                y_range: Some((0.0, 100.0)),
-            },
-        )?;
+        let solved_label = "solved (% of seeds, 95 % CI)";
+        draw("solved", "seeds solved vs depolarizing noise", "p (%)", solved_label, &solved, true, Some((0.0, 100.0)))?;
         let ret = series_for(&er, &ps, |r| {
             Some((r.mean_return, Some((r.mean_return - r.return_sd, r.mean_return + r.return_sd))))
         });
-        crate::plot::line_chart(
-            &plots.join(format!("return-{f}")),
-            &Chart {
-                title: &format!("{shown}: evaluation return vs noise"),
-                x_label: "p (%)",
-                y_label: "mean return (± sd over seeds)",
-                series: &ret,
-                x_log: true,
-                y_range: None,
-            },
-        )?;
+        draw("return", "evaluation return vs noise", "p (%)", "mean return (± sd over seeds)", &ret, true, None)?;
         let profiles = performance_profiles(&lines, env);
         if !profiles.is_empty() {
-            crate::plot::line_chart(
-                &plots.join(format!("profile-{f}")),
-                &Chart {
-                    title: &format!("{shown}: performance profiles"),
-                    x_label: "evaluation return τ",
-                    y_label: "fraction of seeds with return > τ",
-                    series: &profiles,
-                    x_log: false,
-                    y_range: Some((0.0, 1.0)),
-                },
+            let y_label = "fraction of seeds with return > τ";
+            draw(
+                "profile",
+                "performance profiles",
+                "evaluation return τ",
+                y_label,
+                &profiles,
+                false,
+                Some((0.0, 1.0)),
             )?;
         }
         if env.parse::<crate::envs::EnvSpec>().is_ok_and(|s| s.kind().has_goal()) {
             let path = series_for(&er, &ps, |r| r.mean_path_length.map(|l| (l, None)));
-            crate::plot::line_chart(
-                &plots.join(format!("path-{f}")),
-                &Chart {
-                    title: &format!("{shown}: path length to the goal vs noise"),
-                    x_label: "p (%)",
-                    y_label: "mean steps of successful episodes",
-                    series: &path,
-                    x_log: true,
-                    y_range: None,
-                },
-            )?;
+            let y_label = "mean steps of successful episodes";
+            draw("path", "path length to the goal vs noise", "p (%)", y_label, &path, true, None)?;
         }
     }
     // Learning curves: the mean over seeds, one line per p, per task × estimator × placement.
