@@ -278,6 +278,16 @@ pub struct Improvement {
     pub ci: (f64, f64),
 }
 
+/// A row's name in the improvement table and the profile legends: the task, algorithm and model, and for a
+/// quantum row its estimator, placement and p (a classical row is the noiseless reference).
+fn row_label(k: &super::record::CellKey) -> String {
+    if k.model.is_quantum() {
+        format!("{} {} {} {} {} p = {} %", k.task, k.algo, k.model, k.estimator, k.placement, trim(k.p * 100.0))
+    } else {
+        format!("{} {} {}", k.task, k.algo, k.model)
+    }
+}
+
 /// Every quantum row against every classical row trained and evaluated on the same environments.
 pub fn improvements(lines: &[RunLine]) -> Vec<Improvement> {
     let groups = grouped(lines);
@@ -291,16 +301,8 @@ pub fn improvements(lines: &[RunLine]) -> Vec<Improvement> {
             let (env, eval) = envs(q);
             out.push(Improvement {
                 env: if env == eval { env } else { format!("{env} → {eval}") },
-                quantum: format!(
-                    "{} {} {} {} {} p = {} %",
-                    k.task,
-                    k.algo,
-                    k.model,
-                    k.estimator,
-                    k.placement,
-                    trim(k.p * 100.0)
-                ),
-                classical: format!("{} {} {}", kc.task, kc.algo, kc.model),
+                quantum: row_label(k),
+                classical: row_label(kc),
                 p,
                 ci,
             });
@@ -418,19 +420,8 @@ fn performance_profiles(lines: &[RunLine], env: &str) -> Vec<Series> {
             let returns: Vec<f64> = g.iter().map(|l| l.result.mean_return).collect();
             // The task names the row too: an environment can have several classical baselines (seed 003's
             // CartPole MLPs of 93 and 95 parameters) or quantum shapes.
-            let name = if k.model.is_quantum() {
-                format!(
-                    "{}: {} {} {} {} p = {} %",
-                    k.task,
-                    k.algo,
-                    k.model,
-                    k.estimator,
-                    k.placement,
-                    trim(k.p * 100.0)
-                )
-            } else {
-                format!("{}: {} {} (noiseless reference)", k.task, k.algo, k.model)
-            };
+            let name =
+                if k.model.is_quantum() { row_label(k) } else { format!("{} (noiseless reference)", row_label(k)) };
             let points =
                 taus.iter().map(|&t| Point { x: t, y: stats::fraction_above(&returns, t), interval: None }).collect();
             Series { name, points }
