@@ -197,6 +197,8 @@ const _: () = assert!(param_capacity(MAX_VQC_QUBITS) <= QUANTUM_PARAMS);
 /// The compiled model: the head on the raw ⟨Z_i⟩, behind the input scaling.
 type Compiled<T, const D: usize, const K: usize, const CAP: usize> = ScaledInput<T, DenseHead<Vqc<T, D, K, CAP>>>;
 
+// One frame per size: see `by_qubits!` for why this must not be inlined.
+#[inline(never)]
 fn compiled<T: Real, V: ModelVisitor, const D: usize, const K: usize, const CAP: usize>(
     spec: &HqcSpec,
     ctx: &BuildContext<'_>,

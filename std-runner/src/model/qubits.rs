@@ -9,6 +9,13 @@ pub const OBS: usize = 16;
 /// `compiled::<T, V, { 1 << n }, K, { gate_capacity(n) }>(spec, ctx, visitor)` for `n = ctx.inputs`, or fails
 /// naming the allowed qubit counts. Every size hands its model on with the one parameter capacity
 /// [`QUANTUM_PARAMS`](super::capacity::QUANTUM_PARAMS).
+///
+/// Each `compiled` must be `#[inline(never)]`. Its model lives inline on the stack until it is boxed (a
+/// 10-qubit density-matrix model is tens of MiB), and if the ten arms are inlined into one function LLVM
+/// gives every arm's model its own stack slot: the frame becomes the sum of all sizes, and with both
+/// precisions inlined into the kind's `build` it overflowed even the 768 MiB agent stack. That happened
+/// only in a non-incremental build (fewer, larger codegen units inline more), so it depends on build
+/// settings, not on the code path taken; one frame per size bounds it by the largest model.
 macro_rules! by_qubits {
     ($compiled:ident::<$T:ty, $V:ty>, $spec:expr, $ctx:expr, $visitor:expr, $gates:ident) => {
         $crate::model::qubits::by_qubits!(@arms $compiled, $T, $V, $spec, $ctx, $visitor, $gates,

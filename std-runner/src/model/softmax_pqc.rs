@@ -152,6 +152,8 @@ const _: () = assert!(param_capacity(MAX_VQC_QUBITS) <= QUANTUM_PARAMS);
 /// The compiled model: the VQC behind the input scaling.
 type Compiled<T, const D: usize, const K: usize, const CAP: usize> = ScaledInput<T, Vqc<T, D, K, CAP>>;
 
+// One frame per size: see `by_qubits!` for why this must not be inlined.
+#[inline(never)]
 fn compiled<T: Real, V: ModelVisitor, const D: usize, const K: usize, const CAP: usize>(
     spec: &SoftmaxPqcSpec,
     ctx: &BuildContext<'_>,

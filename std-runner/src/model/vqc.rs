@@ -222,6 +222,8 @@ const fn param_capacity(n: usize) -> usize {
     MAX_LAYERS * n + (MAX_LAYERS + 1) * 3 * n + 8
 }
 const _: () = assert!(param_capacity(MAX_VQC_QUBITS) <= QUANTUM_PARAMS);
+// One frame per size: see `by_qubits!` for why this must not be inlined.
+#[inline(never)]
 fn compiled<T: Real, V: ModelVisitor, const D: usize, const K: usize, const CAP: usize>(
     spec: &VqcSpec,
     ctx: &BuildContext<'_>,
