@@ -65,6 +65,7 @@ pub use sim::density_matrix::DensityMatrix;
 pub use sim::encoding::Encoding;
 pub use sim::estimator::Estimator;
 pub use sim::gate::{Gate, GateKind};
+pub use sim::hardware_noise::HardwareNoise;
 pub use sim::hqc::Hqc;
 pub use sim::noise::NoiseModel;
 pub use sim::pauli::PauliString;

@@ -9,8 +9,8 @@ use decohere_core::grad::{DensityTape, StateTape};
 use decohere_core::sim::complex::{c, Mat2};
 use decohere_core::sim::rng::{below, seeded, uniform, DefaultRng};
 use decohere_core::{
-    Angle, Channel, Circuit, Encoding, Estimator, GateKind, Model, NoiseModel, PauliString, Problem, Real, Reupload,
-    Vqc,
+    Angle, Channel, Circuit, Encoding, Estimator, GateKind, HardwareNoise, Model, NoiseModel, PauliString, Problem,
+    Real, Reupload, Vqc,
 };
 
 const CAP: usize = 128;
@@ -121,6 +121,12 @@ fn noise_models<T: Real>(rng: &mut DefaultRng) -> Vec<NoiseModel<T>> {
     }
     // Depolarizing before amplitude damping on the same qubits: pending factors must be applied first.
     v.push(NoiseModel::per_gate(chs[0], Some(Channel::depolarize2(T::of(0.1)).unwrap())).unwrap());
+    // Hardware-like: gate errors, then decay (non-unital) or a Pauli idling error, then readout flips.
+    for idle in [chs[1], chs[4]] {
+        let h =
+            HardwareNoise { single: chs[0], pair: Channel::depolarize2(T::of(0.15)).unwrap(), idle, readout: chs[3] };
+        v.push(NoiseModel::Hardware(h));
+    }
     v
 }
 
@@ -367,7 +373,9 @@ type Q4 = Vqc<f64, 16, 48, 128>;
 fn vqc_matches_the_reference_on_the_reuploading_circuit() {
     let shape = Reupload { qubits: 4, layers: 5, encoding: Encoding::Tanh };
     let obs = [PauliString::parse("Z0Z1").unwrap(), PauliString::parse("Z2Z3").unwrap()];
-    for noise in [NoiseModel::Noiseless, NoiseModel::per_moment_depolarize(0.003).unwrap()] {
+    for noise in
+        [NoiseModel::Noiseless, NoiseModel::per_moment_depolarize(0.003).unwrap(), NoiseModel::hardware(2.0).unwrap()]
+    {
         let mut q = Box::new(Q4::new(shape, &obs, noise, Estimator::Exact).unwrap());
         let mut rng = seeded(5);
         let mut params = vec![0.0; q.param_len()];
@@ -484,6 +492,7 @@ fn compiled_engines_match_the_reference_on_the_hqc_circuit() {
         NoiseModel::per_moment_depolarize(0.01).unwrap(),
         NoiseModel::PerMoment(Channel::amplitude_damp(0.02).unwrap()),
         NoiseModel::per_gate(Channel::depolarize(0.01).unwrap(), Some(Channel::depolarize2(0.02).unwrap())).unwrap(),
+        NoiseModel::hardware(3.0).unwrap(),
     ];
     for noise in noises {
         let problem = Problem::new(&c, &params, &inputs, &noise, &obs);

@@ -5,8 +5,8 @@ use decohere_core::grad::{parameter_shift_density, parameter_shift_trajectories,
 use decohere_core::sim::rng::{seeded, uniform};
 use decohere_core::StateVector;
 use decohere_core::{
-    Angle, Channel, Circuit, DensityMatrix, Encoding, GateKind, NoiseModel, PauliString, Problem, QuantumState,
-    TrajectoryTape,
+    Angle, Channel, Circuit, DensityMatrix, Encoding, GateKind, HardwareNoise, NoiseModel, PauliString, Problem,
+    QuantumState, TrajectoryTape,
 };
 
 const CAP: usize = 128;
@@ -73,7 +73,25 @@ fn noise_models() -> Vec<(&'static str, NoiseModel<f64>)> {
             NoiseModel::per_gate(Channel::amplitude_damp(0.02).unwrap(), Some(Channel::depolarize2(0.06).unwrap()))
                 .unwrap(),
         ),
+        ("hardware, strong", strong_hardware(Channel::amplitude_damp(0.08).unwrap())),
+        ("hardware, defaults × 20", NoiseModel::hardware(20.0).unwrap()),
     ]
+}
+
+/// Hardware-like noise strong enough that the order of channels meeting on a qubit shows in every number:
+/// a gate error, then `idle`, then (after the last moment) a readout flip.
+fn strong_hardware(idle: Channel<f64>) -> NoiseModel<f64> {
+    NoiseModel::Hardware(HardwareNoise {
+        single: Channel::depolarize(0.04).unwrap(),
+        pair: Channel::depolarize2(0.07).unwrap(),
+        idle,
+        readout: Channel::bit_flip(0.05).unwrap(),
+    })
+}
+
+/// The same with a Pauli idling error, so trajectories can be recorded and replayed.
+fn pauli_hardware() -> NoiseModel<f64> {
+    strong_hardware(Channel::pauli(0.02, 0.01, 0.03).unwrap())
 }
 
 fn loss_density(c: &Circuit<f64, CAP>, params: &[f64], inputs: &[f64], noise: &NoiseModel<f64>) -> f64 {
@@ -147,8 +165,15 @@ fn statevector_adjoint_matches_finite_differences() {
 #[test]
 fn trajectory_gradient_is_exact_for_its_drawn_paulis() {
     let (c, params, inputs) = circuit();
-    let noise =
+    let per_gate =
         NoiseModel::per_gate(Channel::depolarize(0.2).unwrap(), Some(Channel::depolarize2(0.3).unwrap())).unwrap();
+    for noise in [per_gate, pauli_hardware()] {
+        exact_for_drawn_paulis(&c, &params, &inputs, &noise);
+    }
+}
+
+fn exact_for_drawn_paulis(c: &Circuit<f64, CAP>, params: &[f64], inputs: &[f64], noise: &NoiseModel<f64>) {
+    let (c, params, inputs, noise) = (c.clone(), params.to_vec(), inputs.to_vec(), *noise);
     // The same seed draws the same Paulis, so the loss of one trajectory is a smooth function of the params.
     let loss = |p: &[f64]| {
         let mut tape = StateTape::<f64, D>::new();
@@ -177,6 +202,7 @@ fn trajectory_tape_matches_one_by_one_trajectories() {
     for noise in [
         NoiseModel::PerMoment(Channel::depolarize(0.01).unwrap()),
         NoiseModel::per_gate(Channel::bit_flip(0.02).unwrap(), Some(Channel::depolarize2(0.05).unwrap())).unwrap(),
+        pauli_hardware(),
     ] {
         // Trajectory by trajectory: the mean and the summed adjoints of each replayed trajectory.
         let mut one = StateTape::<f64, D>::new();

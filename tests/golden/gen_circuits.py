@@ -12,7 +12,9 @@ Usage:
 Qubits are ``cirq.LineQubit(0..n-1)``; qubit 0 is the most significant bit of
 a basis index (Cirq's default order), so ``probabilities[i]`` and
 ``rho_re[i][j]`` use that order. Everything is seeded: two runs with the same
-pinned versions give byte-identical output.
+pinned versions on one machine give byte-identical output (across machines the
+Haar-random unitaries can differ in the last bit: numpy's QR goes through the
+platform's BLAS).
 
 Every circuit is checked twice: once by Cirq itself (trace, Hermiticity,
 probabilities, Cirq's own Pauli expectation) and once by an independent numpy
@@ -37,6 +39,9 @@ TWO_QUBIT_GATES = ["cz", "cnot", "cphase"]
 ALL_GATES = ONE_QUBIT_GATES + TWO_QUBIT_GATES
 SINGLE_KINDS = ["depolarize", "amplitude_damp", "phase_damp", "bit_flip", "pauli"]
 PLACEMENTS = ["none", "per_moment", "per_gate"]
+# Skolik et al.'s noisy-QRL defaults at scale 1 (decohere's HardwareNoise::scaled).
+HARDWARE_DEFAULTS = {"single": 0.001, "pair": 0.01, "idle": 0.0003, "readout": 0.01}
+MIN_HARDWARE = 8
 
 # Minimum coverage the output must reach; the script fails rather than write less.
 MIN_PER_GATE = 20
@@ -213,6 +218,8 @@ def cirq_circuit(rec):
     noise = rec["noise"]
     if noise["placement"] == "none":
         return clean, qs
+    if noise["placement"] == "hardware":
+        return cirq_hardware(rec, qs), qs
     single = cirq_single(noise["single"])
     if noise["placement"] == "per_moment":
         return clean.with_noise(single), qs
@@ -232,6 +239,26 @@ def cirq_circuit(rec):
                 noise_ops.extend(single.on(x) for x in q)
         moments.append(cirq.Moment(noise_ops))
     return cirq.Circuit(moments), qs
+
+
+def cirq_hardware(rec, qs):
+    """After each moment: gate errors (single after 1-qubit gates, pair after 2-qubit gates), then idle on
+    every qubit; after the last moment, readout on every qubit. Each group is its own Cirq moment, so the
+    order is explicit."""
+    noise = rec["noise"]
+    single, pair = cirq_single(noise["single"]), cirq_pair(noise["pair"])
+    idle, readout = cirq_single(noise["idle"]), cirq_single(noise["readout"])
+    moments = []
+    for m in rec["moments"]:
+        moments.append(cirq.Moment(cirq_gate_op(g, qs) for g in m))
+        gate_noise = []
+        for g in m:
+            q = [qs[i] for i in g["qubits"]]
+            gate_noise.append(single.on(q[0]) if len(q) == 1 else pair.on(q[0], q[1]))
+        moments.append(cirq.Moment(gate_noise))
+        moments.append(cirq.Moment(idle.on(q) for q in qs))
+    moments.append(cirq.Moment(readout.on(q) for q in qs))
+    return cirq.Circuit(moments)
 
 
 # ---------------------------------------------------------------------------
@@ -327,10 +354,16 @@ def np_simulate(rec):
     noise = rec["noise"]
     single = np_kraus_single(noise["single"]) if noise["single"] is not None else None
     pair = np_kraus_pair(noise["pair"]) if noise["pair"] is not None else None
+    hardware = noise["placement"] == "hardware"
     for m in rec["moments"]:
         for g in m:
             U = embed(np_gate_matrix(g), g["qubits"], n)
             rho = U @ rho @ U.conj().T
+        if hardware:
+            for g in m:
+                rho = np_apply_channel(rho, single if len(g["qubits"]) == 1 else pair, g["qubits"], n)
+            for q in range(n):
+                rho = np_apply_channel(rho, np_kraus_single(noise["idle"]), [q], n)
         if noise["placement"] == "per_moment":
             for q in range(n):
                 rho = np_apply_channel(rho, single, [q], n)
@@ -343,6 +376,9 @@ def np_simulate(rec):
                 else:
                     for q in g["qubits"]:
                         rho = np_apply_channel(rho, single, [q], n)
+    if hardware:
+        for q in range(n):
+            rho = np_apply_channel(rho, np_kraus_single(noise["readout"]), [q], n)
     return rho
 
 
@@ -527,6 +563,47 @@ def reupload_circuits(rng):
     ]
 
 
+def hardware_record(name, n, moments, noise, observables):
+    return {
+        "name": name,
+        "n_qubits": n,
+        "moments": moments,
+        "noise": {"placement": "hardware", **noise},
+        "observables": observables,
+    }
+
+
+def scaled_hardware(scale):
+    return {
+        "single": {"kind": "depolarize", "p": HARDWARE_DEFAULTS["single"] * scale},
+        "pair": {"kind": "depolarize2", "p": HARDWARE_DEFAULTS["pair"] * scale},
+        "idle": {"kind": "amplitude_damp", "gamma": HARDWARE_DEFAULTS["idle"] * scale},
+        "readout": {"kind": "bit_flip", "p": HARDWARE_DEFAULTS["readout"] * scale},
+    }
+
+
+def hardware_circuits(rng, reupload):
+    """Hardware-like noise: seed 003's circuit under the scaled defaults, and random circuits with strong
+    random channels (every single-qubit kind as the idling error) so that the order of channels meeting on
+    a qubit shows. Drawn after every other circuit, so adding them changed none of those."""
+    m4 = next(r for r in reupload if r["name"] == "reupload_n4_l5")
+    recs = [
+        hardware_record(f"reupload_n4_l5_hardware{s}", 4, m4["moments"], scaled_hardware(s), m4["observables"])
+        for s in (1, 2, 20)
+    ]
+    for i in range(2 * len(SINGLE_KINDS)):
+        n = 2 + i % 5
+        noise = {
+            "single": random_single(rng, "depolarize"),
+            "pair": {"kind": "depolarize2", "p": short(log_uniform(rng, 0.01, 0.2))},
+            "idle": random_single(rng, SINGLE_KINDS[i % len(SINGLE_KINDS)]),
+            "readout": random_single(rng, "bit_flip"),
+        }
+        moments = random_moments(rng, n)
+        recs.append(hardware_record(f"h{i:03d}", n, moments, noise, random_observables(rng, n)))
+    return recs
+
+
 # ---------------------------------------------------------------------------
 
 
@@ -555,6 +632,7 @@ def main():
 
     rng = np.random.default_rng(SEED)
     recs = random_circuits(rng) + reupload_circuits(rng)
+    recs += hardware_circuits(rng, recs)
     assert len({r["name"] for r in recs}) == len(recs)
     for r in recs:
         check_moments(r)
@@ -562,6 +640,8 @@ def main():
 
     gates, channels, placements, qubits = coverage(recs)
     rnd = [r for r in recs if r["name"].startswith("c")]
+    hw = [r for r in recs if r["noise"]["placement"] == "hardware"]
+    assert len(hw) >= MIN_HARDWARE and {r["noise"]["idle"]["kind"] for r in hw} == set(SINGLE_KINDS)
     rgates = coverage(rnd)[0]
     assert len(rnd) >= 60
     assert all(rgates[g] >= MIN_PER_GATE for g in ALL_GATES), rgates
@@ -589,7 +669,7 @@ def main():
         sys.stdout.write(text)
 
     err = sys.stderr
-    print(f"circuits: {len(recs)} ({len(rnd)} random, {len(recs) - len(rnd)} re-uploading)", file=err)
+    print(f"circuits: {len(recs)} ({len(rnd)} random, {len(recs) - len(rnd) - len(hw)} re-uploading, {len(hw)} hardware)", file=err)
     print("gates (all circuits): " + ", ".join(f"{g}={gates[g]}" for g in ALL_GATES), file=err)
     print("gates (random only):  " + ", ".join(f"{g}={rgates[g]}" for g in ALL_GATES), file=err)
     print("channels (circuits):  " + ", ".join(f"{k}={channels[k]}" for k in SINGLE_KINDS + ["depolarize2"]), file=err)

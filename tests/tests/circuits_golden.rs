@@ -3,7 +3,9 @@
 //! means where they apply.
 
 use decohere_core::sim::complex::{c, Mat2};
-use decohere_core::{Angle, Channel, Circuit, DensityMatrix, GateKind, NoiseModel, PauliString, QuantumState, Real};
+use decohere_core::{
+    Angle, Channel, Circuit, DensityMatrix, GateKind, HardwareNoise, NoiseModel, PauliString, QuantumState, Real,
+};
 use serde_json::Value;
 
 const CAP: usize = 512;
@@ -75,6 +77,17 @@ pub fn noise_model<T: Real>(v: &Value) -> NoiseModel<T> {
         "none" => NoiseModel::Noiseless,
         "per_moment" => NoiseModel::PerMoment(channel(&v["single"]).unwrap()),
         "per_gate" => NoiseModel::per_gate(channel(&v["single"]).unwrap(), channel(&v["pair"])).unwrap(),
+        "hardware" => {
+            let part = |k: &str| channel(&v[k]).unwrap();
+            let h = HardwareNoise {
+                single: part("single"),
+                pair: part("pair"),
+                idle: part("idle"),
+                readout: part("readout"),
+            };
+            h.validate().unwrap();
+            NoiseModel::Hardware(h)
+        }
         p => panic!("unknown placement {p}"),
     }
 }
@@ -238,7 +251,7 @@ fn trajectory_means_match_cirq_within_four_standard_errors() {
     let mut kinds: Vec<String> = Vec::new();
     let mut checked = 0;
     for (i, g) in load().iter().filter(|g| g.noise["placement"] != "none").enumerate() {
-        for part in ["single", "pair"] {
+        for part in ["single", "pair", "idle", "readout"] {
             if let Some(k) = g.noise[part]["kind"].as_str() {
                 let name = format!("{} {k}", g.noise["placement"].as_str().unwrap());
                 if !kinds.contains(&name) {
@@ -262,4 +275,20 @@ fn trajectory_means_match_cirq_within_four_standard_errors() {
     for k in ["depolarize", "amplitude_damp", "phase_damp", "bit_flip", "pauli", "depolarize2"] {
         assert!(kinds.iter().any(|n| n.ends_with(k)), "no noisy circuit with channel {k}: {kinds:?}");
     }
+}
+
+/// The hardware preset is the golden data's: `NoiseModel::hardware(s)` builds exactly the channels Cirq ran
+/// for seed 003's circuit at scales 1, 2 and 20, and every random hardware circuit's idling kind is covered.
+#[test]
+fn hardware_preset_is_the_golden_noise() {
+    let all = load();
+    let hw: Vec<&Golden> = all.iter().filter(|g| g.noise["placement"] == "hardware").collect();
+    for s in [1.0, 2.0, 20.0] {
+        let g = hw.iter().find(|g| g.name == format!("reupload_n4_l5_hardware{s}")).unwrap();
+        assert_eq!(noise_model::<f64>(&g.noise), NoiseModel::hardware(s).unwrap(), "{}", g.name);
+    }
+    let mut idle: Vec<&str> = hw.iter().map(|g| g.noise["idle"]["kind"].as_str().unwrap()).collect();
+    idle.sort();
+    idle.dedup();
+    assert_eq!(idle, ["amplitude_damp", "bit_flip", "depolarize", "pauli", "phase_damp"]);
 }

@@ -130,7 +130,7 @@ impl<T: Real, const D: usize, const K: usize> DensityTape<T, D, K> {
             };
             if noisy {
                 let lambda = &mut self.lambda;
-                circuit.for_each_noise_site(range.clone(), noise, |ch, q| lambda.channel_adjoint_raw(ch, q));
+                circuit.for_each_noise_site_rev(range.clone(), noise, |ch, q| lambda.channel_adjoint_raw(ch, q));
             }
             for op in &circuit.ops()[range.clone()] {
                 if let (true, Some(gen)) = (trainable(op), op.kind.generator()) {

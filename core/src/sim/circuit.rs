@@ -390,7 +390,8 @@ impl<T: Real, const CAP: usize> Circuit<T, CAP> {
         }
     }
 
-    /// Calls `f(channel, qubits)` for each noise site after the moment `range` under `noise`.
+    /// Calls `f(channel, qubits)` for each noise site after the moment `range` under `noise`, in the order
+    /// the channels act.
     #[inline]
     pub(crate) fn for_each_noise_site(
         &self,
@@ -398,25 +399,72 @@ impl<T: Real, const CAP: usize> Circuit<T, CAP> {
         noise: &NoiseModel<T>,
         mut f: impl FnMut(&Channel<T>, [usize; 2]),
     ) {
-        match noise {
-            NoiseModel::Noiseless => {}
-            NoiseModel::PerMoment(ch) => {
-                for q in 0..self.qubits() {
-                    f(ch, [q, q]);
+        self.noise_sites(range, noise, false, &mut f);
+    }
+
+    /// [`Circuit::for_each_noise_site`] last site first, for carrying an adjoint backwards: channels that
+    /// meet on a qubit (a hardware model's gate error, then its decay) do not commute.
+    #[inline]
+    pub(crate) fn for_each_noise_site_rev(
+        &self,
+        range: core::ops::Range<usize>,
+        noise: &NoiseModel<T>,
+        mut f: impl FnMut(&Channel<T>, [usize; 2]),
+    ) {
+        self.noise_sites(range, noise, true, &mut f);
+    }
+
+    #[inline]
+    fn noise_sites<F: FnMut(&Channel<T>, [usize; 2])>(
+        &self,
+        range: core::ops::Range<usize>,
+        noise: &NoiseModel<T>,
+        rev: bool,
+        f: &mut F,
+    ) {
+        // Moments are never empty, so only the last one ends where the ops do.
+        let last = range.end == self.ops().len();
+        let ops = &self.ops()[range];
+        let n = self.qubits();
+        let at = |i: usize, len: usize| if rev { len - 1 - i } else { i };
+        let every_qubit = |ch: &Channel<T>, f: &mut F| {
+            for i in 0..n {
+                let q = at(i, n);
+                f(ch, [q, q]);
+            }
+        };
+        let after_gates = |single: &Channel<T>, pair: Option<&Channel<T>>, f: &mut F| {
+            for i in 0..ops.len() {
+                let op = &ops[at(i, ops.len())];
+                let [a, b] = op.qubit_pair();
+                if op.kind.arity() == 1 {
+                    f(single, [a, a]);
+                } else if let Some(p) = pair {
+                    f(p, [a, b]);
+                } else {
+                    // On two different qubits: the order between these two does not matter.
+                    f(single, [a, a]);
+                    f(single, [b, b]);
                 }
             }
-            NoiseModel::PerGate { single, pair } => {
-                for op in &self.ops()[range] {
-                    let [a, b] = op.qubit_pair();
-                    if op.kind.arity() == 1 {
-                        f(single, [a, a]);
-                    } else if let Some(p) = pair {
-                        f(p, [a, b]);
-                    } else {
-                        f(single, [a, a]);
-                        f(single, [b, b]);
-                    }
+        };
+        match noise {
+            NoiseModel::Noiseless => {}
+            NoiseModel::PerMoment(ch) => every_qubit(ch, f),
+            NoiseModel::PerGate { single, pair } => after_gates(single, pair.as_ref(), f),
+            NoiseModel::Hardware(h) if !rev => {
+                after_gates(&h.single, Some(&h.pair), f);
+                every_qubit(&h.idle, f);
+                if last {
+                    every_qubit(&h.readout, f);
                 }
+            }
+            NoiseModel::Hardware(h) => {
+                if last {
+                    every_qubit(&h.readout, f);
+                }
+                every_qubit(&h.idle, f);
+                after_gates(&h.single, Some(&h.pair), f);
             }
         }
     }

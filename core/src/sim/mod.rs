@@ -8,6 +8,7 @@ pub mod density_matrix;
 pub mod encoding;
 pub mod estimator;
 pub mod gate;
+pub mod hardware_noise;
 pub mod hqc;
 pub mod measure;
 pub mod noise;

@@ -3,6 +3,7 @@
 
 use crate::error::{Error, Result};
 use crate::sim::channel::{require_single, Channel};
+use crate::sim::hardware_noise::HardwareNoise;
 use crate::Real;
 
 /// How channels are placed on a circuit as it runs.
@@ -24,6 +25,8 @@ pub enum NoiseModel<T> {
         /// A two-qubit channel after two-qubit gates.
         pair: Option<Channel<T>>,
     },
+    /// Gate, idling and readout errors together (see [`HardwareNoise`] for where each goes).
+    Hardware(HardwareNoise<T>),
 }
 
 impl<T: Real> NoiseModel<T> {
@@ -37,6 +40,11 @@ impl<T: Real> NoiseModel<T> {
         let m = NoiseModel::PerGate { single, pair };
         m.validate()?;
         Ok(m)
+    }
+
+    /// Skolik et al.'s hardware-like defaults scaled by `scale`, validated (see [`HardwareNoise::scaled`]).
+    pub fn hardware(scale: T) -> Result<Self> {
+        Ok(NoiseModel::Hardware(HardwareNoise::scaled(scale)?))
     }
 
     /// Checks every channel's parameters and arity.
@@ -58,6 +66,7 @@ impl<T: Real> NoiseModel<T> {
                 }
                 Ok(())
             }
+            NoiseModel::Hardware(h) => h.validate(),
         }
     }
 
@@ -67,6 +76,7 @@ impl<T: Real> NoiseModel<T> {
             NoiseModel::Noiseless => true,
             NoiseModel::PerMoment(c) => c.is_identity(),
             NoiseModel::PerGate { single, pair } => single.is_identity() && pair.is_none_or(|p| p.is_identity()),
+            NoiseModel::Hardware(h) => h.is_identity(),
         }
     }
 
@@ -78,6 +88,7 @@ impl<T: Real> NoiseModel<T> {
             NoiseModel::PerGate { single, pair } => {
                 single.is_pauli_mixture() && pair.is_none_or(|p| p.is_pauli_mixture())
             }
+            NoiseModel::Hardware(h) => h.is_pauli(),
         }
     }
 }

@@ -73,7 +73,7 @@ pub(crate) fn jump<T: Real, const D: usize, R: Rng + ?Sized>(
             let mut drawn = 0u32;
             if draw_paulis(ch, q, rng, &mut drawn) {
                 apply_word(psi, drawn, q);
-                *word |= drawn;
+                *word ^= drawn;
             }
         }
     }
@@ -82,6 +82,10 @@ pub(crate) fn jump<T: Real, const D: usize, R: Rng + ?Sized>(
 /// Draws one stochastic realisation of a Pauli channel `ch` on `q` into `word` (two bits per qubit) without
 /// touching a state: Pauli draws do not depend on it, so a trajectory's whole record can be drawn first.
 /// Returns `false` (drawing nothing) for channels that are not Pauli mixtures.
+///
+/// Draws are XORed in: with I, X, Y, Z as 0–3, XOR is the Pauli product up to a global phase, so two
+/// channels meeting on one qubit in a moment (a hardware model's gate error and idling error) record their
+/// product. On distinct qubits it is the same as OR.
 pub(crate) fn draw_paulis<T: Real, R: Rng + ?Sized>(
     ch: &Channel<T>,
     q: [usize; 2],
@@ -93,13 +97,13 @@ pub(crate) fn draw_paulis<T: Real, R: Rng + ?Sized>(
             // One of the 15 non-identity Pauli pairs, each with probability p/15.
             if uniform01(rng) < p.as_f64() {
                 let k = below(rng, 15) as u32 + 1;
-                *word |= ((k / 4) << (2 * q[0])) | ((k % 4) << (2 * q[1]));
+                *word ^= ((k / 4) << (2 * q[0])) | ((k % 4) << (2 * q[1]));
             }
             true
         }
         _ => match ch.pauli_probabilities() {
             Some(probs) => {
-                *word |= draw_pauli(&probs, rng) << (2 * q[0]);
+                *word ^= draw_pauli(&probs, rng) << (2 * q[0]);
                 true
             }
             None => false,
