@@ -21,7 +21,7 @@ def noise_json(noise) -> str:
         return json.dumps(noise)
     raise ValueError(
         f"noise = {noise!r}: give a probability or a dict with p, channel (depolarize, amplitude-damp, "
-        "phase-damp, bit-flip) and placement (per-moment, per-gate)"
+        "phase-damp, bit-flip) and placement (per-moment, per-gate, or hardware with p the scale)"
     )
 
 
@@ -39,7 +39,8 @@ class Model:
 
     ``model`` is a model section as in a TOML config (``{"kind": "vqc", "layers": 5, "encoding": "tanh",
     "observables": ["Z0Z1", "Z2Z3"]}``); a VQC has one qubit per input. ``noise`` is a probability or a dict
-    (``{"p": 0.003, "channel": "depolarize", "placement": "per-moment"}``); ``estimator`` is ``exact``,
+    (``{"p": 0.003, "channel": "depolarize", "placement": "per-moment"}``, or ``{"p": 1, "placement":
+    "hardware"}`` for hardware-like noise at the default scale); ``estimator`` is ``exact``,
     ``trajectories:N`` or ``shots:N``. Arrays in may be float32 or float64; arrays out have the model's
     precision.
     """

@@ -36,7 +36,10 @@ def test_noise_moves_expectations_towards_zero():
     assert np.array_equal(clean.expectations(p, x), e1)
 
 
-@pytest.mark.parametrize("noise", [None, 0.01, {"p": 0.02, "channel": "amplitude-damp", "placement": "per-gate"}])
+@pytest.mark.parametrize(
+    "noise",
+    [None, 0.01, {"p": 0.02, "channel": "amplitude-damp", "placement": "per-gate"}, {"p": 5.0, "placement": "hardware"}],
+)
 def test_vjp_matches_central_differences(noise):
     m = vqc(noise=noise)
     p = m.init_params(3)

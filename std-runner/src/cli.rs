@@ -43,10 +43,12 @@ pub enum Command {
 /// Noise flags shared by the commands.
 #[derive(Args, Debug, Clone, Default)]
 pub struct NoiseArgs {
-    /// Noise probability p of the channel (0.003 = 0.3 %).
+    /// Noise probability p of the channel (0.003 = 0.3 %); under --placement hardware, the factor scaling
+    /// every channel of the hardware-like model (1 = Skolik et al.'s defaults).
     #[arg(long, allow_negative_numbers = true)]
     pub noise: Option<f64>,
-    /// Where the noise goes: per-moment (Cirq's with_noise) or per-gate.
+    /// Where the noise goes: per-moment (Cirq's with_noise), per-gate, or hardware (gate errors, idling
+    /// decay and readout flips together; --channel does not apply).
     #[arg(long)]
     pub placement: Option<Placement>,
     /// The channel: depolarize, amplitude-damp, phase-damp, bit-flip.

@@ -6,8 +6,8 @@ use crate::bail;
 use crate::envs::{AnyEnv, EnvSpec};
 use crate::error::Result;
 use crate::model::ModelSpec;
-use crate::spec::{EstimatorSpec, NoiseSpec, Precision};
-use decohere_core::{A2cConfig, C51Config, DqnConfig, PpoConfig, ReinforceConfig};
+use crate::spec::{EstimatorSpec, NoiseSpec, Placement, Precision};
+use decohere_core::{A2cConfig, C51Config, DqnConfig, Estimator, PpoConfig, ReinforceConfig};
 use serde::{Deserialize, Serialize};
 
 /// When training stops before its episode budget.
@@ -127,6 +127,7 @@ impl TrainConfig {
             }
         }
         self.noise.validate()?;
+        self.check_trainable_estimator()?;
         self.algo_spec().validate()?;
         if self.episodes == 0 {
             bail!("episodes = 0: train at least one episode");
@@ -142,6 +143,25 @@ impl TrainConfig {
             _ => {}
         }
         Ok(())
+    }
+
+    /// Trajectories train through each trajectory's recorded Pauli errors (the core's adjoint replays them);
+    /// amplitude and phase damping are quantum jumps it cannot replay, so training would fail at the first
+    /// update. Refused here, before any episode runs; evaluating under them is fine.
+    fn check_trainable_estimator(&self) -> Result<()> {
+        let pauli = self.noise.model::<f64>()?.is_pauli();
+        if !self.model.kind().is_quantum() || pauli || !matches!(self.estimator.0, Estimator::Trajectories { .. }) {
+            return Ok(());
+        }
+        let noise = match self.noise.placement {
+            Placement::Hardware => "hardware noise (its idling error is amplitude damping)".to_string(),
+            _ => format!("{} noise", self.noise.channel),
+        };
+        bail!(
+            "estimator {} cannot train under {noise}: a trajectory's gradient replays its Pauli errors and \
+             damping is a quantum jump; train with exact or shots:S",
+            self.estimator
+        )
     }
 
     /// The chosen algorithm with its section's hyperparameters.
@@ -254,5 +274,25 @@ mod tests {
             .unwrap_err();
         assert!(e.0.contains("bogus"), "{e}");
         assert!(!e.0.contains('\n'));
+    }
+
+    /// Trajectory training under damping is refused up front with the reason; Pauli noise, exact training
+    /// under damping and trajectories for a classical model are not.
+    #[test]
+    fn trajectories_cannot_train_through_quantum_jumps() {
+        let cfg = |noise: &str, estimator: &str, kind: &str| {
+            TrainConfig::from_toml(&format!(
+                "env = \"CartPole-v1\"\nepisodes = 1\nmodel = {{ kind = \"{kind}\" }}\nnoise = {noise}\nestimator = \"{estimator}\""
+            ))
+        };
+        let e = cfg("{ p = 1.0, placement = \"hardware\" }", "trajectories:100", "vqc").unwrap_err().0;
+        assert!(e.starts_with("estimator trajectories:100 cannot train under hardware noise"), "{e}");
+        let e = cfg("{ p = 0.01, channel = \"phase-damp\" }", "trajectories:5", "vqc").unwrap_err().0;
+        assert!(e.contains("under phase-damp noise") && e.ends_with("train with exact or shots:S"), "{e}");
+        cfg("{ p = 1.0, placement = \"hardware\" }", "exact", "vqc").unwrap();
+        cfg("{ p = 1.0, placement = \"hardware\" }", "shots:100", "vqc").unwrap();
+        cfg("{ p = 0.0, placement = \"hardware\" }", "trajectories:100", "vqc").unwrap();
+        cfg("{ p = 0.01, channel = \"bit-flip\", placement = \"per-gate\" }", "trajectories:100", "vqc").unwrap();
+        cfg("{ p = 0.01, channel = \"amplitude-damp\" }", "trajectories:100", "mlp").unwrap();
     }
 }

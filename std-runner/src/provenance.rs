@@ -39,6 +39,19 @@ pub struct Provenance {
     pub wall_seconds: f64,
     /// CPU time of the process, user + system, seconds (`/proc/self/stat`); `None` where it cannot be read.
     pub cpu_seconds: Option<f64>,
+    /// `false` for the line an invocation writes as it starts (its end, wall and CPU time are then those of
+    /// the start); the finished line follows it, unless the invocation was killed. Lines written before
+    /// starts were recorded are finished ones.
+    #[serde(default = "finished_by_default")]
+    pub finished: bool,
+    /// Names the invocation, so its start line and finished line pair up: the process id and the start in
+    /// nanoseconds. `None` in lines from before start lines were written.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub invocation: Option<String>,
+}
+
+fn finished_by_default() -> bool {
+    true
 }
 
 impl Provenance {
@@ -49,6 +62,11 @@ impl Provenance {
             (Some(c), _) => c.clone(),
             (None, _) => "unknown".into(),
         }
+    }
+
+    /// Whether `other` is the same invocation (its start line and its finished line).
+    pub fn same_invocation(&self, other: &Provenance) -> bool {
+        self.invocation.is_some() && self.invocation == other.invocation
     }
 }
 
@@ -78,6 +96,13 @@ impl Started {
         self.record()
     }
 
+    /// The line written as the invocation starts, so that a killed one still leaves its command, commit and
+    /// machine behind.
+    pub fn begun(&self) -> Provenance {
+        let r = self.record();
+        Provenance { ended: r.started.clone(), wall_seconds: 0.0, finished: false, ..r }
+    }
+
     fn record(&self) -> Provenance {
         Provenance {
             action: self.action.clone(),
@@ -92,6 +117,12 @@ impl Started {
             ended: humantime::format_rfc3339_seconds(SystemTime::now()).to_string(),
             wall_seconds: self.clock.elapsed().as_secs_f64(),
             cpu_seconds: process_cpu_seconds(),
+            finished: true,
+            invocation: Some(format!(
+                "{}-{}",
+                std::process::id(),
+                self.started.duration_since(SystemTime::UNIX_EPOCH).map(|d| d.as_nanos()).unwrap_or(0)
+            )),
         }
     }
 }
@@ -147,6 +178,20 @@ mod tests {
         }
         let line = serde_json::to_string(&p).unwrap();
         assert_eq!(serde_json::from_str::<Provenance>(&line).unwrap(), p);
+        // A start line is the same invocation, unfinished; lines from before start lines existed are finished.
+        let s = Started::start("sweep");
+        let (begun, done) = (s.begun(), s.finish());
+        assert!(!begun.finished && done.finished && begun.same_invocation(&done) && !begun.same_invocation(&p.clone()));
+        let old: serde_json::Value = serde_json::from_str(&line).unwrap();
+        let old: serde_json::Map<String, serde_json::Value> = old
+            .as_object()
+            .unwrap()
+            .iter()
+            .filter(|(k, _)| *k != "finished" && *k != "invocation")
+            .map(|(k, v)| (k.clone(), v.clone()))
+            .collect();
+        let old: Provenance = serde_json::from_value(serde_json::Value::Object(old)).unwrap();
+        assert!(old.finished && old.invocation.is_none() && !old.same_invocation(&old.clone()));
         let unknown = Provenance { commit: None, dirty: None, ..p.clone() };
         assert_eq!(unknown.commit_label(), "unknown");
         let dirty = Provenance { commit: Some("ab".into()), dirty: Some(true), ..p };

@@ -3,7 +3,7 @@
 
 use crate::bail;
 use crate::error::{CliError, Result};
-use decohere_core::{Channel, Estimator, NoiseModel, Real};
+use decohere_core::{Channel, Estimator, HardwareNoise, NoiseModel, Real};
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::str::FromStr;
@@ -17,6 +17,30 @@ pub enum Placement {
     PerMoment,
     /// After each gate on the qubits it touched.
     PerGate,
+    /// Hardware-like noise (gate errors, idling decay, readout flips: the core's `HardwareNoise`), with `p`
+    /// the factor scaling all of Skolik et al.'s defaults; the channel setting does not apply.
+    Hardware,
+}
+
+impl Placement {
+    /// The noise level `p` as tables print it: a probability in percent (`0.3`), or hardware noise's scale
+    /// (`×0.25`); four decimals at most.
+    pub fn level(self, p: f64) -> String {
+        let s = format!("{:.4}", self.axis(p));
+        let s = s.trim_end_matches('0').trim_end_matches('.');
+        match self {
+            Placement::Hardware => format!("×{s}"),
+            _ => s.to_string(),
+        }
+    }
+
+    /// The noise level on a plot's axis: p in percent, or the scale.
+    pub fn axis(self, p: f64) -> f64 {
+        match self {
+            Placement::Hardware => p,
+            _ => p * 100.0,
+        }
+    }
 }
 
 impl FromStr for Placement {
@@ -25,7 +49,8 @@ impl FromStr for Placement {
         match s {
             "per-moment" | "per_moment" => Ok(Placement::PerMoment),
             "per-gate" | "per_gate" => Ok(Placement::PerGate),
-            _ => bail!("unknown placement '{s}': allowed are per-moment, per-gate"),
+            "hardware" => Ok(Placement::Hardware),
+            _ => bail!("unknown placement '{s}': allowed are per-moment, per-gate, hardware"),
         }
     }
 }
@@ -35,6 +60,7 @@ impl fmt::Display for Placement {
         f.write_str(match self {
             Placement::PerMoment => "per-moment",
             Placement::PerGate => "per-gate",
+            Placement::Hardware => "hardware",
         })
     }
 }
@@ -100,6 +126,18 @@ impl NoiseSpec {
     /// The core's noise model in precision `T`; a bad `p` is an error naming its range.
     pub fn model<T: Real>(&self) -> Result<NoiseModel<T>> {
         let p = T::of(self.p);
+        if self.placement == Placement::Hardware {
+            let max = HardwareNoise::<f64>::MAX_SCALE;
+            return match NoiseModel::hardware(p) {
+                Err(_) => bail!(
+                    "noise p = {} is outside [0, {max}] for placement hardware (p scales every channel; the \
+                     2-qubit depolarizing 0.01·p must stay ≤ 15/16)",
+                    self.p
+                ),
+                Ok(m) if m.is_noiseless() => Ok(NoiseModel::Noiseless),
+                Ok(m) => Ok(m),
+            };
+        }
         let channel = match self.channel {
             ChannelKind::Depolarize => Channel::depolarize(p),
             ChannelKind::AmplitudeDamp => Channel::amplitude_damp(p),
@@ -116,6 +154,7 @@ impl NoiseSpec {
         Ok(match self.placement {
             Placement::PerMoment => NoiseModel::PerMoment(channel),
             Placement::PerGate => NoiseModel::PerGate { single: channel, pair: None },
+            Placement::Hardware => unreachable!("handled above"),
         })
     }
 
@@ -248,5 +287,13 @@ mod tests {
         assert_eq!(NoiseSpec::NONE.model::<f64>().unwrap(), NoiseModel::Noiseless);
         let ok = NoiseSpec { p: 0.003, placement: Placement::PerGate, channel: ChannelKind::AmplitudeDamp };
         assert!(matches!(ok.model::<f32>().unwrap(), NoiseModel::PerGate { .. }));
+        let hw = |p| NoiseSpec { p, placement: Placement::Hardware, channel: ChannelKind::PhaseDamp };
+        assert_eq!(hw(2.0).model::<f64>().unwrap(), NoiseModel::hardware(2.0).unwrap());
+        assert_eq!(hw(0.0).model::<f32>().unwrap(), NoiseModel::Noiseless);
+        let e = hw(94.0).validate().unwrap_err().0;
+        assert!(e.starts_with("noise p = 94 is outside [0, 93.75] for placement hardware"), "{e}");
+        assert_eq!("hardware".parse::<Placement>().unwrap().to_string(), "hardware");
+        assert!("hw".parse::<Placement>().unwrap_err().0.ends_with("allowed are per-moment, per-gate, hardware"));
+        assert_eq!((Placement::Hardware.level(0.25), Placement::PerMoment.level(0.5)), ("×0.25".into(), "50".into()));
     }
 }

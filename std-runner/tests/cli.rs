@@ -203,6 +203,18 @@ fn sweep_writes_parseable_results_and_is_independent_of_jobs() {
     assert!(sweep(&a, &["--jobs", "2"]).status.success());
     assert_eq!(executed(&a), 6, "a finished sweep must not re-run its cells");
     assert_eq!(runs(&a), runs(&b));
+    // Both invocations are in the provenance table, finished (each also wrote a start line).
+    let prov = provenance_rows(&a);
+    assert_eq!(prov.len(), 2, "{prov:?}");
+    assert!(prov.iter().all(|r| !r.contains("no end recorded") && r.contains("--jobs")), "{prov:?}");
+    assert_eq!(std::fs::read_to_string(a.join("provenance.jsonl")).unwrap().lines().count(), 4);
+}
+
+/// The rows of summary.md's provenance table.
+fn provenance_rows(dir: &Path) -> Vec<String> {
+    let md = std::fs::read_to_string(dir.join("summary.md")).unwrap();
+    let section = md.split("## Provenance").nth(1).expect("a provenance section").to_string();
+    section.lines().filter(|l| l.starts_with("| sweep |") || l.starts_with("| merge |")).map(String::from).collect()
 }
 
 #[test]
@@ -263,6 +275,11 @@ fn killed_sweep_resumes_to_the_same_results() {
     assert!(done_before >= 1);
     // The resumed run executed exactly the cells without a result line, none of the finished ones.
     assert_eq!(executed(&killed) - executed_before, 6 - done_before, "resume re-ran finished cells");
+    // The killed invocation left its start line: the summary names it, with its command, as killed.
+    let prov = provenance_rows(&killed);
+    assert_eq!(prov.len(), 2, "{prov:?}");
+    assert!(prov[0].contains("killed (no end recorded)") && prov[0].contains("--jobs 1"), "{prov:?}");
+    assert!(!prov[1].contains("no end recorded") && prov[1].contains("--jobs 2"), "{prov:?}");
 }
 
 /// Policy-gradient checkpoints through the binary: a softmax policy prints probabilities, a Gaussian one

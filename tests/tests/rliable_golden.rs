@@ -57,7 +57,7 @@ fn interquartile_means_and_intervals_match_rliable() {
             .find(|o| {
                 o.task == s("task")
                     && o.estimator == s("estimator")
-                    && o.placement == s("placement")
+                    && o.placement.to_string() == s("placement")
                     && o.p == r["p"].as_f64().unwrap()
                     && o.algo.to_string() == s("algo")
                     && o.model.to_string() == s("model")

@@ -126,11 +126,14 @@ impl SweepConfig {
         if self.name.is_empty() || self.name.contains(['/', '\\']) {
             bail!("sweep name '{}' must be non-empty and contain no path separator", self.name);
         }
-        for &p in &self.noise {
-            crate::spec::NoiseSpec { p, placement: Placement::PerMoment, channel: self.channel }.validate()?;
-        }
         if self.noise.is_empty() || self.placements.is_empty() || self.estimators.is_empty() {
             bail!("a sweep needs at least one noise level, placement and estimator");
+        }
+        // Each placement reads p its own way (a probability, or hardware noise's scale).
+        for &p in &self.noise {
+            for &placement in &self.placements {
+                crate::spec::NoiseSpec { p, placement, channel: self.channel }.validate()?;
+            }
         }
         if self.seeds.is_empty() || self.tasks.is_empty() {
             bail!("a sweep needs at least one seed and one task");

@@ -10,6 +10,7 @@
 
 pub mod cli;
 pub mod config;
+pub mod curves;
 pub mod plan;
 pub mod presets;
 pub mod record;

@@ -1,5 +1,5 @@
 //! Named sweeps: `default` (the README's main job), `seed003`, `seed002`, `seed001`, `pg-vs-dqn`,
-//! `bias-variance`, and `tiny` for tests.
+//! `hardware-noise`, `bias-variance`, and `tiny` for tests.
 
 use super::config::{SweepConfig, Task};
 use crate::bail;
@@ -17,6 +17,10 @@ pub const SWEEP_PRESETS: &[(&str, &str)] = &[
     (
         "pg-vs-dqn",
         "REINFORCE, PPO and DQN on the same HQC circuit and noise grid (p = 0–1 %, exact), 10 seeds (≈ 10 core-hours; use --shard)",
+    ),
+    (
+        "hardware-noise",
+        "FrozenLake and CartPole-v0 under hardware-like noise (gate errors, idling decay, readout flips) scaled ×0, 0.25, 0.5, 1, 2; exact; 10 seeds (≈ 10 min on 2 cores)",
     ),
     (
         "bias-variance",
@@ -199,6 +203,23 @@ pub fn sweep_preset(name: &str) -> Result<SweepConfig> {
             seeds: (0..3).collect(),
             tasks: vec![task("seed003-frozenlake"), Task { eval_env: v0(), ..task("seed003-cartpole") }],
         },
+        "hardware-noise" => SweepConfig {
+            name: "hardware-noise".into(),
+            // The factor on every channel of the hardware-like model (×1: Skolik et al.'s defaults).
+            noise: vec![0.0, 0.25, 0.5, 1.0, 2.0],
+            channel: ChannelKind::Depolarize,
+            placements: vec![Placement::Hardware],
+            // Exact only: trajectories train through their recorded Pauli errors, and this model's idling
+            // error is amplitude damping (quantum jumps), which `TrainConfig::validate` refuses for them.
+            estimators: exact,
+            seeds: (0..10).collect(),
+            tasks: vec![
+                task("seed003-frozenlake"),
+                task("seed003-frozenlake-mlp"),
+                Task { eval_env: v0(), ..task("seed003-cartpole") },
+                Task { eval_env: v0(), ..task("seed003-cartpole-mlp") },
+            ],
+        },
         "seed001" => SweepConfig {
             name: "seed001".into(),
             noise: vec![0.0, 0.0005, 0.001, 0.0015, 0.003, 0.005],
@@ -246,6 +267,10 @@ mod tests {
         assert_eq!(d.len(), 3 * 9 * 5 + 3 * 5);
         // 3 HQC agents × 7 p × 2 estimators × 10 seeds + 3 classical agents × 10 seeds.
         assert_eq!(super::super::plan::plan(&sweep_preset("seed002").unwrap()).unwrap().len(), 3 * 7 * 2 * 10 + 3 * 10);
+        // 2 VQC agents × 5 scales × 10 seeds + 2 MLP references × 10 seeds, all hardware-placed.
+        let hw = super::super::plan::plan(&sweep_preset("hardware-noise").unwrap()).unwrap();
+        assert_eq!(hw.len(), 2 * 5 * 10 + 2 * 10);
+        assert!(hw.iter().filter(|c| c.key.model.is_quantum()).all(|c| c.key.placement == Placement::Hardware));
     }
 
     /// The sweep files the README cites (std-runner/sweeps/) parse, and expand to the cells they say.

@@ -64,13 +64,22 @@ fn percentile(sorted: &[f64], q: f64) -> f64 {
 /// `groups` with replacement, independently of the others (rliable's `StratifiedBootstrap` over tasks, and its
 /// `StratifiedIndependentBootstrap` when the groups are two algorithms' runs). `None` if a group is empty.
 pub fn bootstrap_ci(groups: &[&[f64]], stat: impl Fn(&[Vec<f64>]) -> Option<f64>) -> Option<(f64, f64)> {
-    if groups.is_empty() || groups.iter().any(|g| g.is_empty()) {
+    bootstrap_ci_reps(groups, BOOTSTRAP_REPS, stat)
+}
+
+/// [`bootstrap_ci`] with `reps` replicates (`None` for none).
+pub fn bootstrap_ci_reps(
+    groups: &[&[f64]],
+    reps: usize,
+    stat: impl Fn(&[Vec<f64>]) -> Option<f64>,
+) -> Option<(f64, f64)> {
+    if reps == 0 || groups.is_empty() || groups.iter().any(|g| g.is_empty()) {
         return None;
     }
     let mut rng: DefaultRng = seeded(BOOTSTRAP_SEED);
     let mut sample: Vec<Vec<f64>> = groups.iter().map(|g| vec![0.0; g.len()]).collect();
-    let mut stats = Vec::with_capacity(BOOTSTRAP_REPS);
-    for _ in 0..BOOTSTRAP_REPS {
+    let mut stats = Vec::with_capacity(reps);
+    for _ in 0..reps {
         for (s, g) in sample.iter_mut().zip(groups) {
             for v in s.iter_mut() {
                 *v = g[below(&mut rng, g.len())];

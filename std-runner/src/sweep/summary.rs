@@ -1,9 +1,11 @@
 //! Aggregating a sweep over seeds: solved % with a 95 % interval, episodes to solve, returns (mean and
 //! interquartile mean with a bootstrap interval) and path lengths per env × algo × model × estimator ×
 //! placement × p; the probability that each quantum row improves on each classical one; as Markdown, CSV and
-//! plots (including performance profiles), with the provenance of every invocation that wrote the results.
+//! plots (performance profiles, and learning curves with bootstrap bands), with the provenance of every
+//! invocation that wrote the results.
 
 use super::config::SweepConfig;
+use super::curves;
 use super::record::{RunLine, TimingLine};
 use super::run::PROVENANCE;
 use super::stats;
@@ -13,6 +15,7 @@ use crate::io::read_jsonl;
 use crate::model::ModelKind;
 use crate::plot::{Chart, Point, Series};
 use crate::provenance::Provenance;
+use crate::spec::Placement;
 use serde::Serialize;
 use std::path::Path;
 
@@ -32,7 +35,7 @@ pub struct Row {
     /// Estimator.
     pub estimator: String,
     /// Placement.
-    pub placement: String,
+    pub placement: Placement,
     /// Noise probability.
     pub p: f64,
     /// Seeds aggregated.
@@ -137,7 +140,7 @@ pub fn rows(lines: &[RunLine], timings: &[TimingLine]) -> Vec<Row> {
                 algo: k.algo,
                 model: k.model,
                 estimator: k.estimator.to_string(),
-                placement: k.placement.to_string(),
+                placement: k.placement,
                 p: k.p,
                 seeds: n,
                 params: group[0].result.params,
@@ -169,13 +172,14 @@ fn opt(v: Option<f64>, digits: usize) -> String {
 /// The summary as a Markdown table.
 pub fn markdown(name: &str, rows: &[Row]) -> String {
     let mut s = format!(
-        "# Sweep `{name}`\n\nSolved % is over seeds, with a Wilson 95 % interval. p is the depolarizing probability \
-         per qubit per moment (per-moment placement) or per gate. Solved means the greedy evaluation met the \
+        "# Sweep `{name}`\n\nSolved % is over seeds, with a Wilson 95 % interval. p is the channel's probability \
+         per qubit per moment (per-moment placement) or per gate; under the hardware placement it is the factor \
+         scaling every channel of the hardware-like model (×1: Skolik et al.'s defaults). Solved means the greedy evaluation met the \
          environment's threshold; converged, that training met the task's stop rule (the median episode is over \
          those seeds; the converged fraction has its Wilson 95 % interval). The IQM is the interquartile mean of \
          the seeds' evaluation returns with a stratified-bootstrap 95 % interval (Agarwal et al. 2021, as \
          rliable computes it; {reps} replicates).\n\n\
-         | task | env → eval | algo | model | params | estimator | placement | p (%) | seeds | solved % | 95 % CI | median ep. to solve (converged) | success % | mean return ± sd | return IQM (95 % CI) | path length | step reward median (IQR) | s/cell |\n\
+         | task | env → eval | algo | model | params | estimator | placement | p (%, or ×scale) | seeds | solved % | 95 % CI | median ep. to solve (converged) | success % | mean return ± sd | return IQM (95 % CI) | path length | step reward median (IQR) | s/cell |\n\
          |---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
         reps = stats::BOOTSTRAP_REPS
     );
@@ -190,7 +194,7 @@ pub fn markdown(name: &str, rows: &[Row]) -> String {
             r.params,
             r.estimator,
             r.placement,
-            trim(r.p * 100.0),
+            r.placement.level(r.p),
             r.seeds,
             r.solved_pct,
             r.solved_ci.0,
@@ -215,11 +219,6 @@ pub fn markdown(name: &str, rows: &[Row]) -> String {
         ));
     }
     s
-}
-
-fn trim(x: f64) -> String {
-    let s = format!("{x:.4}");
-    s.trim_end_matches('0').trim_end_matches('.').to_string()
 }
 
 /// The summary as CSV.
@@ -278,11 +277,40 @@ pub struct Improvement {
     pub ci: (f64, f64),
 }
 
+/// A noise level with its unit, for legends: `0.3 %`, or hardware noise's scale `×0.25`.
+fn level_with_unit(placement: Placement, p: f64) -> String {
+    match placement {
+        Placement::Hardware => placement.level(p),
+        _ => format!("{} %", placement.level(p)),
+    }
+}
+
+/// The noise axis of an environment's plots: p in percent, hardware noise's scale, or (a sweep with both)
+/// each row's own.
+fn noise_axis(rows: &[&Row]) -> &'static str {
+    let quantum = || rows.iter().filter(|r| r.model.is_quantum());
+    if quantum().all(|r| r.placement != Placement::Hardware) {
+        "p (%)"
+    } else if quantum().all(|r| r.placement == Placement::Hardware) {
+        "hardware noise scale (× Skolik et al.'s defaults)"
+    } else {
+        "p (%), or scale for the hardware placement"
+    }
+}
+
 /// A row's name in the improvement table and the profile legends: the task, algorithm and model, and for a
 /// quantum row its estimator, placement and p (a classical row is the noiseless reference).
 fn row_label(k: &super::record::CellKey) -> String {
     if k.model.is_quantum() {
-        format!("{} {} {} {} {} p = {} %", k.task, k.algo, k.model, k.estimator, k.placement, trim(k.p * 100.0))
+        format!(
+            "{} {} {} {} {} p = {}",
+            k.task,
+            k.algo,
+            k.model,
+            k.estimator,
+            k.placement,
+            level_with_unit(k.placement, k.p)
+        )
     } else {
         format!("{} {} {}", k.task, k.algo, k.model)
     }
@@ -352,18 +380,28 @@ fn provenance_markdown(records: &[Provenance]) -> String {
     }
     s.push_str(
         "Every invocation that wrote these results (`provenance.jsonl`); the `commits` column of summary.csv \
-         names the one that ran each row's cells.\n\n\
+         names the one that ran each row's cells. An invocation that was killed has its start line only: its \
+         cells finished before the kill are in the results, its times are unknown.\n\n\
          | action | commit | started (UTC) | ended (UTC) | wall s | CPU s | machine | command |\n|---|---|---|---|---|---|---|---|\n",
     );
-    for p in records {
+    for (i, p) in records.iter().enumerate() {
+        let killed = !p.finished;
+        if killed && records[i + 1..].iter().any(|q| q.finished && q.same_invocation(p)) {
+            continue; // the start line of an invocation whose finished line follows
+        }
+        let (ended, wall, cpu) = if killed {
+            ("killed (no end recorded)".to_string(), "–".to_string(), "–".to_string())
+        } else {
+            (p.ended.clone(), format!("{:.0}", p.wall_seconds), opt(p.cpu_seconds, 0))
+        };
         s.push_str(&format!(
-            "| {} | {} | {} | {} | {:.0} | {} | {} ({} cores, {}) | `{}` |\n",
+            "| {} | {} | {} | {} | {} | {} | {} ({} cores, {}) | `{}` |\n",
             p.action,
             p.commit_label(),
             p.started,
-            p.ended,
-            p.wall_seconds,
-            opt(p.cpu_seconds, 0),
+            ended,
+            wall,
+            cpu,
             p.cpu.as_deref().unwrap_or("unknown CPU"),
             p.cores,
             p.os,
@@ -388,7 +426,7 @@ fn series_for(rows: &[&Row], ps: &[f64], metric: impl Fn(&Row) -> Option<(f64, O
             format!("{} {} ({} params, noiseless reference)", r.algo, r.model, r.params)
         };
         let Some((y, interval)) = metric(r) else { continue };
-        let xs: Vec<f64> = if r.model.is_quantum() { vec![r.p * 100.0] } else { ps.to_vec() };
+        let xs: Vec<f64> = if r.model.is_quantum() { vec![r.placement.axis(r.p)] } else { ps.to_vec() };
         let s = match out.iter_mut().position(|s| s.name == name) {
             Some(i) => &mut out[i],
             None => {
@@ -447,14 +485,17 @@ pub fn write_summary(cfg: &SweepConfig, dir: &Path) -> Result<()> {
     envs.dedup();
     envs.sort();
     envs.dedup();
-    let ps: Vec<f64> = {
-        let mut v: Vec<f64> = cfg.noise.iter().map(|p| p * 100.0).collect();
-        v.sort_by(f64::total_cmp);
-        v.dedup();
-        v
-    };
     for env in &envs {
         let er: Vec<&Row> = rows.iter().filter(|r| &r.env == env).collect();
+        // Where the classical reference lines run: the quantum rows' noise levels (the sweep's, if none).
+        let ps: Vec<f64> = {
+            let quantum: Vec<f64> = er.iter().filter(|r| r.model.is_quantum()).map(|r| r.placement.axis(r.p)).collect();
+            let mut v = if quantum.is_empty() { cfg.noise.iter().map(|p| p * 100.0).collect() } else { quantum };
+            v.sort_by(f64::total_cmp);
+            v.dedup();
+            v
+        };
+        let x = noise_axis(&er);
         let f = file_safe(env);
         // Say where the agents were evaluated when that is another environment (CartPole-v0 → v1).
         let shown = match er.first().map(|r| &r.eval_env) {
@@ -470,11 +511,11 @@ pub fn write_summary(cfg: &SweepConfig, dir: &Path) -> Result<()> {
         };
         let solved = series_for(&er, &ps, |r| Some((r.solved_pct, Some(r.solved_ci))));
         let solved_label = "solved (% of seeds, 95 % CI)";
-        draw("solved", "seeds solved vs depolarizing noise", "p (%)", solved_label, &solved, true, Some((0.0, 100.0)))?;
+        draw("solved", "seeds solved vs noise", x, solved_label, &solved, true, Some((0.0, 100.0)))?;
         let ret = series_for(&er, &ps, |r| {
             Some((r.mean_return, Some((r.mean_return - r.return_sd, r.mean_return + r.return_sd))))
         });
-        draw("return", "evaluation return vs noise", "p (%)", "mean return (± sd over seeds)", &ret, true, None)?;
+        draw("return", "evaluation return vs noise", x, "mean return (± sd over seeds)", &ret, true, None)?;
         let profiles = performance_profiles(&lines, env);
         if !profiles.is_empty() {
             let y_label = "fraction of seeds with return > τ";
@@ -491,10 +532,11 @@ pub fn write_summary(cfg: &SweepConfig, dir: &Path) -> Result<()> {
         if env.parse::<crate::envs::EnvSpec>().is_ok_and(|s| s.kind().has_goal()) {
             let path = series_for(&er, &ps, |r| r.mean_path_length.map(|l| (l, None)));
             let y_label = "mean steps of successful episodes";
-            draw("path", "path length to the goal vs noise", "p (%)", y_label, &path, true, None)?;
+            draw("path", "path length to the goal vs noise", x, y_label, &path, true, None)?;
         }
     }
-    // Learning curves: the mean over seeds, one line per p, per task × estimator × placement.
+    // Learning curves: the mean over seeds with a bootstrap band, one line per p, per task × estimator ×
+    // placement.
     let mut groups: Vec<(String, Vec<&RunLine>)> = Vec::new();
     for l in &lines {
         let id = format!("{}-{}-{}", l.key.task, l.key.estimator, l.key.placement);
@@ -504,7 +546,8 @@ pub fn write_summary(cfg: &SweepConfig, dir: &Path) -> Result<()> {
         }
     }
     for (id, group) in groups {
-        let mut runs: Vec<(String, Vec<f64>)> = Vec::new();
+        let placement = group[0].key.placement;
+        let mut runs: Vec<Series> = Vec::new();
         let mut by_p: Vec<(f64, Vec<&RunLine>)> = Vec::new();
         for l in group {
             match by_p.iter_mut().find(|(p, _)| *p == l.key.p) {
@@ -513,24 +556,26 @@ pub fn write_summary(cfg: &SweepConfig, dir: &Path) -> Result<()> {
             }
         }
         for (p, ls) in by_p {
-            let len = ls.iter().map(|l| l.result.curve.len()).max().unwrap_or(0);
-            // Seeds that stopped early keep their last return (they had converged).
-            let curve: Vec<f64> = (0..len)
-                .map(|i| {
-                    mean(
-                        &ls.iter()
-                            .map(|l| *l.result.curve.get(i).or(l.result.curve.last()).unwrap_or(&0.0))
-                            .collect::<Vec<_>>(),
-                    )
-                })
-                .collect();
-            runs.push((format!("p = {} %", trim(p * 100.0)), curve));
+            let curves: Vec<&[f64]> = ls.iter().map(|l| l.result.curve.as_slice()).collect();
+            runs.push(Series {
+                name: format!("p = {}", level_with_unit(placement, p)),
+                points: curves::with_band(&curves),
+            });
         }
-        crate::plot::learning_curves(
+        let title = format!(
+            "learning curves: {id} (mean over seeds of the last {} episodes' return, 95 % bootstrap band)",
+            curves::WINDOW
+        );
+        crate::plot::line_chart(
             &plots.join(format!("curves-{}", file_safe(&id))),
-            &format!("learning curves: {id} (mean over seeds)"),
-            &runs,
-            10,
+            &Chart {
+                title: &title,
+                x_label: "episode",
+                y_label: "episode return",
+                series: &runs,
+                x_log: false,
+                y_range: None,
+            },
         )?;
     }
     Ok(())
