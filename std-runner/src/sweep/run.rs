@@ -106,11 +106,12 @@ pub fn run_sweep(cfg: &SweepConfig, opts: &RunOptions) -> Result<()> {
     } else {
         crate::io::write_atomic(&cfg_path, text.as_bytes())?;
     }
-    append_provenance(dir, &provenance.begun())?;
     let cells: Vec<Cell> = plan(cfg)?.into_iter().filter(|c| opts.shard.is_none_or(|s| s.contains(c))).collect();
     let runs_path = dir.join("runs.jsonl");
     let done: HashSet<String> = read_jsonl::<RunLine>(&runs_path, true)?.into_iter().map(|l| l.key.id()).collect();
     read_jsonl::<TimingLine>(&dir.join("timings.jsonl"), true)?;
+    // Only once the directory's results have been read: a refused run leaves no line.
+    append_provenance(dir, &provenance.begun())?;
     let pending: Vec<&Cell> = cells.iter().filter(|c| !done.contains(&c.key.id())).collect();
     crate::io::remove_temporaries(&dir.join("cells"));
     print_plan(cfg, &cells, pending.len(), opts);
