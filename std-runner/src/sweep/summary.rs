@@ -277,11 +277,11 @@ pub struct Improvement {
     pub ci: (f64, f64),
 }
 
-/// A noise level with its unit, for legends: `0.3 %`, or hardware noise's scale `×0.25`.
-fn level_with_unit(placement: Placement, p: f64) -> String {
+/// A noise level for legends: `p = 0.3 %`, or hardware noise's `hardware ×0.25`.
+fn noise_label(placement: Placement, p: f64) -> String {
     match placement {
-        Placement::Hardware => placement.level(p),
-        _ => format!("{} %", placement.level(p)),
+        Placement::Hardware => format!("hardware {}", placement.level(p)),
+        _ => format!("p = {} %", placement.level(p)),
     }
 }
 
@@ -309,7 +309,10 @@ fn row_label(k: &super::record::CellKey) -> String {
             k.model,
             k.estimator,
             k.placement,
-            level_with_unit(k.placement, k.p)
+            match k.placement {
+                Placement::Hardware => k.placement.level(k.p),
+                _ => format!("{} %", k.placement.level(k.p)),
+            }
         )
     } else {
         format!("{} {} {}", k.task, k.algo, k.model)
@@ -557,15 +560,9 @@ pub fn write_summary(cfg: &SweepConfig, dir: &Path) -> Result<()> {
         }
         for (p, ls) in by_p {
             let curves: Vec<&[f64]> = ls.iter().map(|l| l.result.curve.as_slice()).collect();
-            runs.push(Series {
-                name: format!("p = {}", level_with_unit(placement, p)),
-                points: curves::with_band(&curves),
-            });
+            runs.push(Series { name: noise_label(placement, p), points: curves::with_band(&curves) });
         }
-        let title = format!(
-            "learning curves: {id} (mean over seeds of the last {} episodes' return, 95 % bootstrap band)",
-            curves::WINDOW
-        );
+        let title = format!("{id}: return of the last {} episodes, seed mean, 95 % bootstrap band", curves::WINDOW);
         crate::plot::line_chart(
             &plots.join(format!("curves-{}", file_safe(&id))),
             &Chart {
