@@ -141,6 +141,38 @@ impl SweepConfig {
         for t in &self.tasks {
             t.base()?;
         }
+        // Every cell's configuration, now: a combination no cell can train (trajectories under damping) is
+        // refused before the first cell runs rather than when its cell comes up.
+        for cell in super::plan::plan(self)? {
+            cell.config.validate().map_err(|e| CliError(format!("task {}: {}", cell.key.task, e.0)))?;
+        }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cells_no_agent_can_train_are_refused_up_front() {
+        let toml = |estimator: &str| {
+            format!(
+                "name = \"t\"\nnoise = [0.0, 1.0]\nplacements = [\"hardware\"]\nestimators = [\"{estimator}\"]\nseeds = [0]\n\
+                 [[tasks]]\npreset = \"seed003-frozenlake\"\n"
+            )
+        };
+        let e = SweepConfig::from_toml(&toml("trajectories:10")).unwrap_err().0;
+        assert!(
+            e.starts_with("task seed003-frozenlake: estimator trajectories:10 cannot train under hardware noise"),
+            "{e}"
+        );
+        SweepConfig::from_toml(&toml("exact")).unwrap();
+        // Scales are checked as scales: ×2 is fine under the hardware placement, p = 2 is not a probability.
+        let e =
+            SweepConfig::from_toml(&toml("exact").replace("[\"hardware\"]", "[\"per-moment\"]").replace("1.0", "2.0"))
+                .unwrap_err()
+                .0;
+        assert!(e.contains("noise p = 2 is outside [0, 0.75]"), "{e}");
     }
 }
