@@ -1,5 +1,5 @@
 //! Random gates and channels on a density matrix of 1–4 qubits, then the same gates as a circuit under a noise
-//! model (`PerMoment` or validated `per_gate`) with `Circuit::run_density`.
+//! model (`PerMoment`, validated `per_gate`, or `Hardware`, hand-built or scaled) with `Circuit::run_density`.
 //!
 //! Channel parameters are arbitrary f64s: the validating constructors must return `Err` exactly for values
 //! outside their documented ranges (NaN included), and a hand-built invalid channel or noise model must be
@@ -9,7 +9,7 @@
 #![no_main]
 
 use arbitrary::{Arbitrary, Result, Unstructured};
-use decohere_core::{Angle, Channel, Circuit, DensityMatrix, Gate, GateKind, NoiseModel, QuantumState};
+use decohere_core::{Angle, Channel, Circuit, DensityMatrix, Gate, GateKind, HardwareNoise, NoiseModel, QuantumState};
 use decohere_fuzz::*;
 use libfuzzer_sys::fuzz_target;
 
@@ -113,6 +113,10 @@ enum NoiseSpec {
     PerMomentDepolarize(f64),
     /// `NoiseModel::per_gate(single, pair)`.
     PerGate { single: ChannelSpec, pair: Option<ChannelSpec> },
+    /// `NoiseModel::Hardware(..)`, built by hand (run_density validates it).
+    Hardware { single: ChannelSpec, pair: ChannelSpec, idle: ChannelSpec, readout: ChannelSpec },
+    /// `NoiseModel::hardware(scale)`.
+    HardwareScaled(f64),
 }
 
 impl NoiseSpec {
@@ -123,6 +127,10 @@ impl NoiseSpec {
             NoiseSpec::PerGate { single, pair } => {
                 single.valid() && single.arity() == 1 && pair.is_none_or(|p| p.valid() && p.arity() == 2)
             }
+            NoiseSpec::Hardware { single, pair, idle, readout } => {
+                [single, idle, readout].iter().all(|c| c.valid() && c.arity() == 1) && pair.valid() && pair.arity() == 2
+            }
+            NoiseSpec::HardwareScaled(s) => in_range(s, HardwareNoise::<f64>::MAX_SCALE),
         }
     }
 
@@ -132,6 +140,8 @@ impl NoiseSpec {
             NoiseSpec::PerMoment(c) => Ok(NoiseModel::PerMoment(c.raw())),
             NoiseSpec::PerMomentDepolarize(p) => NoiseModel::per_moment_depolarize(p),
             NoiseSpec::PerGate { single, pair } => NoiseModel::per_gate(single.raw(), pair.map(ChannelSpec::raw)),
+            NoiseSpec::Hardware { .. } => Ok(self.raw()),
+            NoiseSpec::HardwareScaled(s) => NoiseModel::hardware(s),
         }
     }
 
@@ -142,6 +152,19 @@ impl NoiseSpec {
             NoiseSpec::PerGate { single, pair } => {
                 NoiseModel::PerGate { single: single.raw(), pair: pair.map(ChannelSpec::raw) }
             }
+            NoiseSpec::Hardware { single, pair, idle, readout } => NoiseModel::Hardware(HardwareNoise {
+                single: single.raw(),
+                pair: pair.raw(),
+                idle: idle.raw(),
+                readout: readout.raw(),
+            }),
+            // An out-of-range scale has no model: the defaults' channels at that scale, unvalidated.
+            NoiseSpec::HardwareScaled(s) => NoiseModel::Hardware(HardwareNoise {
+                single: Channel::Depolarize { p: s * HardwareNoise::<f64>::SINGLE_DEPOLARIZE },
+                pair: Channel::Depolarize2 { p: s * HardwareNoise::<f64>::PAIR_DEPOLARIZE },
+                idle: Channel::AmplitudeDamp { gamma: s * HardwareNoise::<f64>::IDLE_AMPLITUDE_DAMP },
+                readout: Channel::BitFlip { p: s * HardwareNoise::<f64>::READOUT_BIT_FLIP },
+            }),
         }
     }
 }
@@ -156,9 +179,16 @@ struct Program {
 impl<'a> Arbitrary<'a> for Program {
     fn arbitrary(u: &mut Unstructured<'a>) -> Result<Self> {
         let dim = dim_of(u.arbitrary()?);
-        let noise = match u.choose_index(3)? {
+        let noise = match u.choose_index(5)? {
             0 => NoiseSpec::PerMoment(ChannelSpec::arbitrary(u)?),
             1 => NoiseSpec::PerMomentDepolarize(probability(u)?),
+            2 => NoiseSpec::Hardware {
+                single: ChannelSpec::arbitrary(u)?,
+                pair: ChannelSpec::arbitrary(u)?,
+                idle: ChannelSpec::arbitrary(u)?,
+                readout: ChannelSpec::arbitrary(u)?,
+            },
+            3 => NoiseSpec::HardwareScaled(probability(u)? * 100.0),
             _ => {
                 let single = ChannelSpec::arbitrary(u)?;
                 let pair = if u.arbitrary()? { Some(ChannelSpec::arbitrary(u)?) } else { None };
@@ -219,6 +249,25 @@ fn replay<const D: usize, const C: usize>(
                     } else {
                         rho.apply_channel(single, &[a]).expect("valid single channel");
                         rho.apply_channel(single, &[b]).expect("valid single channel");
+                    }
+                }
+            }
+            NoiseModel::Hardware(h) => {
+                let last = range.end == circ.ops().len();
+                for op in &circ.ops()[range] {
+                    let [a, b] = op.qubit_pair();
+                    if op.kind.arity() == 1 {
+                        rho.apply_channel(&h.single, &[a]).expect("valid single channel");
+                    } else {
+                        rho.apply_channel(&h.pair, &[a, b]).expect("valid pair channel");
+                    }
+                }
+                for q in 0..n {
+                    rho.apply_channel(&h.idle, &[q]).expect("valid idle channel");
+                }
+                if last {
+                    for q in 0..n {
+                        rho.apply_channel(&h.readout, &[q]).expect("valid readout channel");
                     }
                 }
             }
@@ -302,8 +351,8 @@ fn run<const D: usize>(prog: &Program) {
     let built = prog.noise.build();
     let valid = prog.noise.valid();
     match &prog.noise {
-        // PerMoment is built by hand, so only run_density can reject it.
-        NoiseSpec::PerMoment(_) => assert!(built.is_ok()),
+        // PerMoment and Hardware are built by hand, so only run_density can reject them.
+        NoiseSpec::PerMoment(_) | NoiseSpec::Hardware { .. } => assert!(built.is_ok()),
         _ => assert_eq!(built.is_ok(), valid, "noise model constructor returned {built:?}"),
     }
     let model = built.unwrap_or_else(|_| prog.noise.raw());

@@ -227,7 +227,8 @@ fn run<const D: usize>(prog: &Program) {
                 if qubits.len() == 1 {
                     let r = circ.append_unitary(qubits[0], u);
                     circuit_complete &= r.is_ok() || !applied;
-                    let room = unitaries_in_circuit < decohere_core::sim::circuit::MAX_UNITARIES && ops_in_circuit < CAP;
+                    let room =
+                        unitaries_in_circuit < decohere_core::sim::circuit::MAX_UNITARIES && ops_in_circuit < CAP;
                     let expect = finite && q_ok && room;
                     assert_eq!(r.is_ok(), expect, "append_unitary returned {r:?} at {ctx:?}");
                     if r.is_ok() {

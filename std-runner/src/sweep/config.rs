@@ -141,9 +141,19 @@ impl SweepConfig {
         for t in &self.tasks {
             t.base()?;
         }
-        // Every cell's configuration, now: a combination no cell can train (trajectories under damping) is
-        // refused before the first cell runs rather than when its cell comes up.
-        for cell in super::plan::plan(self)? {
+        // A cell of every task × placement × estimator, now: a combination no agent can train (trajectories
+        // under damping) is refused before the first cell runs rather than when its cell comes up. Whether an
+        // agent trains does not depend on the seed or on which p above zero, so one of each is enough (and
+        // the check stays small for sweeps of thousands of cells).
+        let above_zero =
+            |ps: &[f64]| ps.iter().copied().find(|&p| p != 0.0).or(ps.first().copied()).into_iter().collect();
+        let probe = SweepConfig {
+            noise: above_zero(&self.noise),
+            seeds: self.seeds[..1].to_vec(),
+            tasks: self.tasks.iter().map(|t| Task { noise: t.noise.as_deref().map(above_zero), ..t.clone() }).collect(),
+            ..self.clone()
+        };
+        for cell in super::plan::plan(&probe)? {
             cell.config.validate().map_err(|e| CliError(format!("task {}: {}", cell.key.task, e.0)))?;
         }
         Ok(())
