@@ -54,4 +54,6 @@ fi
 python3 "$here/footprint.py" "$elf" "$output"
 
 cd "$root"
-DECOHERE_EMBEDDED_OUTPUT="$output" cargo test -p decohere-tests --test embedded_host -- --include-ignored --nocapture
+# --workspace, not -p decohere-tests: the same feature set as the README's `cargo test --workspace`, so CI reuses
+# that build instead of compiling the runner again (5.5 min on 2 cores).
+DECOHERE_EMBEDDED_OUTPUT="$output" cargo test --workspace --test embedded_host -- --include-ignored --nocapture
