@@ -126,19 +126,25 @@ impl NoiseSpec {
     /// The core's noise model in precision `T`; a bad `p` is an error naming its range.
     pub fn model<T: Real>(&self) -> Result<NoiseModel<T>> {
         let p = T::of(self.p);
-        if self.placement == Placement::Hardware {
-            let max = HardwareNoise::<f64>::MAX_SCALE;
-            return match NoiseModel::hardware(p) {
-                Err(_) => bail!(
-                    "noise p = {} is outside [0, {max}] for placement hardware (p scales every channel; the \
-                     2-qubit depolarizing 0.01·p must stay ≤ 15/16)",
-                    self.p
-                ),
-                Ok(m) if m.is_noiseless() => Ok(NoiseModel::Noiseless),
-                Ok(m) => Ok(m),
-            };
-        }
-        let channel = match self.channel {
+        let model = match self.placement {
+            Placement::PerMoment => NoiseModel::PerMoment(self.channel(p)?),
+            Placement::PerGate => NoiseModel::PerGate { single: self.channel(p)?, pair: None },
+            Placement::Hardware => NoiseModel::hardware(p).map_err(|_| {
+                CliError(format!(
+                    "noise p = {} is outside [0, {}] for placement hardware (p scales every channel; the 2-qubit \
+                     depolarizing 0.01·p must stay ≤ 15/16)",
+                    self.p,
+                    HardwareNoise::<f64>::MAX_SCALE
+                ))
+            })?,
+        };
+        // A zero level under any placement is the noiseless model (the engines' fast path).
+        Ok(if model.is_noiseless() { NoiseModel::Noiseless } else { model })
+    }
+
+    /// The single-qubit channel `p` parametrises; a bad `p` is an error naming its range.
+    fn channel<T: Real>(&self, p: T) -> Result<Channel<T>> {
+        match self.channel {
             ChannelKind::Depolarize => Channel::depolarize(p),
             ChannelKind::AmplitudeDamp => Channel::amplitude_damp(p),
             ChannelKind::PhaseDamp => Channel::phase_damp(p),
@@ -147,14 +153,6 @@ impl NoiseSpec {
         .map_err(|_| {
             let max = if self.channel == ChannelKind::Depolarize { "0.75" } else { "1" };
             CliError(format!("noise p = {} is outside [0, {max}] for {}", self.p, self.channel))
-        })?;
-        if self.p == 0.0 {
-            return Ok(NoiseModel::Noiseless);
-        }
-        Ok(match self.placement {
-            Placement::PerMoment => NoiseModel::PerMoment(channel),
-            Placement::PerGate => NoiseModel::PerGate { single: channel, pair: None },
-            Placement::Hardware => unreachable!("handled above"),
         })
     }
 
