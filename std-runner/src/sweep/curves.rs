@@ -19,12 +19,14 @@ pub const BAND_REPS: usize = stats::BOOTSTRAP_REPS / 10;
 fn trailing_means(returns: &[f64]) -> Vec<f64> {
     (0..returns.len())
         .map(|i| {
-            let w: Vec<f64> =
-                returns[(i + 1).saturating_sub(WINDOW)..=i].iter().copied().filter(|x| x.is_finite()).collect();
-            if w.is_empty() {
+            let (sum, n) = returns[(i + 1).saturating_sub(WINDOW)..=i]
+                .iter()
+                .filter(|x| x.is_finite())
+                .fold((0.0, 0usize), |(s, n), &x| (s + x, n + 1));
+            if n == 0 {
                 f64::NAN
             } else {
-                w.iter().sum::<f64>() / w.len() as f64
+                sum / n as f64
             }
         })
         .collect()

@@ -277,10 +277,10 @@ pub struct Improvement {
     pub ci: (f64, f64),
 }
 
-/// A noise level for legends: `p = 0.3 %`, or hardware noise's `hardware ×0.25`.
+/// A noise level with its unit, for legends and row names: `p = 0.3 %`, or hardware noise's scale `×0.25`.
 fn noise_label(placement: Placement, p: f64) -> String {
     match placement {
-        Placement::Hardware => format!("hardware {}", placement.level(p)),
+        Placement::Hardware => placement.level(p),
         _ => format!("p = {} %", placement.level(p)),
     }
 }
@@ -302,18 +302,7 @@ fn noise_axis(rows: &[&Row]) -> &'static str {
 /// quantum row its estimator, placement and p (a classical row is the noiseless reference).
 fn row_label(k: &super::record::CellKey) -> String {
     if k.model.is_quantum() {
-        format!(
-            "{} {} {} {} {} p = {}",
-            k.task,
-            k.algo,
-            k.model,
-            k.estimator,
-            k.placement,
-            match k.placement {
-                Placement::Hardware => k.placement.level(k.p),
-                _ => format!("{} %", k.placement.level(k.p)),
-            }
-        )
+        format!("{} {} {} {} {} {}", k.task, k.algo, k.model, k.estimator, k.placement, noise_label(k.placement, k.p))
     } else {
         format!("{} {} {}", k.task, k.algo, k.model)
     }
