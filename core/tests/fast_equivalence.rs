@@ -3,7 +3,7 @@
 //! f64, 1e-5 in f32), with any number of checkpoints; and `Vqc` gives the reference results.
 #![cfg(feature = "fast")]
 
-use decohere_core::fast::pauli::{PauliProgram, PauliTape};
+use decohere_core::fast::pauli::{BatchPauliTape, PauliProgram, PauliTape};
 use decohere_core::fast::statevector::{BatchStateTape, FastStateTape, StateProgram};
 use decohere_core::grad::{DensityTape, StateTape};
 use decohere_core::sim::complex::{c, Mat2};
@@ -199,6 +199,9 @@ fn check_circuit<T: Real, const D: usize>(seed: u64, gates: usize, tol: f64) {
         close(&format!("{what} pauli gradient, 3 checkpoints"), &g, &g_ref, tol);
         run::<T, D, 1>(&prog, &problem, &w, &mut e, &mut g);
         close(&format!("{what} pauli gradient, 1 checkpoint"), &g, &g_ref, tol);
+        // Every state kept, and one batch checkpoint (the rest recomputed).
+        pauli_batch_is_one_at_a_time::<T, D, 64>(&what, &c, &params, &noise, &obs, &mut rng);
+        pauli_batch_is_one_at_a_time::<T, D, 5>(&what, &c, &params, &noise, &obs, &mut rng);
         // A program recompiled in place, and the cache key.
         assert!(prog.matches(&c, &params, &noise));
         let mut other = params.clone();
@@ -300,6 +303,66 @@ fn batch_is_one_at_a_time_generic<T: Real, const D: usize, const K: usize, const
         batch.forward(&prog, obs, &mut e3, false).unwrap();
         assert_eq!(bits(&e3), bits(&e1), "{what}: batch of {count} expectations, forward only");
         assert!(batch.backward(&prog, c, &inputs, stride, obs, &weights, &mut g2).is_err());
+    }
+}
+
+/// The Pauli batch engine (4 lanes) on 1, 3 and 4 samples (other inputs and weights each) against the
+/// single-sample engine run on them in turn: the same bits, expectations and the gradient summed sample by
+/// sample, under every noise model (depolarizing, amplitude damping, hardware-like, ...).
+fn pauli_batch_is_one_at_a_time<T: Real, const D: usize, const K: usize>(
+    what: &str,
+    c: &Circuit<T, CAP>,
+    params: &[T],
+    noise: &NoiseModel<T>,
+    obs: &[PauliString],
+    rng: &mut DefaultRng,
+) {
+    const L: usize = 4;
+    let (ni, k) = (c.input_len(), obs.len());
+    let mut prog = Box::new(PauliProgram::<T, CAP>::compile(c, params, noise).unwrap());
+    let mut single = Box::new(PauliTape::<T, D, K>::new());
+    let mut batch = Box::new(BatchPauliTape::<T, D, K, CAP, L>::new());
+    for count in [1, 3, L] {
+        // Inputs of the lanes, padded to a stride of ni + 1 (the batch must honour the stride).
+        let stride = ni + 1;
+        let inputs: Vec<T> = (0..count * stride).map(|_| T::of(uniform(rng, -1.5, 1.5))).collect();
+        let mut weights: Vec<T> = (0..count * k).map(|_| T::of(uniform(rng, -1.5, 1.5))).collect();
+        weights[0] = T::zero();
+        let (mut e1, mut g1) = (vec![T::zero(); count * k], vec![T::one(); params.len()]);
+        for l in 0..count {
+            prog.bind(c, params, &inputs[l * stride..l * stride + ni]).unwrap();
+            single.forward(&prog, obs, &mut e1[l * k..(l + 1) * k]).unwrap();
+            let problem = Problem::new(c, params, &inputs[l * stride..], noise, obs);
+            single.backward(&prog, &problem, &weights[l * k..(l + 1) * k], &mut g1).unwrap();
+        }
+        let (mut e2, mut g2) = (vec![T::zero(); count * k], vec![T::one(); params.len()]);
+        batch.bind(&prog, c, params, &inputs, stride, count).unwrap();
+        batch.forward(&prog, &mut single, obs, &mut e2).unwrap();
+        batch.backward(&prog, &single, c, &inputs, stride, obs, &weights, &mut g2).unwrap();
+        let bits = |v: &[T]| v.iter().map(|x| x.as_f64().to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&e2), bits(&e1), "{what}: pauli batch of {count} expectations, {K} checkpoints");
+        assert_eq!(bits(&g2), bits(&g1), "{what}: pauli batch of {count} gradient, {K} checkpoints");
+        // A second backward needs a second forward, and the single tape's slots now hold the batch's.
+        assert!(batch.backward(&prog, &single, c, &inputs, stride, obs, &weights, &mut g2).is_err());
+        let problem = Problem::new(c, params, &inputs, noise, obs);
+        assert!(single.backward(&prog, &problem, &weights[..k], &mut g2).is_err());
+    }
+    // A tape with fewer slots than lanes has no batch checkpoint: refused.
+    let mut small = Box::new(PauliTape::<T, D, 3>::new());
+    let mut small_batch = Box::new(BatchPauliTape::<T, D, 3, CAP, L>::new());
+    let inputs = vec![T::zero(); L * ni];
+    let mut e = vec![T::zero(); L * k];
+    small_batch.bind(&prog, c, params, &inputs, ni, L).unwrap();
+    assert!(small_batch.forward(&prog, &mut small, obs, &mut e).is_err());
+    // Bad batches are errors, not panics.
+    let inputs = vec![T::zero(); 8 * (ni + 1)];
+    assert!(batch.bind(&prog, c, params, &inputs, ni + 1, 0).is_err());
+    assert!(batch.bind(&prog, c, params, &inputs, ni + 1, L + 1).is_err());
+    assert!(batch.bind(&prog, c, params, &inputs[..ni], ni + 1, 2).is_err());
+    if ni > 0 {
+        let mut bad = inputs.clone();
+        bad[ni + 1] = T::nan();
+        assert!(batch.bind(&prog, c, params, &bad, ni + 1, 2).is_err());
     }
 }
 

@@ -207,13 +207,22 @@ fn borrowed_model_trains_like_an_owned_one() {
     assert_eq!(owned.params(), borrowed.params());
 }
 
-/// The noiseless VQC evaluates an update's samples side by side; the agent's parameters after training are the
-/// same bits as with one sample at a time (batches of 16 and 7, plain and double DQN, tanh encoding).
+/// The VQC evaluates an update's samples side by side (noiseless on the statevector, noisy in the Pauli
+/// basis); the agent's parameters after training are the same bits as with one sample at a time (batches of
+/// 16 and 7, plain and double DQN, tanh encoding; noiseless, depolarizing and hardware-like noise).
 #[test]
 fn batched_updates_are_one_at_a_time_bit_for_bit() {
+    for noise in
+        [NoiseModel::Noiseless, NoiseModel::per_moment_depolarize(0.01).unwrap(), NoiseModel::hardware(3.0).unwrap()]
+    {
+        batched_updates_are_one_at_a_time_under(noise);
+    }
+}
+
+fn batched_updates_are_one_at_a_time_under(noise: NoiseModel<f64>) {
     let shape = Reupload { qubits: 2, layers: 3, encoding: decohere_core::Encoding::Tanh };
     let obs = [PauliString::z(0), PauliString::z(1)];
-    let model = || Vqc::<f64, 4, 32, 64>::new(shape, &obs, NoiseModel::Noiseless, Estimator::Exact).unwrap();
+    let model = || Vqc::<f64, 4, 32, 64>::new(shape, &obs, noise, Estimator::Exact).unwrap();
     for (batch, double) in [(16, false), (7, true)] {
         let mut c = config();
         c.batch_size = batch;
@@ -224,7 +233,7 @@ fn batched_updates_are_one_at_a_time_bit_for_bit() {
         train(&mut *single, 15);
         assert!(batched.steps() > 100, "too short to test anything");
         let bits = |p: &[f64]| p.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-        assert_eq!(bits(batched.params()), bits(single.params()), "batch {batch}, double {double}");
+        assert_eq!(bits(batched.params()), bits(single.params()), "batch {batch}, double {double}, {noise:?}");
     }
 }
 

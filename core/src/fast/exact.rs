@@ -2,7 +2,7 @@
 //! statevector engine or the Pauli-basis engine (the caller picks which, [`Kind`]), with programs cached for
 //! the last two parameter vectors (a DQN update alternates the target and online networks).
 
-use super::pauli::{PauliProgram, PauliTape};
+use super::pauli::{BatchPauliTape, PauliProgram, PauliTape};
 use super::statevector::{BatchStateTape, FastStateTape, StateProgram};
 use super::CompiledEngine;
 use crate::error::{Error, Result};
@@ -10,7 +10,7 @@ use crate::sim::noise::NoiseModel;
 use crate::sim::problem::Problem;
 use crate::Real;
 
-/// How many noiseless samples the batch engine evaluates side by side.
+/// How many samples the batch engines evaluate side by side.
 pub const LANES: usize = 4;
 
 /// Which compiled engine an [`ExactEngine`] runs: each is the compiled twin of a reference tape.
@@ -91,7 +91,11 @@ enum Engine<T, const D: usize, const K: usize, const CAP: usize> {
         /// Up to [`LANES`] samples at once (a DQN update's batch), bit-identical to `programs.tape` on each.
         batch: BatchStateTape<T, D, K, CAP, LANES>,
     },
-    Pauli(Programs<PauliProgram<T, CAP>, PauliTape<T, D, K>>),
+    Pauli {
+        programs: Programs<PauliProgram<T, CAP>, PauliTape<T, D, K>>,
+        /// Up to [`LANES`] samples at once, bit-identical to `programs.tape` on each.
+        batch: BatchPauliTape<T, D, K, CAP, LANES>,
+    },
 }
 
 /// Runs `$body` with `$p` the engine's [`Programs`] (whichever engine it is); `$none` when none is built.
@@ -99,7 +103,7 @@ macro_rules! with_programs {
     ($engine:expr, $p:ident => $body:expr, $none:expr) => {
         match $engine {
             Engine::State { programs: $p, .. } => $body,
-            Engine::Pauli($p) => $body,
+            Engine::Pauli { programs: $p, .. } => $body,
             Engine::None => $none,
         }
     };
@@ -147,7 +151,7 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> ExactEngine<T, D
             return Ok(None);
         }
         match (&self.engine, self.kind) {
-            (Engine::State { .. }, Kind::Statevector) | (Engine::Pauli(_), Kind::Pauli) => {}
+            (Engine::State { .. }, Kind::Statevector) | (Engine::Pauli { .. }, Kind::Pauli) => {}
             _ => self.switch(),
         }
         let fresh = 1 - self.recent;
@@ -168,10 +172,10 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> ExactEngine<T, D
         Ok(true)
     }
 
-    /// [`ExactEngine::forward`] for `count ≤ LANES` noiseless samples at once (the problem's `inputs`: one
-    /// after another, `stride` values each; `out`: `observables.len()` values per sample), bit-identical to one
-    /// at a time; `Ok(false)` when not handled here (noisy circuits are evaluated one at a time). `keep`: keep
-    /// the states for [`ExactEngine::backward_batch`].
+    /// [`ExactEngine::forward`] for `count ≤ LANES` samples at once (the problem's `inputs`: one after another,
+    /// `stride` values each; `out`: `observables.len()` values per sample) on the selected engine,
+    /// bit-identical to one at a time; `Ok(false)` when not handled here. `keep`: keep the states for
+    /// [`ExactEngine::backward_batch`] (the Pauli engine keeps its checkpoints either way).
     pub fn forward_batch(
         &mut self,
         problem: &Problem<'_, T, CAP>,
@@ -180,15 +184,27 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> ExactEngine<T, D
         out: &mut [T],
         keep: bool,
     ) -> Result<bool> {
-        if self.kind != Kind::Statevector || !problem.noise.is_noiseless() {
+        if self.kind != Kind::for_noise(&problem.noise) {
             self.last = None;
             return Ok(false);
         }
         let Some(slot) = self.slot(problem)? else { return Ok(false) };
-        let Engine::State { programs, batch } = &mut self.engine else { return Ok(false) };
         let Problem { circuit, params, inputs, observables, .. } = *problem;
-        batch.bind(&mut programs.progs[slot], circuit, params, inputs, stride, count)?;
-        batch.forward(&programs.progs[slot], observables, out, keep)?;
+        match &mut self.engine {
+            Engine::State { programs, batch } => {
+                batch.bind(&mut programs.progs[slot], circuit, params, inputs, stride, count)?;
+                batch.forward(&programs.progs[slot], observables, out, keep)?;
+            }
+            Engine::Pauli { programs, batch } => {
+                if BatchPauliTape::<T, D, K, CAP, LANES>::CHECKPOINTS == 0 {
+                    // Too few checkpoint slots to share with a batch: one at a time.
+                    return Ok(false);
+                }
+                batch.bind(&programs.progs[slot], circuit, params, inputs, stride, count)?;
+                batch.forward(&programs.progs[slot], &mut programs.tape, observables, out)?;
+            }
+            Engine::None => return Ok(false),
+        }
         self.recent = slot;
         self.last = if keep { Some((slot, true)) } else { None };
         Ok(true)
@@ -212,9 +228,23 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> ExactEngine<T, D
         grad: &mut [T],
     ) -> Result<bool> {
         let Some((slot, true)) = self.last.take() else { return Ok(false) };
-        let Engine::State { programs, batch } = &mut self.engine else { return Ok(false) };
         let Problem { circuit, inputs, observables, .. } = *problem;
-        batch.backward(&programs.progs[slot], circuit, inputs, stride, observables, weights, grad)?;
+        match &mut self.engine {
+            Engine::State { programs, batch } => {
+                batch.backward(&programs.progs[slot], circuit, inputs, stride, observables, weights, grad)?
+            }
+            Engine::Pauli { programs, batch } => batch.backward(
+                &programs.progs[slot],
+                &programs.tape,
+                circuit,
+                inputs,
+                stride,
+                observables,
+                weights,
+                grad,
+            )?,
+            Engine::None => return Ok(false),
+        }
         Ok(true)
     }
 
@@ -226,7 +256,7 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> ExactEngine<T, D
     fn switch(&mut self) {
         self.engine = match self.kind {
             Kind::Statevector => Engine::State { programs: Programs::new(), batch: BatchStateTape::new() },
-            Kind::Pauli => Engine::Pauli(Programs::new()),
+            Kind::Pauli => Engine::Pauli { programs: Programs::new(), batch: BatchPauliTape::new() },
         };
     }
 

@@ -50,6 +50,7 @@ macro_rules! by_mask {
 }
 
 pub mod exact;
+mod lanes;
 pub mod pauli;
 pub mod ptm;
 pub mod statevector;

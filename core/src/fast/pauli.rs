@@ -22,6 +22,10 @@
 //! encoded rotation, directions walked per sample for those before it, the general correlation of a block
 //! with channels); a CPhase step reads its three Z-rotation traces between its folded factors.
 
+mod batch;
+pub use batch::BatchPauliTape;
+
+use super::lanes::Arith;
 use super::ptm::{self, Affine, Clifford2, Mat3};
 use super::{axis_of, same, source, CompiledEngine, Grad, Source, NO_SPLIT};
 use crate::error::{Error, Result};
@@ -56,6 +60,8 @@ struct Block {
     dynamic: bool,
     /// Index of its map (for the bound sample) in `mats`.
     map: u16,
+    /// A dynamic block's index in `dynamic_blocks` (where a batch keeps its maps per lane).
+    slot: u16,
     atoms: (u16, u16),
     parts: (u16, u16),
     /// Rotation blocks: the gates with compiled gradient directions, the atom of the last encoded rotation
@@ -232,6 +238,7 @@ impl<T: Real, const CAP: usize> PauliProgram<T, CAP> {
             trainable: false,
             dynamic: false,
             map: 0,
+            slot: 0,
             atoms: (0, 0),
             parts: (0, 0),
             grads: (0, 0),
@@ -506,6 +513,7 @@ impl<T: Real, const CAP: usize> PauliProgram<T, CAP> {
         if self.n_blocks >= 3 * CAP || (dynamic && self.n_dynamic_blocks >= CAP) {
             return Err(cap_err::<CAP>(3));
         }
+        let slot = self.n_dynamic_blocks as u16;
         if dynamic {
             self.dynamic_blocks[self.n_dynamic_blocks] = self.n_blocks as u16;
             self.n_dynamic_blocks += 1;
@@ -543,6 +551,7 @@ impl<T: Real, const CAP: usize> PauliProgram<T, CAP> {
             trainable: o.trainable,
             dynamic,
             map,
+            slot,
             atoms: (a0 as u16, self.n_atoms as u16),
             parts: (p0 as u16, self.n_parts as u16),
             grads: (g0 as u16, self.n_grads as u16),
@@ -641,8 +650,27 @@ impl<T: Real, const CAP: usize> PauliProgram<T, CAP> {
         if !self.valid || self.n_ops != circuit.ops().len() {
             return Err(Error::LengthMismatch { got: circuit.ops().len(), expected: self.n_ops });
         }
+        Self::bind_values(&self.dynamic[..self.n_dynamic], circuit, params, inputs, &mut self.cs, &mut self.dfac)?;
+        for k in 0..self.n_dynamic_blocks {
+            let b = self.blocks.as_flattened()[self.dynamic_blocks[k] as usize];
+            let m = self.parts_map(&b, &self.cs);
+            self.mats.as_flattened_mut()[b.map as usize] = m;
+        }
+        self.bound = true;
+        Ok(())
+    }
+
+    /// One sample's `(cos, sin)` and encoding derivatives of the dynamic ops (inputs checked by the caller).
+    fn bind_values(
+        dynamic: &[u16],
+        circuit: &Circuit<T, CAP>,
+        params: &[T],
+        inputs: &[T],
+        cs: &mut [(T, T); CAP],
+        dfac: &mut [T; CAP],
+    ) -> Result<()> {
         let mut finite = true;
-        for &i in &self.dynamic[..self.n_dynamic] {
+        for &i in dynamic {
             let op = &circuit.ops()[i as usize];
             let (angle, d) = super::encoded(op, params, inputs);
             finite &= angle.is_finite();
@@ -651,18 +679,12 @@ impl<T: Real, const CAP: usize> PauliProgram<T, CAP> {
             } else {
                 super::sin_cos_doubled(angle)
             };
-            self.cs[i as usize] = (c, s);
-            self.dfac[i as usize] = d;
+            cs[i as usize] = (c, s);
+            dfac[i as usize] = d;
         }
         if !finite {
             return Err(Error::NonFinite);
         }
-        for k in 0..self.n_dynamic_blocks {
-            let b = self.blocks.as_flattened()[self.dynamic_blocks[k] as usize];
-            let m = self.parts_map(&b);
-            self.mats.as_flattened_mut()[b.map as usize] = m;
-        }
-        self.bound = true;
         Ok(())
     }
 
@@ -686,7 +708,7 @@ impl<T: Real, const CAP: usize> PauliProgram<T, CAP> {
     }
 
     /// The block's map from its parts (static products and encoded rotations).
-    fn parts_map(&self, b: &Block) -> Affine<T> {
+    fn parts_map(&self, b: &Block, cs: &[(T, T); CAP]) -> Affine<T> {
         let mut acc: Option<Affine<T>> = None;
         // A rotation not yet multiplied in: the map so far is `rot ∘ acc`.
         let mut rot: Option<(usize, T, T)> = None;
@@ -715,7 +737,7 @@ impl<T: Real, const CAP: usize> PauliProgram<T, CAP> {
                         rotate_affine(&mut x, a, c, s);
                         acc = Some(x);
                     }
-                    let (c, s) = self.cs[op as usize];
+                    let (c, s) = cs[op as usize];
                     rot = Some((axis as usize, c, s));
                 }
             }
@@ -727,18 +749,18 @@ impl<T: Real, const CAP: usize> PauliProgram<T, CAP> {
         x
     }
 
-    fn atom_cs(&self, atom: &Atom<T>) -> Option<(u16, usize, T, T)> {
+    fn atom_cs(atom: &Atom<T>, cs: &[(T, T); CAP]) -> Option<(u16, usize, T, T)> {
         match *atom {
             Atom::Static(_) => None,
             Atom::Gate { op, axis, dynamic, c, s } => {
-                let (c, s) = if dynamic { self.cs[op as usize] } else { (c, s) };
+                let (c, s) = if dynamic { cs[op as usize] } else { (c, s) };
                 Some((op, axis as usize, c, s))
             }
         }
     }
 
-    fn atom_map(&self, atom: &Atom<T>) -> Affine<T> {
-        match self.atom_cs(atom) {
+    fn atom_map(&self, atom: &Atom<T>, cs: &[(T, T); CAP]) -> Affine<T> {
+        match Self::atom_cs(atom, cs) {
             None => match *atom {
                 Atom::Static(mi) => self.mats.as_flattened()[mi as usize],
                 _ => Affine::identity(),
@@ -823,52 +845,53 @@ fn groups2<T: Copy, const D: usize, const M: usize>(
     }
 }
 
-fn block_forward<T: Real, const D: usize>(c: &mut [[T; D]; D], m: usize, a: &Affine<T>) {
-    let [[a00, a01, a02], [a10, a11, a12], [a20, a21, a22]] = a.m;
-    if a.is_unital() {
+/// `c ← A c` on qubit bit `m`: the linear part `a`, and the translation `t` unless the map is unital.
+fn block_forward<T, V: Arith<T>, const D: usize>(c: &mut [[V; D]; D], m: usize, a: &Mat3<V>, t: Option<&[V; 3]>) {
+    let [[a00, a01, a02], [a10, a11, a12], [a20, a21, a22]] = *a;
+    if let Some(&[t0, t1, t2]) = t {
         by_mask!(
             m,
             M,
             D,
-            groups::<T, D, M>(c, m, |_, x, y, z| {
-                let (vx, vy, vz) = (*x, *y, *z);
-                *x = a00 * vx + a01 * vy + a02 * vz;
-                *y = a10 * vx + a11 * vy + a12 * vz;
-                *z = a20 * vx + a21 * vy + a22 * vz;
-            })
-        );
-    } else {
-        let [t0, t1, t2] = a.t;
-        by_mask!(
-            m,
-            M,
-            D,
-            groups::<T, D, M>(c, m, |i, x, y, z| {
+            groups::<V, D, M>(c, m, |i, x, y, z| {
                 let (vx, vy, vz, vi) = (*x, *y, *z, *i);
                 *x = a00 * vx + a01 * vy + a02 * vz + t0 * vi;
                 *y = a10 * vx + a11 * vy + a12 * vz + t1 * vi;
                 *z = a20 * vx + a21 * vy + a22 * vz + t2 * vi;
             })
         );
+    } else {
+        by_mask!(
+            m,
+            M,
+            D,
+            groups::<V, D, M>(c, m, |_, x, y, z| {
+                let (vx, vy, vz) = (*x, *y, *z);
+                *x = a00 * vx + a01 * vy + a02 * vz;
+                *y = a10 * vx + a11 * vy + a12 * vz;
+                *z = a20 * vx + a21 * vy + a22 * vz;
+            })
+        );
     }
 }
 
 /// `λ ← Aᵀλ` for a rotation block, returning `ω = Σ_g c_g × λ_g` with `c` and the new `λ` before the block.
-fn block_backward_rotation<T: Real, const D: usize>(
-    c: &[[T; D]; D],
-    lambda: &mut [[T; D]; D],
+fn block_backward_rotation<T: Real, V: Arith<T>, const D: usize>(
+    c: &[[V; D]; D],
+    lambda: &mut [[V; D]; D],
     m: usize,
-    a: &Mat3<T>,
+    a: &Mat3<V>,
     want: bool,
-) -> [T; 3] {
+) -> [V; 3] {
     let [[a00, a01, a02], [a10, a11, a12], [a20, a21, a22]] = *a;
-    let (mut w0, mut w1, mut w2) = (T::zero(), T::zero(), T::zero());
+    let zero = V::lift(T::zero());
+    let (mut w0, mut w1, mut w2) = (zero, zero, zero);
     if want {
         by_mask!(
             m,
             M,
             D,
-            groups2::<T, D, M>(c, lambda, m, |[_, cx, cy, cz], _, x, y, z| {
+            groups2::<V, D, M>(c, lambda, m, |[_, cx, cy, cz], _, x, y, z| {
                 let (lx, ly, lz) = (*x, *y, *z);
                 let nx = a00 * lx + a10 * ly + a20 * lz;
                 let ny = a01 * lx + a11 * ly + a21 * lz;
@@ -886,7 +909,7 @@ fn block_backward_rotation<T: Real, const D: usize>(
             m,
             M,
             D,
-            groups::<T, D, M>(lambda, m, |_, x, y, z| {
+            groups::<V, D, M>(lambda, m, |_, x, y, z| {
                 let (lx, ly, lz) = (*x, *y, *z);
                 *x = a00 * lx + a10 * ly + a20 * lz;
                 *y = a01 * lx + a11 * ly + a21 * lz;
@@ -898,14 +921,14 @@ fn block_backward_rotation<T: Real, const D: usize>(
 }
 
 /// `λ ← Aᵀλ` (with `λ_I += t·λ`).
-fn block_transpose<T: Real, const D: usize>(lambda: &mut [[T; D]; D], m: usize, a: &Affine<T>) {
-    let [[a00, a01, a02], [a10, a11, a12], [a20, a21, a22]] = a.m;
-    let [t0, t1, t2] = a.t;
+fn block_transpose<T, V: Arith<T>, const D: usize>(lambda: &mut [[V; D]; D], m: usize, a: &Mat3<V>, t: &[V; 3]) {
+    let [[a00, a01, a02], [a10, a11, a12], [a20, a21, a22]] = *a;
+    let [t0, t1, t2] = *t;
     by_mask!(
         m,
         M,
         D,
-        groups::<T, D, M>(lambda, m, |i, x, y, z| {
+        groups::<V, D, M>(lambda, m, |i, x, y, z| {
             let (lx, ly, lz) = (*x, *y, *z);
             *x = a00 * lx + a10 * ly + a20 * lz;
             *y = a01 * lx + a11 * ly + a21 * lz;
@@ -917,17 +940,19 @@ fn block_transpose<T: Real, const D: usize>(lambda: &mut [[T; D]; D], m: usize, 
 
 /// Correlations of a general block: `S[j][i] = Σ_g c_j λ_i`, `s[i] = Σ_g c_I λ_i` (c before, λ after); then
 /// `λ ← Aᵀλ` (with `λ_I += t·λ`).
-fn block_backward_general<T: Real, const D: usize>(
-    c: &[[T; D]; D],
-    lambda: &mut [[T; D]; D],
+fn block_backward_general<T: Real, V: Arith<T>, const D: usize>(
+    c: &[[V; D]; D],
+    lambda: &mut [[V; D]; D],
     m: usize,
-    a: &Affine<T>,
-) -> (Mat3<T>, [T; 3]) {
-    let [[a00, a01, a02], [a10, a11, a12], [a20, a21, a22]] = a.m;
-    let [t0, t1, t2] = a.t;
-    let mut s_m = [[T::zero(); 3]; 3];
-    let mut s_v = [T::zero(); 3];
-    groups2::<T, D, 0>(c, lambda, m, |[ci, cx, cy, cz], i, x, y, z| {
+    a: &Mat3<V>,
+    t: &[V; 3],
+) -> (Mat3<V>, [V; 3]) {
+    let [[a00, a01, a02], [a10, a11, a12], [a20, a21, a22]] = *a;
+    let [t0, t1, t2] = *t;
+    let zero = V::lift(T::zero());
+    let mut s_m = [[zero; 3]; 3];
+    let mut s_v = [zero; 3];
+    groups2::<V, D, 0>(c, lambda, m, |[ci, cx, cy, cz], i, x, y, z| {
         let l = [*x, *y, *z];
         let cv = [cx, cy, cz];
         for j in 0..3 {
@@ -966,8 +991,15 @@ fn offsets<const D: usize>(ma: usize, mb: usize) -> [usize; 16] {
 }
 
 /// Applies a signed, scaled permutation of every two-qubit group (`transpose`: its transpose).
-fn monomial<T: Real, const D: usize>(c: &mut [[T; D]; D], ma: usize, mb: usize, two: &Two<T>, transpose: bool) {
+fn monomial<T: Real, V: Arith<T>, const D: usize>(
+    c: &mut [[V; D]; D],
+    ma: usize,
+    mb: usize,
+    two: &Two<T>,
+    transpose: bool,
+) {
     let (dest, fac) = two.folded();
+    let fac = fac.map(V::lift);
     let off = offsets::<D>(ma, mb);
     let (lo, hi) = (ma.min(mb), ma.max(mb));
     let flat = c.as_flattened_mut();
@@ -975,7 +1007,7 @@ fn monomial<T: Real, const D: usize>(c: &mut [[T; D]; D], ma: usize, mb: usize, 
         let xr = deposit(kx, lo, hi) * D;
         for kz in 0..D / 4 {
             let base = xr + deposit(kz, lo, hi);
-            let mut v = [T::zero(); 16];
+            let mut v = [V::lift(T::zero()); 16];
             for (vl, o) in v.iter_mut().zip(&off) {
                 *vl = flat[base + o];
             }
@@ -1019,16 +1051,16 @@ fn swap_columns_dispatch<T: Copy, const D: usize>(c: &mut [[T; D]; D], m: usize,
 
 /// CZ with its folded factors: scale each entry by its row class's weight (by source slot), then move it.
 /// CZ keeps rows; a row with `x_lo` set flips `z_hi` and one with `x_hi` set flips `z_lo`.
-fn cz<T: Real, const D: usize>(c: &mut [[T; D]; D], hi: usize, lo: usize, two: &Two<T>, transpose: bool) {
+fn cz<T: Real, V: Arith<T>, const D: usize>(c: &mut [[V; D]; D], hi: usize, lo: usize, two: &Two<T>, transpose: bool) {
     let rows = two.cz_weights();
-    let mut w = [[T::one(); D]; 4];
+    let mut w = [[V::lift(T::one()); D]; 4];
     for (r, wr) in w.iter_mut().enumerate() {
         let f = rows[r];
         for (z, e) in wr.iter_mut().enumerate() {
-            *e = f[2 * (z & hi != 0) as usize + (z & lo != 0) as usize];
+            *e = V::lift(f[2 * (z & hi != 0) as usize + (z & lo != 0) as usize]);
         }
     }
-    let scale = |c: &mut [[T; D]; D]| {
+    let scale = |c: &mut [[V; D]; D]| {
         for (x, row) in c.iter_mut().enumerate() {
             let wr = &w[2 * (x & hi != 0) as usize + (x & lo != 0) as usize];
             for (e, f) in row.iter_mut().zip(wr.iter()) {
@@ -1049,7 +1081,13 @@ fn cz<T: Real, const D: usize>(c: &mut [[T; D]; D], hi: usize, lo: usize, two: &
 
 /// Applies a Clifford step: CZ row by row, others by 16-entry groups.
 #[inline]
-fn clifford<T: Real, const D: usize>(c: &mut [[T; D]; D], ma: usize, mb: usize, two: &Two<T>, transpose: bool) {
+fn clifford<T: Real, V: Arith<T>, const D: usize>(
+    c: &mut [[V; D]; D],
+    ma: usize,
+    mb: usize,
+    two: &Two<T>,
+    transpose: bool,
+) {
     if two.kind == TwoKind::Cz {
         cz(c, ma.max(mb), ma.min(mb), two, transpose);
     } else {
@@ -1058,10 +1096,11 @@ fn clifford<T: Real, const D: usize>(c: &mut [[T; D]; D], ma: usize, mb: usize, 
 }
 
 /// Scales every entry by `fa` where qubit bit `ma` is not I and by `fb` where `mb` is not I.
-fn scale2<T: Real, const D: usize>(c: &mut [[T; D]; D], ma: usize, mb: usize, fa: T, fb: T) {
+fn scale2<T: Real, V: Arith<T>, const D: usize>(c: &mut [[V; D]; D], ma: usize, mb: usize, fa: T, fb: T) {
     if fa == T::one() && fb == T::one() {
         return;
     }
+    let (fa, fb) = (V::lift(fa), V::lift(fb));
     for (x, row) in c.iter_mut().enumerate() {
         for (z, e) in row.iter_mut().enumerate() {
             let s = x | z;
@@ -1076,10 +1115,11 @@ fn scale2<T: Real, const D: usize>(c: &mut [[T; D]; D], ma: usize, mb: usize, fa
 }
 
 /// Scales every entry that is not I on both qubits by `f` (two-qubit depolarizing).
-fn scale_pair<T: Real, const D: usize>(c: &mut [[T; D]; D], m: usize, f: T) {
+fn scale_pair<T: Real, V: Arith<T>, const D: usize>(c: &mut [[V; D]; D], m: usize, f: T) {
     if f == T::one() {
         return;
     }
+    let f = V::lift(f);
     for (x, row) in c.iter_mut().enumerate() {
         for (z, e) in row.iter_mut().enumerate() {
             if (x | z) & m != 0 {
@@ -1099,7 +1139,7 @@ fn zsign(g: usize, x: usize, z: usize) -> bool {
 }
 
 /// `exp(−iφG/2)` for the Z-type Pauli `G` of basis mask `g`, given `cos φ`, `sin φ`.
-fn zrot<T: Real, const D: usize>(c: &mut [[T; D]; D], g: usize, co: T, si: T) {
+fn zrot<T, V: Arith<T>, const D: usize>(c: &mut [[V; D]; D], g: usize, co: V, si: V) {
     let top = 1usize << (usize::BITS - 1 - g.leading_zeros());
     for (x, row) in c.iter_mut().enumerate() {
         if (x & g).count_ones().is_multiple_of(2) {
@@ -1118,9 +1158,9 @@ fn zrot<T: Real, const D: usize>(c: &mut [[T; D]; D], g: usize, co: T, si: T) {
 }
 
 /// `λᵀ K_G c` for the generator `K_G` of [`zrot`].
-fn zrot_trace<T: Real, const D: usize>(c: &[[T; D]; D], l: &[[T; D]; D], g: usize) -> T {
+fn zrot_trace<T: Real, V: Arith<T>, const D: usize>(c: &[[V; D]; D], l: &[[V; D]; D], g: usize) -> V {
     let top = 1usize << (usize::BITS - 1 - g.leading_zeros());
-    let mut acc = T::zero();
+    let mut acc = V::lift(T::zero());
     for (x, (crow, lrow)) in c.iter().zip(l.iter()).enumerate() {
         if (x & g).count_ones().is_multiple_of(2) {
             continue;
@@ -1137,10 +1177,10 @@ fn zrot_trace<T: Real, const D: usize>(c: &[[T; D]; D], l: &[[T; D]; D], g: usiz
 }
 
 /// CPhase(θ) = e^{iθ/4}·RZ_a(θ/2)·RZ_b(θ/2)·exp(iθ/4·Z_aZ_b), given `cos θ/2`, `sin θ/2` (`sign` −1 inverts).
-fn cphase<T: Real, const D: usize>(c: &mut [[T; D]; D], ma: usize, mb: usize, co: T, si: T) {
-    zrot(c, ma, co, si);
-    zrot(c, mb, co, si);
-    zrot(c, ma | mb, co, -si);
+fn cphase<T, V: Arith<T>, const D: usize>(c: &mut [[V; D]; D], ma: usize, mb: usize, co: V, si: V) {
+    zrot::<T, V, D>(c, ma, co, si);
+    zrot::<T, V, D>(c, mb, co, si);
+    zrot::<T, V, D>(c, ma | mb, co, -si);
 }
 
 /// Workspace of the Pauli-basis engine for `n = log2(D)` qubits with `K ≥ 1` checkpoints: `(K + 2)·D²` reals.
@@ -1206,7 +1246,8 @@ impl<T: Real, const D: usize, const K: usize> PauliTape<T, D, K> {
         match step {
             Step::Block(bi) => {
                 let b = prog.block(bi);
-                block_forward(c, bit(n, b.q as usize), prog.block_map(b));
+                let a = prog.block_map(b);
+                block_forward::<T, T, D>(c, bit(n, b.q as usize), &a.m, (!a.is_unital()).then_some(&a.t));
             }
             Step::Two(ti) => {
                 let two = &prog.twos[ti as usize];
@@ -1215,7 +1256,7 @@ impl<T: Real, const D: usize, const K: usize> PauliTape<T, D, K> {
                     TwoKind::CPhase { op } => {
                         let (co, si) = prog.cs[op as usize];
                         scale2(c, ma, mb, two.pre[0], two.pre[1]);
-                        cphase(c, ma, mb, co, si);
+                        cphase::<T, T, D>(c, ma, mb, co, si);
                         scale_pair(c, ma | mb, two.post);
                     }
                     _ => clifford(c, ma, mb, two, false),
@@ -1353,7 +1394,12 @@ impl<T: Real, const D: usize, const K: usize> PauliTape<T, D, K> {
     }
 }
 
-/// Where a gate's `∂L/∂angle` goes: through its angle source (and the bound encoding's derivative) into `grad`.
+/// Where the gradient formulas put a gate's `∂L/∂angle` (one sample's value).
+trait Sink<T> {
+    fn add(&mut self, op: u16, g: T);
+}
+
+/// One sample's sink: through the gate's angle source (and the bound encoding's derivative) into `grad`.
 struct GradSink<'a, T> {
     ops: &'a [Op<T>],
     dfac: &'a [T],
@@ -1361,7 +1407,7 @@ struct GradSink<'a, T> {
     grad: &'a mut [T],
 }
 
-impl<T: Real> GradSink<'_, T> {
+impl<T: Real> Sink<T> for GradSink<'_, T> {
     #[inline]
     fn add(&mut self, op: u16, g: T) {
         super::accumulate(&self.ops[op as usize], g, self.dfac[op as usize], self.inputs, self.grad);
@@ -1385,14 +1431,14 @@ fn block_step_backward<T: Real, const D: usize, const CAP: usize>(
             let w = ptm::apply(&map.m, wb);
             prog.compiled_direction_grads(b, w, sink);
             if b.split != NO_SPLIT {
-                prog.walked_direction_grads(b, w, sink);
+                prog.walked_direction_grads(b, w, &prog.cs, sink);
             }
         }
     } else if !b.trainable {
-        block_transpose(lambda, m, map);
+        block_transpose::<T, T, D>(lambda, m, &map.m, &map.t);
     } else {
-        let (sm, sv) = block_backward_general(c, lambda, m, map);
-        prog.general_block_grads(b, &sm, &sv, sink);
+        let (sm, sv) = block_backward_general::<T, T, D>(c, lambda, m, &map.m, &map.t);
+        prog.general_block_grads(b, &sm, &sv, &prog.cs, sink);
     }
 }
 
@@ -1411,7 +1457,7 @@ fn cphase_step_backward<T: Real, const D: usize, const CAP: usize>(
     let (co, si) = prog.cs[op as usize];
     scale2(c, ma, mb, two.pre[0], two.pre[1]);
     scale_pair(lambda, ma | mb, two.post);
-    cphase(lambda, ma, mb, co, -si);
+    cphase::<T, T, D>(lambda, ma, mb, co, -si);
     if !matches!(sink.ops[op as usize].angle, Angle::Fixed(_)) {
         let half = T::of(0.5);
         let g =
@@ -1430,7 +1476,7 @@ impl<T: Real, const CAP: usize> PauliProgram<T, CAP> {
     /// A rotation block's gates from its last encoded rotation on: `∂L/∂θ_k = (Q_k e_k)·ω` with `ω` the block's
     /// correlation at its output and the direction `Q_k e_k` (column `axis` of the rotations after gate k)
     /// compiled.
-    fn compiled_direction_grads(&self, b: &Block, w: [T; 3], sink: &mut GradSink<'_, T>) {
+    fn compiled_direction_grads(&self, b: &Block, w: [T; 3], sink: &mut impl Sink<T>) {
         for gr in &self.grads[b.grads.0 as usize..b.grads.1 as usize] {
             let g = gr.v[0] * w[0] + gr.v[1] * w[1] + gr.v[2] * w[2];
             sink.add(gr.op, g);
@@ -1439,15 +1485,15 @@ impl<T: Real, const CAP: usize> PauliProgram<T, CAP> {
 
     /// A rotation block's gates before its last encoded rotation: the same formula, each direction built for
     /// the bound sample by walking back from the rotation after that encoded one (`tail`).
-    fn walked_direction_grads(&self, b: &Block, w: [T; 3], sink: &mut GradSink<'_, T>) {
+    fn walked_direction_grads(&self, b: &Block, w: [T; 3], cs: &[(T, T); CAP], sink: &mut impl Sink<T>) {
         let atoms = self.block_atoms(b);
         let split = b.split as usize;
         let mut cur = self.mats.as_flattened()[b.tail as usize].m;
-        if let Some((_, axis, c, s)) = self.atom_cs(&atoms[split]) {
+        if let Some((_, axis, c, s)) = Self::atom_cs(&atoms[split], cs) {
             ptm::rotate_columns(&mut cur, axis, c, s);
         }
         for atom in atoms[..split].iter().rev() {
-            match self.atom_cs(atom) {
+            match Self::atom_cs(atom, cs) {
                 None => {
                     if let Atom::Static(mi) = *atom {
                         cur = ptm::mul(&cur, &self.mats.as_flattened()[mi as usize].m);
@@ -1465,17 +1511,17 @@ impl<T: Real, const CAP: usize> PauliProgram<T, CAP> {
     /// A block holding channels (not a rotation): for gate k with `P` the maps up to it and `Q` those after,
     /// `∂L/∂θ_k = Σ_rj (Q K P)[r][j]·S[j][r] + Σ_r (Q K t_P)[r]·s[r]`, `K = [e_axis]×` and `S`, `s` the
     /// block's correlations (`c` before, `λ` after).
-    fn general_block_grads(&self, b: &Block, sm: &Mat3<T>, sv: &[T; 3], sink: &mut GradSink<'_, T>) {
+    fn general_block_grads(&self, b: &Block, sm: &Mat3<T>, sv: &[T; 3], cs: &[(T, T); CAP], sink: &mut impl Sink<T>) {
         let atoms = self.block_atoms(b);
         for (k, atom) in atoms.iter().enumerate() {
-            let Some((op, axis, _, _)) = self.atom_cs(atom) else { continue };
+            let Some((op, axis, _, _)) = Self::atom_cs(atom, cs) else { continue };
             let mut p = Affine::identity();
             for a in &atoms[..=k] {
-                p = self.atom_map(a).after(&p);
+                p = self.atom_map(a, cs).after(&p);
             }
             let mut q = ptm::identity::<T>();
             for a in &atoms[k + 1..] {
-                q = ptm::mul(&self.atom_map(a).m, &q);
+                q = ptm::mul(&self.atom_map(a, cs).m, &q);
             }
             // K = [e_axis]×: (K M)[u] = −M[v], (K M)[v] = M[u].
             let (u, v) = ptm::plane(axis);

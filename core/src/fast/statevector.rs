@@ -15,6 +15,7 @@
 //! arithmetic. [`FastStateTape`] is that engine with one lane, [`BatchStateTape`] with `L`; every lane
 //! evaluates exactly the scalar expressions, so a batch gives the bits of its samples run one at a time.
 
+pub(crate) use super::lanes::Lanes;
 use super::ptm::{self, Mat3};
 use super::{axis_of, same, source, Grad, Source, NO_SPLIT};
 use crate::error::{Error, Result};
@@ -26,7 +27,6 @@ use crate::sim::pauli::{i_power, PauliString};
 use crate::sim::problem::Problem;
 use crate::sim::state::{bit, qubits_of};
 use crate::Real;
-use core::ops::{Add, Mul, Neg, Sub};
 
 mod batch;
 pub use batch::BatchStateTape;
@@ -699,48 +699,6 @@ impl<T: Real, const CAP: usize> StateProgram<T, CAP> {
 impl<T: Real, const CAP: usize> Default for StateProgram<T, CAP> {
     fn default() -> Self {
         Self::new()
-    }
-}
-
-// ---------------------------------------------------------------------------------------------------------
-// Lanes: one value per sample.
-
-/// One value per sample, the engine's scalar. Arithmetic is element-wise, so each lane evaluates exactly the
-/// expression written (the single-sample engine is `L = 1`), in loops LLVM packs; no `mul_add` anywhere, so
-/// no lane count changes a rounding.
-#[derive(Clone, Copy, Debug, PartialEq)]
-struct Lanes<T, const L: usize>([T; L]);
-
-impl<T: Real, const L: usize> Lanes<T, L> {
-    #[inline(always)]
-    fn splat(x: T) -> Self {
-        Lanes([x; L])
-    }
-}
-
-macro_rules! lanewise {
-    ($tr:ident, $f:ident, $op:tt) => {
-        impl<T: Real, const L: usize> $tr for Lanes<T, L> {
-            type Output = Self;
-            #[inline(always)]
-            fn $f(mut self, o: Self) -> Self {
-                for (x, y) in self.0.iter_mut().zip(o.0) {
-                    *x = *x $op y;
-                }
-                self
-            }
-        }
-    };
-}
-lanewise!(Add, add, +);
-lanewise!(Sub, sub, -);
-lanewise!(Mul, mul, *);
-
-impl<T: Real, const L: usize> Neg for Lanes<T, L> {
-    type Output = Self;
-    #[inline(always)]
-    fn neg(self) -> Self {
-        Lanes(self.0.map(|x| -x))
     }
 }
 

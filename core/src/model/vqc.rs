@@ -475,11 +475,12 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> Vqc<T, D, K, CAP
         }
     }
 
-    /// Whether batches run on the compiled noiseless engine, several samples at once: exactly when one sample
-    /// would take its compiled path both ways and use no random numbers.
+    /// Whether batches run on a compiled exact engine (the noiseless statevector or the noisy Pauli basis),
+    /// several samples at once: exactly when one sample would take its compiled path both ways and use no
+    /// random numbers.
     #[cfg(feature = "fast")]
     fn batches(&self) -> bool {
-        self.engine == Engine::Exact(ExactBy::Compiled(Kind::Statevector))
+        matches!(self.engine, Engine::Exact(ExactBy::Compiled(_)))
     }
 
     /// Checks a batch's lengths and observations (as `forward` checks each) before anything is evaluated.
