@@ -1,4 +1,5 @@
-//! Puts `memory.x` on the linker's search path (cortex-m-rt's `link.x` includes it) and turns the committed
+//! Puts the board's memory map (`memory-mps2-an386.x`, or `memory-stm32f407.x` with the `stm32f4` feature) on
+//! the linker's search path as `memory.x` (cortex-m-rt's `link.x` includes it) and turns the committed
 //! checkpoint `agent.json` (format `decohere-checkpoint/1`, written by `decohere train`) into
 //! `$OUT_DIR/agent.rs`: the trained parameters as a const `f32` array in the core's flat layout
 //! `[λ (L·n), θ ((L+1)·n·3), w]`, plus the model's shape, so nothing is parsed on the target.
@@ -16,11 +17,28 @@ const ACTIONS: usize = 4;
 
 fn main() {
     let out = PathBuf::from(env::var_os("OUT_DIR").expect("cargo sets OUT_DIR"));
-    fs::copy("memory.x", out.join("memory.x")).expect("memory.x beside build.rs");
+    let (defmt, stm32f4) = (feature("DEFMT"), feature("STM32F4"));
+    if defmt && stm32f4 {
+        panic!("features `defmt` (semihosting, QEMU) and `stm32f4` (RTT, a board) choose different defmt transports: pick one");
+    }
+    // The board's memory map under the name cortex-m-rt's link.x includes. Neither file is called memory.x
+    // here: the linker looks for an INCLUDE in the working directory (this folder) before the search path.
+    let memory = if stm32f4 { "memory-stm32f407.x" } else { "memory-mps2-an386.x" };
+    fs::copy(memory, out.join("memory.x")).unwrap_or_else(|e| panic!("{memory} beside build.rs: {e}"));
     println!("cargo:rustc-link-search={}", out.display());
-    println!("cargo:rerun-if-changed=memory.x");
+    println!("cargo:rerun-if-changed=memory-mps2-an386.x");
+    println!("cargo:rerun-if-changed=memory-stm32f407.x");
+    // `defmt_log`: the firmware logs through defmt (either transport).
+    println!("cargo:rustc-check-cfg=cfg(defmt_log)");
+    if defmt || stm32f4 {
+        println!("cargo:rustc-cfg=defmt_log");
+    }
     println!("cargo:rerun-if-changed=agent.json");
     println!("cargo:rerun-if-changed=build.rs");
+    // The defmt builds: defmt's linker script keeps the interned format strings in the ELF for the decoder.
+    if defmt || stm32f4 {
+        println!("cargo:rustc-link-arg=-Tdefmt.x");
+    }
 
     let text = fs::read_to_string("agent.json").expect("agent.json beside build.rs (a decohere checkpoint)");
     let source = match agent_source(&text) {
@@ -28,6 +46,11 @@ fn main() {
         Err(e) => panic!("agent.json: {e}"),
     };
     fs::write(out.join("agent.rs"), source).expect("write $OUT_DIR/agent.rs");
+}
+
+/// Whether cargo feature `name` (upper case) is on.
+fn feature(name: &str) -> bool {
+    env::var_os(format!("CARGO_FEATURE_{name}")).is_some()
 }
 
 fn agent_source(text: &str) -> Result<String, String> {
