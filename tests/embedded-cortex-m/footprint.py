@@ -1,13 +1,14 @@
 #!/usr/bin/env python3
-"""The demo's footprint from its ELF section headers (no binutils needed), checked against the issue's budget.
+"""The firmwares' footprints from their ELF section headers (no binutils needed), checked against the budget.
 
-usage: footprint.py ELF [QEMU_OUTPUT]
+usage: footprint.py BUILD:NAME=ELF:[QEMU_OUTPUT] ...
 
 flash      = every allocated section with contents: .vector_table + .text + .rodata + .data's load image
 static RAM = every allocated section in RAM (address >= 0x20000000): .data + .bss + .uninit
-peak stack = the firmware's own measurement (`STACK peak=` in QEMU_OUTPUT), painted and scanned on the target
+peak stack = the firmware's own measurement (`STACK peak=` in QEMU_OUTPUT), painted and scanned on the target;
+             without an output (a build that ran nowhere it could print) the RAM check has no stack to add
 
-Prints one `footprint:` line per figure and, when EMBEDDED_FOOTPRINT_STRICT=1, exits 1 if a budget is exceeded.
+Prints a table, one row per firmware, and, when EMBEDDED_FOOTPRINT_STRICT=1, exits 1 if any is over budget.
 """
 
 import os
@@ -36,39 +37,58 @@ def sections(path):
         yield elf[strtab_offset + name:end].decode(), kind, flags, addr, size
 
 
-def main():
-    if len(sys.argv) not in (2, 3):
-        sys.exit(__doc__)
-    flash, ram, parts = 0, 0, []
-    for name, kind, flags, addr, size in sections(sys.argv[1]):
+def footprint(elf):
+    flash, ram = 0, 0
+    for _name, kind, flags, addr, size in sections(elf):
         if not flags & SHF_ALLOC or size == 0:
             continue
-        parts.append(f"{name} {size}")
         if kind != SHT_NOBITS:
             flash += size
         if addr >= RAM_ORIGIN:
             ram += size
-    print(f"footprint: sections: {', '.join(parts)}")
-    verdict = lambda used, budget: "within" if used <= budget else "OVER"
-    print(f"footprint: flash {flash} B ({flash / 1024:.1f} KiB): {verdict(flash, FLASH_BUDGET)} the 64 KiB budget")
-    print(f"footprint: static RAM (.data + .bss) {ram} B")
-    over = flash > FLASH_BUDGET
-    if len(sys.argv) == 3:
-        with open(sys.argv[2], encoding="utf-8", errors="replace") as f:
-            text = f.read()
-        peaks = [int(m) for m in re.findall(r"^STACK peak=(\d+)", text, re.M)]
-        phases = re.findall(r"^STACK part=(\S+) peak=(\d+)", text, re.M)
-        if not peaks:
-            sys.exit("footprint: no 'STACK peak=' line in the QEMU output")
-        stack = peaks[-1]
-        total = ram + stack
-        by_phase = ", ".join(f"{p} {b}" for p, b in phases)
-        print(f"footprint: peak stack {stack} B ({stack / 1024:.1f} KiB; by phase: {by_phase})")
-        print(f"footprint: RAM incl. stack {total} B ({total / 1024:.1f} KiB): "
-              f"{verdict(total, RAM_BUDGET)} the 32 KiB budget")
-        over = over or total > RAM_BUDGET
-    if over and os.environ.get("EMBEDDED_FOOTPRINT_STRICT") == "1":
-        sys.exit("footprint: over budget (EMBEDDED_FOOTPRINT_STRICT=1)")
+    return flash, ram
+
+
+def stack_peak(output):
+    with open(output, encoding="utf-8", errors="replace") as f:
+        text = f.read()
+    peaks = [int(m) for m in re.findall(r"^STACK peak=(\d+)", text, re.M)]
+    if not peaks:
+        sys.exit(f"footprint: no 'STACK peak=' line in {output}")
+    return peaks[-1]
+
+
+def main():
+    if len(sys.argv) < 2 or any("=" not in a or ":" not in a for a in sys.argv[1:]):
+        sys.exit(__doc__)
+    over = []
+    print(f"footprint: {'build':<12} {'firmware':<28} {'flash B':>8} {'static RAM B':>13} {'stack B':>8} "
+          f"{'RAM+stack B':>12}  budget (64 KiB flash, 32 KiB RAM)")
+    for arg in sys.argv[1:]:
+        label, rest = arg.split("=", 1)
+        build, name = label.split(":", 1)
+        elf, output = rest.rsplit(":", 1)
+        flash, ram = footprint(elf)
+        verdict = []
+        if flash > FLASH_BUDGET:
+            verdict.append("flash OVER")
+        if output:
+            stack = stack_peak(output)
+            total = ram + stack
+            if total > RAM_BUDGET:
+                verdict.append("RAM OVER")
+            cells = f"{stack:>8} {total:>12}"
+        else:
+            cells = f"{'-':>8} {'-':>12}"
+            verdict.append("stack not measured here")
+        if any("OVER" in v for v in verdict):
+            over.append(f"{build} {name}")
+        print(f"footprint: {build:<12} {name:<28} {flash:>8} {ram:>13} {cells}  "
+              f"{', '.join(verdict) if verdict else 'within'}")
+    if over:
+        print(f"footprint: over budget: {', '.join(over)}")
+        if os.environ.get("EMBEDDED_FOOTPRINT_STRICT") == "1":
+            sys.exit("footprint: over budget (EMBEDDED_FOOTPRINT_STRICT=1)")
 
 
 if __name__ == "__main__":

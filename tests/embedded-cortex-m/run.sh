@@ -1,19 +1,31 @@
 #!/usr/bin/env bash
-# Builds the Cortex-M4F demo, prints its footprint, runs it on QEMU's mps2-an386 board and checks what it
-# printed against the same computation on the host (tests/tests/embedded_host.rs).
+# Builds the Cortex-M4F firmwares, runs them on QEMU, prints their footprints and checks what they printed
+# against the same computation on the host (tests/tests/embedded_host.rs).
 #
-# Installs what is missing: the thumbv7em-none-eabihf target (rustup) and qemu-system-arm (Debian's package,
-# as root). Fails if the build fails, QEMU does not exit 0 within the timeout, or the host disagrees.
+# Three builds of the three firmwares (decohere-embedded-cortex-m: DQN; reinforce; icount):
+#   semihosting  target/          formatted prints over semihosting, QEMU mps2-an386 (Cortex-M4F)
+#   defmt        target-defmt/    defmt frames over semihosting, decoded by defmt-print, QEMU mps2-an386
+#   stm32f4      target-stm32f4/  defmt over RTT, the STM32F407 memory map; for `probe-rs run` on a board.
+#                                 QEMU's netduinoplus2 (an STM32F405, the same memory map) runs the REINFORCE
+#                                 firmware to its exit status; its RTT log needs a probe, so nothing is compared.
+# Every semihosting and defmt firmware runs under QEMU with `-icount shift=0`, where SysTick counts instructions
+# exactly (src/clock.rs): the learning firmwares print what their training took, the icount one its kernels.
+#
+# Installs what is missing: the thumbv7em-none-eabihf target (rustup), qemu-system-arm (Debian's package, as
+# root) and defmt-print (cargo install). Fails if a build fails, a firmware does not exit 0 within the timeout,
+# or the host disagrees; with EMBEDDED_FOOTPRINT_STRICT=1 also if any firmware is over budget.
 #
 # Environment:
-#   EMBEDDED_TIMEOUT            seconds QEMU may run (default 300; the run takes ~100 s here)
-#   EMBEDDED_FOOTPRINT_STRICT   1: also fail when flash > 64 KiB or RAM incl. stack > 32 KiB (default: report)
+#   EMBEDDED_TIMEOUT            seconds each QEMU run may take (default 1800; the longest takes ~3 min idle)
+#   EMBEDDED_FOOTPRINT_STRICT   1: fail when flash > 64 KiB or RAM incl. stack > 32 KiB (default: report)
 set -euo pipefail
 
 here=$(cd "$(dirname "$0")" && pwd)
 root=$(cd "$here/../.." && pwd)
 target=thumbv7em-none-eabihf
 export PATH="${CARGO_HOME:-$HOME/.cargo}/bin:$PATH"
+timeout_s=${EMBEDDED_TIMEOUT:-1800}
+defmt_print_version=1.2.0
 
 if ! rustup target list --installed | grep -qx "$target"; then
     echo "embedded: installing the $target target"
@@ -29,31 +41,107 @@ if ! command -v qemu-system-arm >/dev/null 2>&1; then
     DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends qemu-system-arm
 fi
 echo "embedded: $(qemu-system-arm --version | head -n 1)"
-
-# The demo has its own workspace and target directory: keep a global CARGO_TARGET_DIR from moving its ELF.
-t0=$(date +%s)
-(cd "$here" && CARGO_TARGET_DIR="$here/target" cargo build --release)
-echo "embedded: built the firmware in $(($(date +%s) - t0)) s"
-elf="$here/target/$target/release/decohere-embedded-cortex-m"
-output="$here/target/qemu-output.txt"
-
-start=$(date +%s.%N)
-status=0
-timeout "${EMBEDDED_TIMEOUT:-300}" qemu-system-arm -machine mps2-an386 -cpu cortex-m4 -nographic \
-    -semihosting-config enable=on,target=native -kernel "$elf" >"$output" || status=$?
-wall=$(awk -v a="$start" -v b="$(date +%s.%N)" 'BEGIN { printf "%.1f", b - a }')
-# The run's summary (every line but the 64 + 64 Q-values and 96 parameters, which stay in the file).
-grep -vE '^(Q|QN|P) ' "$output" || true
-echo "embedded: QEMU exited with $status after $wall s wall time; full output in $output"
-if [ "$status" -ne 0 ]; then
-    [ "$status" -eq 124 ] && echo "embedded: QEMU timed out" >&2
-    echo "embedded: FAILED: the firmware did not exit with status 0" >&2
-    exit 1
+# Not `defmt-print --version | grep -q`: grep stops reading at the first match and, under pipefail, the
+# writer's broken pipe would fail the test.
+if ! grep -q "$defmt_print_version" <<<"$(defmt-print --version 2>/dev/null || true)"; then
+    echo "embedded: installing defmt-print $defmt_print_version"
+    t0=$(date +%s)
+    cargo install --quiet --locked defmt-print --version "$defmt_print_version"
+    echo "embedded: installed defmt-print in $(($(date +%s) - t0)) s"
 fi
 
-python3 "$here/footprint.py" "$elf" "$output"
+# The firmware crate is its own workspace, outside the main one's `cargo fmt --all` and clippy: checked here,
+# for each build.
+(cd "$here" && cargo fmt -- --check)
+(cd "$here" && CARGO_TARGET_DIR="$here/target" cargo clippy --release -- -D warnings)
+(cd "$here" && CARGO_TARGET_DIR="$here/target-defmt" cargo clippy --release --features defmt -- -D warnings)
+(cd "$here" && CARGO_TARGET_DIR="$here/target-stm32f4" cargo clippy --release --features stm32f4 -- -D warnings)
+
+# The demo has its own workspace; each build its own target directory (the ELFs share names), and a global
+# CARGO_TARGET_DIR must not move them.
+declare -A dirs=([semihosting]="$here/target" [defmt]="$here/target-defmt" [stm32f4]="$here/target-stm32f4")
+declare -A features=([semihosting]="" [defmt]="--features defmt" [stm32f4]="--features stm32f4")
+for build in semihosting defmt stm32f4; do
+    t0=$(date +%s)
+    # shellcheck disable=SC2086
+    (cd "$here" && CARGO_TARGET_DIR="${dirs[$build]}" cargo build --release ${features[$build]})
+    echo "embedded: built the $build firmwares in $(($(date +%s) - t0)) s"
+done
+elf() { echo "${dirs[$1]}/$target/release/$2"; }
+out="$here/target"
+
+# qemu BUILD BIN NAME: runs a firmware on mps2-an386 (instructions counted); its lines (decoded, for defmt) go to
+# target/qemu-NAME.txt and its wall time and exit status to target/qemu-NAME.status.
+qemu() {
+    local build=$1 bin=$2 name=$3
+    local start status=0 raw="$out/qemu-$name.raw" text="$out/qemu-$name.txt"
+    start=$(date +%s.%N)
+    timeout "$timeout_s" qemu-system-arm -machine mps2-an386 -cpu cortex-m4 -nographic -icount shift=0 \
+        -semihosting-config enable=on,target=native -kernel "$(elf "$build" "$bin")" >"$raw" || status=$?
+    if [ "$build" = defmt ]; then
+        defmt-print -e "$(elf "$build" "$bin")" --log-format "{s}" <"$raw" >"$text" || { [ "$status" -ne 0 ] || status=1; }
+    else
+        cp "$raw" "$text"
+    fi
+    awk -v a="$start" -v b="$(date +%s.%N)" -v s="$status" 'BEGIN { printf "%.1f %d\n", b - a, s }' \
+        >"$out/qemu-$name.status"
+}
+
+# The two DQN runs take minutes; they run side by side (QEMU uses one core each) while the short ones follow.
+qemu semihosting decohere-embedded-cortex-m dqn &
+dqn_pid=$!
+qemu defmt decohere-embedded-cortex-m dqn-defmt &
+dqn_defmt_pid=$!
+qemu semihosting reinforce reinforce
+qemu defmt reinforce reinforce-defmt
+qemu semihosting icount icount
+qemu defmt icount icount-defmt
+# The STM32F4 build on an emulated STM32F405: it must boot from its own memory map and exit 0 (its defmt
+# log goes to RTT, which only a probe reads).
+start=$(date +%s.%N)
+status=0
+timeout "$timeout_s" qemu-system-arm -machine netduinoplus2 -nographic -semihosting-config enable=on,target=native \
+    -kernel "$(elf stm32f4 reinforce)" >/dev/null || status=$?
+awk -v a="$start" -v b="$(date +%s.%N)" -v s="$status" 'BEGIN { printf "%.1f %d\n", b - a, s }' \
+    >"$out/qemu-stm32f4-reinforce.status"
+wait "$dqn_pid" "$dqn_defmt_pid"
+
+failed=0
+for name in dqn dqn-defmt reinforce reinforce-defmt icount icount-defmt stm32f4-reinforce; do
+    read -r wall status <"$out/qemu-$name.status"
+    echo "embedded: $name: QEMU exited with $status after $wall s wall time"
+    if [ "$status" -ne 0 ]; then
+        [ "$status" -eq 124 ] && echo "embedded: $name timed out after $timeout_s s" >&2
+        echo "embedded: FAILED: $name did not exit with status 0" >&2
+        failed=1
+    fi
+done
+# The summary lines of each run (the Q-values and parameters stay in the files).
+for name in dqn reinforce icount; do
+    echo "embedded: --- $name (target/qemu-$name.txt)"
+    grep -vE '^(Q|QN|P|EP) ' "$out/qemu-$name.txt" || true
+done
+[ "$failed" -eq 0 ] || exit 1
+
+# Footprints: every ELF against the budget, with its own run's stack peak where it ran under QEMU.
+fp=()
+for build in semihosting defmt; do
+    suffix=$([ "$build" = defmt ] && echo -defmt || true)
+    fp+=("$build:decohere-embedded-cortex-m=$(elf "$build" decohere-embedded-cortex-m):$out/qemu-dqn$suffix.txt")
+    fp+=("$build:reinforce=$(elf "$build" reinforce):$out/qemu-reinforce$suffix.txt")
+done
+fp+=("semihosting:icount=$(elf semihosting icount):$out/qemu-icount.txt")
+fp+=("defmt:icount=$(elf defmt icount):$out/qemu-icount-defmt.txt")
+for bin in decohere-embedded-cortex-m reinforce icount; do
+    fp+=("stm32f4:$bin=$(elf stm32f4 "$bin"):")
+done
+python3 "$here/footprint.py" "${fp[@]}"
 
 cd "$root"
 # --workspace, not -p decohere-tests: the same feature set as the README's `cargo test --workspace`, so CI reuses
-# that build instead of compiling the runner again (5.5 min on 2 cores).
-DECOHERE_EMBEDDED_OUTPUT="$output" cargo test --workspace --test embedded_host -- --include-ignored --nocapture
+# that build instead of compiling the runner again (5.5 min on 2 cores). Once per log transport: the defmt
+# firmwares print the same lines.
+DECOHERE_EMBEDDED_OUTPUT="$out/qemu-dqn.txt" DECOHERE_EMBEDDED_REINFORCE_OUTPUT="$out/qemu-reinforce.txt" \
+    cargo test --workspace --test embedded_host -- --include-ignored --nocapture
+DECOHERE_EMBEDDED_OUTPUT="$out/qemu-dqn-defmt.txt" DECOHERE_EMBEDDED_REINFORCE_OUTPUT="$out/qemu-reinforce-defmt.txt" \
+    cargo test --workspace --test embedded_host qemu_ -- --include-ignored --nocapture
