@@ -6,7 +6,8 @@ usage: footprint.py BUILD:NAME=ELF:[QEMU_OUTPUT] ...
 flash      = every allocated section with contents: .vector_table + .text + .rodata + .data's load image
 static RAM = every allocated section in RAM (address >= 0x20000000): .data + .bss + .uninit
 peak stack = the firmware's own measurement (`STACK peak=` in QEMU_OUTPUT), painted and scanned on the target;
-             without an output (a build that ran nowhere it could print) the RAM check has no stack to add
+             without an output (the stm32f4 build, whose log only a probe reads) the RAM check is the
+             firmware's own: it compares static data + its stack peak with 32 KiB and fails its exit status
 
 Prints a table, one row per firmware, and, when EMBEDDED_FOOTPRINT_STRICT=1, exits 1 if any is over budget.
 """
@@ -80,7 +81,7 @@ def main():
             cells = f"{stack:>8} {total:>12}"
         else:
             cells = f"{'-':>8} {'-':>12}"
-            verdict.append("stack not measured here")
+            verdict.append("flash within; RAM+stack checked by the firmware (its exit status)")
         if any("OVER" in v for v in verdict):
             over.append(f"{build} {name}")
         print(f"footprint: {build:<12} {name:<28} {flash:>8} {ram:>13} {cells}  "

@@ -6,8 +6,8 @@
 #   semihosting  target/          formatted prints over semihosting, QEMU mps2-an386 (Cortex-M4F)
 #   defmt        target-defmt/    defmt frames over semihosting, decoded by defmt-print, QEMU mps2-an386
 #   stm32f4      target-stm32f4/  defmt over RTT, the STM32F407 memory map; for `probe-rs run` on a board.
-#                                 QEMU's netduinoplus2 (an STM32F405, the same memory map) runs the REINFORCE
-#                                 firmware to its exit status; its RTT log needs a probe, so nothing is compared.
+#                                 QEMU's netduinoplus2 (an STM32F405, the same memory map) runs each firmware
+#                                 to its exit status; its RTT log needs a probe, so nothing is compared.
 # Every semihosting and defmt firmware runs under QEMU with `-icount shift=0`, where SysTick counts instructions
 # exactly (src/clock.rs): the learning firmwares print what their training took, the icount one its kernels.
 #
@@ -70,44 +70,45 @@ done
 elf() { echo "${dirs[$1]}/$target/release/$2"; }
 out="$here/target"
 
-# qemu BUILD BIN NAME: runs a firmware on mps2-an386 (instructions counted); its lines (decoded, for defmt) go to
-# target/qemu-NAME.txt and its wall time and exit status to target/qemu-NAME.status.
+# qemu BUILD BIN NAME: runs a firmware under QEMU with instructions counted: semihosting and defmt builds on
+# mps2-an386, their lines (decoded, for defmt) in target/qemu-NAME.txt; the stm32f4 build on netduinoplus2 (an
+# STM32F405, the same memory map), where only its exit status says anything (its defmt log goes to RTT, which
+# only a probe reads; the firmware checks its own RAM budget and fails its exit status when over). The wall
+# time and exit status go to target/qemu-NAME.status.
 qemu() {
     local build=$1 bin=$2 name=$3
-    local start status=0 raw="$out/qemu-$name.raw" text="$out/qemu-$name.txt"
+    local start status=0 raw="$out/qemu-$name.raw" text="$out/qemu-$name.txt" board=(-machine mps2-an386 -cpu cortex-m4)
+    [ "$build" = stm32f4 ] && board=(-machine netduinoplus2)
     start=$(date +%s.%N)
-    timeout "$timeout_s" qemu-system-arm -machine mps2-an386 -cpu cortex-m4 -nographic -icount shift=0 \
+    timeout "$timeout_s" qemu-system-arm "${board[@]}" -nographic -icount shift=0 \
         -semihosting-config enable=on,target=native -kernel "$(elf "$build" "$bin")" >"$raw" || status=$?
-    if [ "$build" = defmt ]; then
-        defmt-print -e "$(elf "$build" "$bin")" --log-format "{s}" <"$raw" >"$text" || { [ "$status" -ne 0 ] || status=1; }
-    else
-        cp "$raw" "$text"
-    fi
+    case $build in
+        defmt) defmt-print -e "$(elf "$build" "$bin")" --log-format "{s}" <"$raw" >"$text" || { [ "$status" -ne 0 ] || status=1; } ;;
+        semihosting) cp "$raw" "$text" ;;
+    esac
     awk -v a="$start" -v b="$(date +%s.%N)" -v s="$status" 'BEGIN { printf "%.1f %d\n", b - a, s }' \
         >"$out/qemu-$name.status"
 }
 
-# The two DQN runs take minutes; they run side by side (QEMU uses one core each) while the short ones follow.
+# The DQN runs take minutes; they run side by side (QEMU uses one core each) while the short ones follow.
+runs=(dqn dqn-defmt stm32f4-dqn reinforce reinforce-defmt stm32f4-reinforce icount icount-defmt stm32f4-icount)
+pids=()
 qemu semihosting decohere-embedded-cortex-m dqn &
-dqn_pid=$!
+pids+=($!)
 qemu defmt decohere-embedded-cortex-m dqn-defmt &
-dqn_defmt_pid=$!
-qemu semihosting reinforce reinforce
-qemu defmt reinforce reinforce-defmt
-qemu semihosting icount icount
-qemu defmt icount icount-defmt
-# The STM32F4 build on an emulated STM32F405: it must boot from its own memory map and exit 0 (its defmt
-# log goes to RTT, which only a probe reads).
-start=$(date +%s.%N)
-status=0
-timeout "$timeout_s" qemu-system-arm -machine netduinoplus2 -nographic -semihosting-config enable=on,target=native \
-    -kernel "$(elf stm32f4 reinforce)" >/dev/null || status=$?
-awk -v a="$start" -v b="$(date +%s.%N)" -v s="$status" 'BEGIN { printf "%.1f %d\n", b - a, s }' \
-    >"$out/qemu-stm32f4-reinforce.status"
-wait "$dqn_pid" "$dqn_defmt_pid"
+pids+=($!)
+qemu stm32f4 decohere-embedded-cortex-m stm32f4-dqn &
+pids+=($!)
+for build in semihosting defmt stm32f4; do
+    prefix=$([ "$build" = stm32f4 ] && echo stm32f4- || true)
+    suffix=$([ "$build" = defmt ] && echo -defmt || true)
+    qemu "$build" reinforce "${prefix}reinforce$suffix"
+    qemu "$build" icount "${prefix}icount$suffix"
+done
+wait "${pids[@]}"
 
 failed=0
-for name in dqn dqn-defmt reinforce reinforce-defmt icount icount-defmt stm32f4-reinforce; do
+for name in "${runs[@]}"; do
     read -r wall status <"$out/qemu-$name.status"
     echo "embedded: $name: QEMU exited with $status after $wall s wall time"
     if [ "$status" -ne 0 ]; then

@@ -266,6 +266,10 @@ impl Output {
             assert!(bad.is_empty(), "the firmware reported {tag}: {bad:?}");
         }
         assert_eq!(field(self.one("RESULT", None), "_1"), "ok", "the firmware reported failure");
+        // The device's own budget check (static data + the stack's peak), which its exit status also carries.
+        let stack = self.all("STACK", None).last().copied().expect("a final STACK line");
+        assert!(int(stack, "ram") <= int(stack, "budget"), "over the RAM budget: {stack:?}");
+        assert!(int(stack, "ram") > int(stack, "peak"), "RAM without the static data: {stack:?}");
     }
 }
 

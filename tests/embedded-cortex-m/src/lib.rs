@@ -47,12 +47,33 @@ macro_rules! say {
     ($($t:tt)*) => { $crate::_defmt::println!($($t)*) };
 }
 
-/// Ends a firmware: the whole run's deepest stack use, the verdict, and semihosting's exit status (0 when
-/// `ok`), which QEMU returns.
+/// A firmware's whole life, called from each binary's `#[entry]`: paints the stack, starts the instruction
+/// clock, runs `run`, prints an error by its variant name, and [`finish`]es with the verdict. (Each binary
+/// also defines the SysTick handler that counts the clock's wraps, `clock::wrapped`: in the binary itself,
+/// no linker can leave it out.)
+pub fn run_firmware(run: impl FnOnce() -> decohere_core::Result<bool>) -> ! {
+    stack::paint_stack();
+    let ok = clock::take_and_start()
+        && match run() {
+            Ok(ok) => ok,
+            Err(e) => {
+                say!("ERROR {}", report::error_name(&e));
+                false
+            }
+        };
+    finish(ok)
+}
+
+/// Ends a firmware: the whole run's deepest stack use, the RAM it needed with static data, the verdict, and
+/// semihosting's exit status (0 when `ok` and within [`stack::RAM_BUDGET`]), which QEMU returns. The device
+/// checks its own RAM budget, so a run whose log nobody reads (the STM32F4 build under QEMU, whose RTT
+/// channel needs a probe) still fails by its exit status when over.
 pub fn finish(ok: bool) -> ! {
     let painted = stack::painted_bytes();
     let peak = stack::record_peak(stack::peak_stack());
-    say!("STACK peak={} painted={}", peak, painted);
+    let ram = stack::static_bytes() + peak;
+    say!("STACK peak={} painted={} ram={} budget={}", peak, painted, ram, stack::RAM_BUDGET);
+    let ok = ok && ram <= stack::RAM_BUDGET;
     say!("RESULT {}", if ok { "ok" } else { "fail" });
     use cortex_m_semihosting::debug;
     debug::exit(if ok { debug::EXIT_SUCCESS } else { debug::EXIT_FAILURE });

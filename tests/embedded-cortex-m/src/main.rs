@@ -21,7 +21,8 @@
 //!                                              0 episodes: not solved; count: what building the agent and
 //!                                              training it took, under `-icount shift=0` (see [`clock`])
 //! P run=<r> i=<index> <value>                  the learned online parameters, core layout [λ, θ, w]
-//! STACK peak=<bytes> painted=<bytes>           the deepest stack use of the whole run
+//! STACK peak=<bytes> painted=<bytes> ram=<bytes> budget=<bytes>
+//!                                              the deepest stack use of the whole run; with static data
 //! RESULT ok|fail
 //! ```
 //!
@@ -43,22 +44,13 @@ mod agent {
 use cortex_m_rt::{entry, exception};
 use decohere_core::Model as _;
 use decohere_core::{NoiseModel, PauliString};
-use decohere_embedded_cortex_m::report::{error_name, F};
+use decohere_embedded_cortex_m::report::F;
 use decohere_embedded_cortex_m::scenario::{self, Model, ACTIONS};
 use decohere_embedded_cortex_m::{clock, say, stack};
 
 #[entry]
 fn main() -> ! {
-    stack::paint_stack();
-    let ok = clock::take_and_start()
-        && match run() {
-            Ok(ok) => ok,
-            Err(e) => {
-                say!("ERROR {}", error_name(&e));
-                false
-            }
-        };
-    decohere_embedded_cortex_m::finish(ok)
+    decohere_embedded_cortex_m::run_firmware(run)
 }
 
 #[exception]

@@ -14,6 +14,17 @@ extern "C" {
     static __sheap: u32;
     /// cortex-m-rt: the initial stack pointer (the end of RAM).
     static _stack_start: u32;
+    /// cortex-m-rt: the start of .data, the first section in RAM.
+    static __sdata: u32;
+}
+
+/// The RAM every firmware must fit in, static data and the stack's peak together (issue 19's budget; run.sh's
+/// footprint.py checks the same from the ELF).
+pub const RAM_BUDGET: usize = 32 * 1024;
+
+/// Bytes of static data in RAM: .data, .bss and .uninit, from the start of RAM to the end of static data.
+pub fn static_bytes() -> usize {
+    addr_of!(__sheap) as usize - addr_of!(__sdata) as usize
 }
 
 /// The deepest stack use of the phases measured so far (each phase repaints after it is measured).

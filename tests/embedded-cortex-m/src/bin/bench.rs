@@ -10,7 +10,7 @@
 //! ```text
 //! CALIBRATE expected=<instructions> measured=<n> unit=<instructions|cycles>
 //! ICOUNT what=<forward|gradient|update> p=<p·10⁶> count=<n> unit=<instructions|cycles> [batch=<b>]
-//! STACK part=bench peak=<bytes>, STACK peak=<bytes> painted=<bytes>, RESULT ok|fail
+//! STACK part=bench peak=<bytes>, STACK peak=<bytes> painted=<bytes> ram=<bytes> budget=<bytes>, RESULT ok|fail
 //! ```
 
 #![no_std]
@@ -20,7 +20,6 @@ use cortex_m_rt::{entry, exception};
 use decohere_core::Model as _;
 use decohere_core::NoiseModel;
 use decohere_embedded_cortex_m::clock;
-use decohere_embedded_cortex_m::report::error_name;
 use decohere_embedded_cortex_m::scenario::{self, FrozenLake4x4, Model, ACTIONS, PARAMS, QUBITS};
 use decohere_embedded_cortex_m::{say, stack};
 
@@ -29,16 +28,7 @@ const LOOP: u32 = 1_000_000;
 
 #[entry]
 fn main() -> ! {
-    stack::paint_stack();
-    let ok = clock::take_and_start()
-        && match run() {
-            Ok(ok) => ok,
-            Err(e) => {
-                say!("ERROR {}", error_name(&e));
-                false
-            }
-        };
-    decohere_embedded_cortex_m::finish(ok)
+    decohere_embedded_cortex_m::run_firmware(run)
 }
 
 #[exception]

@@ -13,7 +13,7 @@
 //!                                                          0 episodes: not solved; count: what building and
 //!                                                          training took, under `-icount shift=0`
 //! P run=<r> i=<index> <value>                              the learned parameters [λ, θ, w]
-//! STACK part=<a> peak=<bytes>, STACK peak=<bytes> painted=<bytes>, RESULT ok|fail
+//! STACK part=<a> peak=<bytes>, STACK peak=<bytes> painted=<bytes> ram=<bytes> budget=<bytes>, RESULT ok|fail
 //! ```
 
 #![no_std]
@@ -21,21 +21,12 @@
 
 use cortex_m_rt::{entry, exception};
 use decohere_embedded_cortex_m::chain::{self, Policy};
-use decohere_embedded_cortex_m::report::{error_name, F};
+use decohere_embedded_cortex_m::report::F;
 use decohere_embedded_cortex_m::{clock, say, stack};
 
 #[entry]
 fn main() -> ! {
-    stack::paint_stack();
-    let ok = clock::take_and_start()
-        && match run() {
-            Ok(ok) => ok,
-            Err(e) => {
-                say!("ERROR {}", error_name(&e));
-                false
-            }
-        };
-    decohere_embedded_cortex_m::finish(ok)
+    decohere_embedded_cortex_m::run_firmware(run)
 }
 
 #[exception]
