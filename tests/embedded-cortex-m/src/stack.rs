@@ -18,7 +18,7 @@ extern "C" {
     static __sdata: u32;
 }
 
-/// The RAM every firmware must fit in, static data and the stack's peak together (issue 19's budget; run.sh's
+/// The RAM every firmware must fit in, static data and the stack's peak together (a small Cortex-M4F's; run.sh's
 /// footprint.py checks the same from the ELF).
 pub const RAM_BUDGET: usize = 32 * 1024;
 
