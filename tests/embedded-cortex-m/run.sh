@@ -59,12 +59,18 @@ fi
 
 # The demo has its own workspace; each build its own target directory (the ELFs share names), and a global
 # CARGO_TARGET_DIR must not move them.
+# Panic locations put source paths into flash, so the footprint would depend on where the checkout and
+# CARGO_HOME are (40 B more in a clone at /work/ci-clone than at /work/main; the DQN firmware has ~550 B to
+# spare): the builds map both to fixed names. (Cargo's `trim-paths` does this, but is not stable in this
+# toolchain.) The flags replace .cargo/config.toml's, so its linker script argument is repeated.
+rustflags=$(printf '%s\x1f%s\x1f%s' -Clink-arg=-Tlink.x "--remap-path-prefix=$root=/decohere" \
+    "--remap-path-prefix=${CARGO_HOME:-$HOME/.cargo}=/cargo-home")
 declare -A dirs=([semihosting]="$here/target" [defmt]="$here/target-defmt" [stm32f4]="$here/target-stm32f4")
 declare -A features=([semihosting]="" [defmt]="--features defmt" [stm32f4]="--features stm32f4")
 for build in semihosting defmt stm32f4; do
     t0=$(date +%s)
     # shellcheck disable=SC2086
-    (cd "$here" && CARGO_TARGET_DIR="${dirs[$build]}" cargo build --release ${features[$build]})
+    (cd "$here" && CARGO_TARGET_DIR="${dirs[$build]}" CARGO_ENCODED_RUSTFLAGS="$rustflags" cargo build --release ${features[$build]})
     echo "embedded: built the $build firmwares in $(($(date +%s) - t0)) s"
 done
 elf() { echo "${dirs[$1]}/$target/release/$2"; }
