@@ -47,10 +47,26 @@ macro_rules! say {
     ($($t:tt)*) => { $crate::_defmt::println!($($t)*) };
 }
 
-/// A firmware's whole life, called from each binary's `#[entry]`: paints the stack, starts the instruction
-/// clock, runs `run`, prints an error by its variant name, and [`finish`]es with the verdict. (Each binary
-/// also defines the SysTick handler that counts the clock's wraps, `clock::wrapped`: in the binary itself,
-/// no linker can leave it out.)
+/// A firmware binary's entry point and SysTick handler: `decohere_embedded_cortex_m::firmware!(run);` with
+/// `run: fn() -> decohere_core::Result<bool>`. Expanded in the binary itself, so the handler (which counts the
+/// instruction clock's wraps) is part of the binary and no linker can leave it out.
+#[macro_export]
+macro_rules! firmware {
+    ($run:path) => {
+        #[cortex_m_rt::entry]
+        fn main() -> ! {
+            $crate::run_firmware($run)
+        }
+
+        #[cortex_m_rt::exception]
+        fn SysTick() {
+            $crate::clock::wrapped();
+        }
+    };
+}
+
+/// A firmware's whole life, called from each binary's entry ([`firmware!`]): paints the stack, starts the instruction
+/// clock, runs `run`, prints an error by its variant name, and [`finish`]es with the verdict.
 pub fn run_firmware(run: impl FnOnce() -> decohere_core::Result<bool>) -> ! {
     stack::paint_stack();
     let ok = clock::take_and_start()

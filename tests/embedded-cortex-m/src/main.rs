@@ -41,22 +41,13 @@ mod agent {
     include!(concat!(env!("OUT_DIR"), "/agent.rs"));
 }
 
-use cortex_m_rt::{entry, exception};
 use decohere_core::Model as _;
 use decohere_core::{NoiseModel, PauliString};
 use decohere_embedded_cortex_m::report::F;
 use decohere_embedded_cortex_m::scenario::{self, Model, ACTIONS};
 use decohere_embedded_cortex_m::{clock, say, stack};
 
-#[entry]
-fn main() -> ! {
-    decohere_embedded_cortex_m::run_firmware(run)
-}
-
-#[exception]
-fn SysTick() {
-    clock::wrapped();
-}
+decohere_embedded_cortex_m::firmware!(run);
 
 fn run() -> decohere_core::Result<bool> {
     say!(

@@ -16,7 +16,6 @@
 #![no_std]
 #![no_main]
 
-use cortex_m_rt::{entry, exception};
 use decohere_core::Model as _;
 use decohere_core::NoiseModel;
 use decohere_embedded_cortex_m::clock;
@@ -26,15 +25,7 @@ use decohere_embedded_cortex_m::{say, stack};
 /// Iterations of the calibration loop (two instructions each, plus one to load the count).
 const LOOP: u32 = 1_000_000;
 
-#[entry]
-fn main() -> ! {
-    decohere_embedded_cortex_m::run_firmware(run)
-}
-
-#[exception]
-fn SysTick() {
-    clock::wrapped();
-}
+decohere_embedded_cortex_m::firmware!(run);
 
 /// `LOOP` iterations of `subs; bne`: 2·LOOP + 1 instructions.
 #[inline(never)]

@@ -19,20 +19,11 @@
 #![no_std]
 #![no_main]
 
-use cortex_m_rt::{entry, exception};
 use decohere_embedded_cortex_m::chain::{self, Policy};
 use decohere_embedded_cortex_m::report::F;
 use decohere_embedded_cortex_m::{clock, say, stack};
 
-#[entry]
-fn main() -> ! {
-    decohere_embedded_cortex_m::run_firmware(run)
-}
-
-#[exception]
-fn SysTick() {
-    clock::wrapped();
-}
+decohere_embedded_cortex_m::firmware!(run);
 
 fn run() -> decohere_core::Result<bool> {
     say!("SIZE policy={} agent={}", core::mem::size_of::<Policy>(), core::mem::size_of::<chain::Agent>());
