@@ -89,6 +89,13 @@ pub enum Error {
         /// The most allowed.
         max: usize,
     },
+    /// Vector instructions this CPU cannot run were asked for (`fast::isa::select`).
+    UnsupportedIsa {
+        /// The path asked for ("avx512", …).
+        isa: &'static str,
+        /// The widest path this CPU runs.
+        best: &'static str,
+    },
 }
 
 impl core::fmt::Display for Error {
@@ -131,6 +138,11 @@ impl core::fmt::Display for Error {
                 write!(f, "{qubits} qubits requested, at most {max} allowed")
             }
             Error::NoForwardPass => write!(f, "backward pass without a forward pass: run forward first"),
+            Error::UnsupportedIsa { isa, best } => write!(
+                f,
+                "this CPU cannot run the {isa} kernels: the widest it runs is {best} (paths, narrowest first: \
+                 baseline, avx2, avx512)"
+            ),
         }
     }
 }

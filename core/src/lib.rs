@@ -1,6 +1,8 @@
 #![no_std]
 #![deny(missing_docs)]
-#![forbid(unsafe_code)]
+// Unsafe code is refused everywhere but in `fast::isa`, which needs it for CPUID and for calling kernels
+// compiled with wider vector instructions than the build's baseline.
+#![deny(unsafe_code)]
 // Numeric kernels index several arrays by one loop variable; iterator chains would hide that.
 #![allow(clippy::needless_range_loop)]
 //! decohere-core: noisy variational quantum circuits simulated exactly, differentiated exactly, and trained

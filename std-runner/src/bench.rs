@@ -274,9 +274,21 @@ pub fn bench_cmd(a: BenchArgs) -> Result<()> {
             reps: 1,
         });
     }
+    // Every row records the kernels' vector path it ran on (`--isa`): the same bits on every path, not the
+    // same time.
+    #[derive(Serialize)]
+    struct Row<'a> {
+        #[serde(flatten)]
+        m: &'a Metric,
+        isa: &'static str,
+    }
+    let isa = decohere_core::fast::isa::selected().name();
+    if !a.json {
+        println!("kernels: {isa} (this CPU runs up to {})", decohere_core::fast::isa::detect().name());
+    }
     for m in &out {
         if a.json {
-            println!("{}", serde_json::to_string(m).unwrap_or_default());
+            println!("{}", serde_json::to_string(&Row { m, isa }).unwrap_or_default());
         } else {
             println!("{:55} {:>12.2} {}", m.metric, m.value, m.unit);
         }

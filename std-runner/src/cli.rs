@@ -19,6 +19,12 @@ pub struct Cli {
     /// What to do.
     #[command(subcommand)]
     pub command: Command,
+    /// Vector instructions of the compiled engines' kernels: `auto` (the widest this CPU runs), or one of
+    /// `baseline` (the build's target, SSE2 on x86-64), `avx2`, `avx512`. Every path gives the same bits;
+    /// only speed differs.
+    #[arg(long, global = true, value_name = "PATH", default_value = "auto",
+          value_parser = ["auto", "baseline", "avx2", "avx512"])]
+    pub isa: String,
 }
 
 /// The subcommands.
@@ -249,6 +255,9 @@ pub struct QValuesArgs {
 
 /// Runs a parsed command line; the error is the one line to print.
 pub fn run(cli: Cli) -> Result<()> {
+    if let Some(path) = decohere_core::fast::isa::Isa::from_name(&cli.isa) {
+        decohere_core::fast::isa::select(path)?;
+    }
     match cli.command {
         Command::Train(a) => with_agent_stack(move || train_cmd(*a)),
         Command::Eval(a) => with_agent_stack(move || eval_cmd(a)),
@@ -262,7 +271,9 @@ pub fn run(cli: Cli) -> Result<()> {
 
 /// Whether any flag besides `--resume`, `--quiet` and `--checkpoint-every` was given.
 fn configuration_flags_given(a: &TrainArgs) -> bool {
-    let Ok(Cli { command: Command::Train(mut bare) }) = Cli::try_parse_from(["decohere", "train"]) else { return true };
+    let Ok(Cli { command: Command::Train(mut bare), .. }) = Cli::try_parse_from(["decohere", "train"]) else {
+        return true;
+    };
     bare.resume.clone_from(&a.resume);
     bare.quiet = a.quiet;
     bare.checkpoint_every = a.checkpoint_every;

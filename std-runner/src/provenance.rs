@@ -31,6 +31,10 @@ pub struct Provenance {
     pub cores: usize,
     /// Operating system and architecture.
     pub os: String,
+    /// The vector path of the compiled engines' kernels (`--isa`); `None` in lines from before it was
+    /// recorded. Results do not depend on it, times do.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub isa: Option<String>,
     /// Start, UTC (RFC 3339).
     pub started: String,
     /// End, UTC (RFC 3339).
@@ -113,6 +117,7 @@ impl Started {
             cpu: cpu_model(),
             cores: std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1),
             os: format!("{} {}", std::env::consts::OS, std::env::consts::ARCH),
+            isa: Some(decohere_core::fast::isa::selected().name().into()),
             started: humantime::format_rfc3339_seconds(self.started).to_string(),
             ended: humantime::format_rfc3339_seconds(SystemTime::now()).to_string(),
             wall_seconds: self.clock.elapsed().as_secs_f64(),

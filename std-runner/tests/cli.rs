@@ -112,12 +112,40 @@ fn train_checkpoint_eval_q_values_round_trip() {
     assert_eq!((q["expectations"].as_array().unwrap().len(), q["q_values"].as_array().unwrap().len()), (4, 2), "{q}");
 }
 
+/// Training through each kernel path this CPU runs (`--isa`) writes the same parameters; a path it cannot run
+/// is refused in one line.
+#[test]
+fn every_kernel_path_trains_to_the_same_bits() {
+    let d = tmp("isa");
+    let mut params = Vec::new();
+    for path in ["baseline", "avx2", "avx512", "auto"] {
+        let out = d.join(path);
+        let args = ["--isa", path, "train", "--preset", "smoke", "--episodes", "6", "--noise", "0", "--quiet"];
+        let o = run(&[&args[..], &["--out", out.to_str().unwrap()]].concat());
+        if !o.status.success() {
+            let err = String::from_utf8_lossy(&o.stderr);
+            assert_eq!(o.status.code(), Some(2));
+            assert!(err.contains(&format!("cannot run the {path} kernels")) && err.lines().count() == 1, "{err}");
+            assert!(!out.exists(), "a refused run wrote {out:?}");
+            continue;
+        }
+        let c: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("checkpoint.json")).unwrap()).unwrap();
+        params.push((path, c["params"].to_string()));
+    }
+    assert!(params.len() >= 2, "baseline and auto always run");
+    for (path, p) in &params[1..] {
+        assert_eq!(p, &params[0].1, "{path} trained to other parameters than baseline");
+    }
+}
+
 #[test]
 fn bad_input_is_one_line_and_exit_2() {
     let d = tmp("bad");
     let out = d.join("never");
     let o = out.to_str().unwrap();
     fails(&["train", "--preset", "nope", "--out", o], "unknown preset 'nope'");
+    fails(&["train", "--preset", "smoke", "--isa", "sse9", "--out", o], "sse9");
     fails(&["train", "--env", "CartPole-v9", "--out", o], "CartPole-v9");
     fails(&["train", "--preset", "smoke", "--noise", "0.8", "--out", o], "p = 0.8");
     fails(&["train", "--preset", "smoke", "--estimator", "shots:0", "--out", o], "shots:0");

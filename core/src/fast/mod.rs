@@ -50,6 +50,8 @@ macro_rules! by_mask {
 }
 
 pub mod exact;
+#[allow(unsafe_code)] // CPUID, and calling the kernels' AVX copies; the only unsafe code of the core
+pub mod isa;
 mod lanes;
 pub mod pauli;
 pub mod ptm;

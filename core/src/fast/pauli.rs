@@ -789,6 +789,11 @@ fn rotate_affine<T: Real>(a: &mut Affine<T>, axis: usize, c: T, s: T) {
 // ---------------------------------------------------------------------------------------------------------
 // Kernels on `c[x][z]`. A qubit with basis bit `m` splits every row pair (x, x|m) and column pair (z, z|m)
 // into groups: I = c[x][z], Z = c[x][z|m], X = c[x|m][z], Y = c[x|m][z|m].
+//
+// They are compiled for the build's baseline only, not dispatched by `isa::vectorized` as the statevector
+// kernels are. Tried (every kernel below, and block_forward with block_backward_rotation alone): the AVX2
+// copies gained at most 6 % on the noisy f64 DQN update, and having the copies slowed the baseline path by
+// 15–25 % in f64 and f32 (`cargo bench -p decohere-core --bench isa`, noisy_*), so the net was a loss.
 
 /// Calls `f(i, x, y, z)` on every group of qubit bit `m` (`M`: the same bit as a constant, or 0).
 #[inline(always)]

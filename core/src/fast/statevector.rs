@@ -15,6 +15,7 @@
 //! arithmetic. [`FastStateTape`] is that engine with one lane, [`BatchStateTape`] with `L`; every lane
 //! evaluates exactly the scalar expressions, so a batch gives the bits of its samples run one at a time.
 
+use super::isa::vectorized;
 pub(crate) use super::lanes::Lanes;
 use super::ptm::{self, Mat3};
 use super::{axis_of, same, source, Grad, Source, NO_SPLIT};
@@ -861,17 +862,24 @@ fn block_backward<T: Real, const D: usize, const L: usize>(
     u: Matrix<'_, T, L>,
     want: bool,
 ) -> [Lanes<T, L>; 3] {
-    let shared;
-    let u = match u {
-        Matrix::Lanes(u) => u,
-        Matrix::Shared(_) => {
-            shared = u.lanes();
-            &shared
-        }
-    };
-    by_mask!(m, M, D, block_backward_m::<T, D, L, M>(psi, lambda, m, u, want))
+    vectorized::<Lanes<T, L>, _>(
+        #[inline(always)]
+        || {
+            let shared;
+            let u = match u {
+                Matrix::Lanes(u) => u,
+                Matrix::Shared(_) => {
+                    shared = u.lanes();
+                    &shared
+                }
+            };
+            by_mask!(m, M, D, block_backward_m::<T, D, L, M>(psi, lambda, m, u, want))
+        },
+    )
 }
 
+// Inlined into each vector path's copy of its caller.
+#[inline(always)]
 fn block_backward_m<T: Real, const D: usize, const L: usize, const M: usize>(
     psi: &State<T, D, L>,
     lambda: &mut State<T, D, L>,
@@ -932,17 +940,24 @@ fn block_apply<T: Real, const D: usize, const L: usize>(
     m: usize,
     u: Matrix<'_, T, L>,
 ) {
-    let shared;
-    let u = match u {
-        Matrix::Lanes(u) => u,
-        Matrix::Shared(_) => {
-            shared = u.lanes();
-            &shared
-        }
-    };
-    by_mask!(m, M, D, block_apply_m::<T, D, L, M>(src, dst, m, u))
+    vectorized::<Lanes<T, L>, _>(
+        #[inline(always)]
+        || {
+            let shared;
+            let u = match u {
+                Matrix::Lanes(u) => u,
+                Matrix::Shared(_) => {
+                    shared = u.lanes();
+                    &shared
+                }
+            };
+            by_mask!(m, M, D, block_apply_m::<T, D, L, M>(src, dst, m, u))
+        },
+    )
 }
 
+// Inlined into each vector path's copy of its caller.
+#[inline(always)]
 fn block_apply_m<T: Real, const D: usize, const L: usize, const M: usize>(
     src: &State<T, D, L>,
     dst: &mut State<T, D, L>,
@@ -989,61 +1004,76 @@ fn diagonal<T: Real, const D: usize, const CAP: usize, const L: usize>(
     inverse: bool,
     signed: bool,
 ) {
-    let n = D.trailing_zeros() as usize;
-    let masked = D <= 64;
-    if masked && !signed {
-        let mask = run.2;
-        for (j, (r, i)) in re.iter_mut().zip(im.iter_mut()).enumerate() {
-            // A select of ±1 and a product: no data-dependent branch.
-            let f = Lanes::splat(if mask >> j & 1 == 1 { -T::one() } else { T::one() });
-            *r = *r * f;
-            *i = *i * f;
-        }
-    }
-    for g in &plan.diags[run.0 as usize..run.1 as usize] {
-        let ph = match g.cphase {
-            Some(op) => {
-                let [c, s] = values.cs[op as usize];
-                [c, if inverse { -s } else { s }]
+    vectorized::<Lanes<T, L>, _>(
+        #[inline(always)]
+        || {
+            let n = D.trailing_zeros() as usize;
+            let masked = D <= 64;
+            if masked && !signed {
+                let mask = run.2;
+                for (j, (r, i)) in re.iter_mut().zip(im.iter_mut()).enumerate() {
+                    // A select of ±1 and a product: no data-dependent branch.
+                    let f = Lanes::splat(if mask >> j & 1 == 1 { -T::one() } else { T::one() });
+                    *r = *r * f;
+                    *i = *i * f;
+                }
             }
-            None if masked => continue,
-            None => [Lanes::splat(-T::one()), Lanes::splat(T::zero())],
-        };
-        let m = bit(n, g.a as usize) | bit(n, g.b as usize);
-        for (j, (r, i)) in re.iter_mut().zip(im.iter_mut()).enumerate() {
-            if j & m == m {
-                [*r, *i] = cmul(ph, *r, *i);
+            for g in &plan.diags[run.0 as usize..run.1 as usize] {
+                let ph = match g.cphase {
+                    Some(op) => {
+                        let [c, s] = values.cs[op as usize];
+                        [c, if inverse { -s } else { s }]
+                    }
+                    None if masked => continue,
+                    None => [Lanes::splat(-T::one()), Lanes::splat(T::zero())],
+                };
+                let m = bit(n, g.a as usize) | bit(n, g.b as usize);
+                for (j, (r, i)) in re.iter_mut().zip(im.iter_mut()).enumerate() {
+                    if j & m == m {
+                        [*r, *i] = cmul(ph, *r, *i);
+                    }
+                }
             }
-        }
-    }
+        },
+    )
 }
 
 /// CNOT: amplitudes (all their lanes) swap.
 fn cnot<E: Copy, const D: usize>(v: &mut [E; D], cm: usize, tm: usize) {
-    for j in 0..D {
-        if j & cm != 0 && j & tm == 0 {
-            v.swap(j, j | tm);
-        }
-    }
+    vectorized::<E, _>(
+        #[inline(always)]
+        || {
+            for j in 0..D {
+                if j & cm != 0 && j & tm == 0 {
+                    v.swap(j, j | tm);
+                }
+            }
+        },
+    )
 }
 
 /// `⟨ψ|P|ψ⟩ = Σ_j conj(ψ_{j⊕x}) c(j) ψ_j` (only the real part survives).
 fn expectation<T: Real, const D: usize, const L: usize>(psi: &State<T, D, L>, p: &PauliString) -> Lanes<T, L> {
-    let [re, im] = psi;
-    let (xm, zm) = p.basis_masks(D.trailing_zeros() as usize);
-    let (br, bi) = i_power(p.y_count());
-    let sign = super::parity_signs::<T, D>(zm);
-    let z = Lanes::splat(T::zero());
-    let (mut ar, mut ai) = (z, z);
-    for j in 0..D {
-        let k = j ^ xm;
-        let sj = Lanes::splat(sign[j]);
-        // conj(ψ_k)·ψ_j·sign_j
-        ar = ar + (re[k] * re[j] + im[k] * im[j]) * sj;
-        ai = ai + (re[k] * im[j] - im[k] * re[j]) * sj;
-    }
-    // Re((ar + i·ai)·i^{#Y})
-    Lanes::splat(T::of(br as f64)) * ar - Lanes::splat(T::of(bi as f64)) * ai
+    vectorized::<Lanes<T, L>, _>(
+        #[inline(always)]
+        || {
+            let [re, im] = psi;
+            let (xm, zm) = p.basis_masks(D.trailing_zeros() as usize);
+            let (br, bi) = i_power(p.y_count());
+            let sign = super::parity_signs::<T, D>(zm);
+            let z = Lanes::splat(T::zero());
+            let (mut ar, mut ai) = (z, z);
+            for j in 0..D {
+                let k = j ^ xm;
+                let sj = Lanes::splat(sign[j]);
+                // conj(ψ_k)·ψ_j·sign_j
+                ar = ar + (re[k] * re[j] + im[k] * im[j]) * sj;
+                ai = ai + (re[k] * im[j] - im[k] * re[j]) * sj;
+            }
+            // Re((ar + i·ai)·i^{#Y})
+            Lanes::splat(T::of(br as f64)) * ar - Lanes::splat(T::of(bi as f64)) * ai
+        },
+    )
 }
 
 /// The observables' support, after checking that they and `len` values (outputs or weights) fit a run of

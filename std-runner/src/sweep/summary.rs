@@ -387,7 +387,7 @@ fn provenance_markdown(records: &[Provenance]) -> String {
             (p.ended.clone(), format!("{:.0}", p.wall_seconds), opt(p.cpu_seconds, 0))
         };
         s.push_str(&format!(
-            "| {} | {} | {} | {} | {} | {} | {} ({} cores, {}) | `{}` |\n",
+            "| {} | {} | {} | {} | {} | {} | {} ({} cores, {}{}) | `{}` |\n",
             p.action,
             p.commit_label(),
             p.started,
@@ -397,6 +397,7 @@ fn provenance_markdown(records: &[Provenance]) -> String {
             p.cpu.as_deref().unwrap_or("unknown CPU"),
             p.cores,
             p.os,
+            p.isa.as_deref().map(|i| format!(", {i} kernels")).unwrap_or_default(),
             p.command.join(" ")
         ));
     }
