@@ -793,7 +793,8 @@ fn rotate_affine<T: Real>(a: &mut Affine<T>, axis: usize, c: T, s: T) {
 // They are compiled for the build's baseline only, not dispatched by `isa::vectorized` as the statevector
 // kernels are. Tried (every kernel below, and block_forward with block_backward_rotation alone): the AVX2
 // copies gained at most 6 % on the noisy f64 DQN update, and having the copies slowed the baseline path by
-// 15–25 % in f64 and f32 (`cargo bench -p decohere-core --bench isa`, noisy_*), so the net was a loss.
+// 15–25 % in f64 and f32 (`cargo bench -p decohere-core --bench isa`, noisy_*, on a build whose kernels here
+// were wrapped in `vectorized` as the statevector ones are), so the net was a loss.
 
 /// Calls `f(i, x, y, z)` on every group of qubit bit `m` (`M`: the same bit as a constant, or 0).
 #[inline(always)]

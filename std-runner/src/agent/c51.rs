@@ -21,7 +21,7 @@ use decohere_core::{C51Config, EpisodeStats, Estimator, Model, PrioritizedReplay
 /// of 51 atoms.
 pub const MAX_CATEGORICAL_OUTPUTS: usize = 512;
 
-/// Parameter capacity of every C51 agent: seed 001's 600-episode network, 6 → 3 × 600 → 3 × 51, has 823 353
+/// Parameter capacity of every C51 agent: seed 001's 600-episode network, 6 → 3 × 600 → 3 × 51, has 817 353
 /// (the wide MLP's compiled capacity is 885 256); a VQC under its head has a few hundred to a few thousand.
 const C51_PARAMS: usize = 900_000;
 
