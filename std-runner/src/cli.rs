@@ -255,9 +255,10 @@ pub struct QValuesArgs {
 
 /// Runs a parsed command line; the error is the one line to print.
 pub fn run(cli: Cli) -> Result<()> {
-    if let Some(path) = decohere_core::fast::isa::Isa::from_name(&cli.isa) {
-        decohere_core::fast::isa::select(path)?;
-    }
+    // `auto` selects the detected path too: a process that runs several commands (Python's `decohere.cli`)
+    // must not keep an earlier command's `--isa`.
+    use decohere_core::fast::isa;
+    isa::select(isa::Isa::from_name(&cli.isa).unwrap_or_else(isa::detect))?;
     match cli.command {
         Command::Train(a) => with_agent_stack(move || train_cmd(*a)),
         Command::Eval(a) => with_agent_stack(move || eval_cmd(a)),
