@@ -817,7 +817,19 @@ enum Matrix<'a, T, const L: usize> {
     Lanes(&'a LaneMat<T, L>),
 }
 
-impl<T: Real, const L: usize> Matrix<'_, T, L> {
+impl<'a, T: Real, const L: usize> Matrix<'a, T, L> {
+    /// Every lane's matrix: borrowed as it is, or a shared one copied to every lane into `store`.
+    #[inline(always)]
+    fn per_lane<'b>(self, store: &'b mut Option<LaneMat<T, L>>) -> &'b LaneMat<T, L>
+    where
+        'a: 'b,
+    {
+        match self {
+            Matrix::Lanes(u) => u,
+            Matrix::Shared(_) => store.insert(self.lanes()),
+        }
+    }
+
     #[inline(always)]
     fn lanes(self) -> LaneMat<T, L> {
         match self {
@@ -862,19 +874,11 @@ fn block_backward<T: Real, const D: usize, const L: usize>(
     u: Matrix<'_, T, L>,
     want: bool,
 ) -> [Lanes<T, L>; 3] {
+    let mut store = None;
+    let u = u.per_lane(&mut store);
     vectorized::<Lanes<T, L>, _>(
         #[inline(always)]
-        || {
-            let shared;
-            let u = match u {
-                Matrix::Lanes(u) => u,
-                Matrix::Shared(_) => {
-                    shared = u.lanes();
-                    &shared
-                }
-            };
-            by_mask!(m, M, D, block_backward_m::<T, D, L, M>(psi, lambda, m, u, want))
-        },
+        || by_mask!(m, M, D, block_backward_m::<T, D, L, M>(psi, lambda, m, u, want)),
     )
 }
 
@@ -940,19 +944,11 @@ fn block_apply<T: Real, const D: usize, const L: usize>(
     m: usize,
     u: Matrix<'_, T, L>,
 ) {
+    let mut store = None;
+    let u = u.per_lane(&mut store);
     vectorized::<Lanes<T, L>, _>(
         #[inline(always)]
-        || {
-            let shared;
-            let u = match u {
-                Matrix::Lanes(u) => u,
-                Matrix::Shared(_) => {
-                    shared = u.lanes();
-                    &shared
-                }
-            };
-            by_mask!(m, M, D, block_apply_m::<T, D, L, M>(src, dst, m, u))
-        },
+        || by_mask!(m, M, D, block_apply_m::<T, D, L, M>(src, dst, m, u)),
     )
 }
 
