@@ -28,6 +28,12 @@ pub const TRAIN_PRESETS: &[(&str, &str)] = &[
     ("seed003-cartpole-mlp", "seed 003's constrained baseline on CartPole-v0: 13 hidden units, 93 parameters"),
     ("seed003-cartpole-mlp2", "seed 003's two-layer baseline on CartPole-v0: hidden (9, 4), 95 parameters"),
     (
+        "seed003-cartpole-tuned",
+        "seed003-cartpole with its Optuna search's best hyperparameters (docs/seed003-cartpole-tuning/); 1 000 episodes, no early stop",
+    ),
+    ("seed003-cartpole-mlp-tuned", "seed003-cartpole-mlp with its Optuna search's best hyperparameters"),
+    ("seed003-cartpole-mlp2-tuned", "seed003-cartpole-mlp2 with its Optuna search's best hyperparameters"),
+    (
         "tfq-reinforce",
         "TFQ REINFORCE tutorial: CartPole-v1, softmax-PQC (Jerbi et al.), stop when the last 10 returns average 500",
     ),
@@ -90,6 +96,25 @@ pub fn discrete_dqn_mlp() -> DqnConfig {
     d
 }
 
+/// A preset whose hyperparameters are the best trial of an Optuna search (`python -m decohere.tune`),
+/// committed as the search's `--out` file: its `config` is the whole configuration that trial trained, so
+/// the preset is read from it rather than copied by hand. Each trial trained the preset's full budget with
+/// no stop rule and was scored by its greedy return on CartPole-v0, so the preset trains the same way (and
+/// is evaluated on CartPole-v1, as the untuned preset is).
+fn tuned(name: &str) -> Result<TrainConfig> {
+    let text = match name {
+        "seed003-cartpole-tuned" => include_str!("../docs/seed003-cartpole-tuning/seed003-cartpole.json"),
+        "seed003-cartpole-mlp-tuned" => include_str!("../docs/seed003-cartpole-tuning/seed003-cartpole-mlp.json"),
+        _ => include_str!("../docs/seed003-cartpole-tuning/seed003-cartpole-mlp2.json"),
+    };
+    let bad = |e: serde_json::Error| crate::error::CliError(format!("preset {name}: its tuning file: {e}"));
+    let file: serde_json::Value = serde_json::from_str(text).map_err(bad)?;
+    let mut c: TrainConfig = serde_json::from_value(file["config"].clone()).map_err(bad)?;
+    c.stop = StopRule::Never;
+    c.seed = 0;
+    Ok(c)
+}
+
 /// Builds a preset by name.
 pub fn train_preset(name: &str) -> Result<TrainConfig> {
     let base = |env_name: &str, model: ModelSpec, dqn: DqnConfig, episodes: usize, stop: StopRule| TrainConfig {
@@ -135,6 +160,7 @@ pub fn train_preset(name: &str) -> Result<TrainConfig> {
             c.eval_env = Some(env("CartPole-v1"));
             c
         }
+        "seed003-cartpole-tuned" | "seed003-cartpole-mlp-tuned" | "seed003-cartpole-mlp2-tuned" => tuned(name)?,
         "seed003-frozenlake-mlp" => base("FrozenLake-v1", ModelSpec::mlp(), discrete_dqn_mlp(), 300, greedy),
         "seed003-gridworld-mlp" => base("GridWorld-5x5", ModelSpec::mlp(), discrete_dqn_mlp(), 300, greedy),
         "seed003-cartpole-mlp" | "seed003-cartpole-mlp2" => {
@@ -300,5 +326,34 @@ mod tests {
         let path = concat!(env!("CARGO_MANIFEST_DIR"), "/docs/seed001/seed001-acrobot-c51.toml");
         let file = TrainConfig::from_toml(&std::fs::read_to_string(path).unwrap()).unwrap();
         assert_eq!(file, train_preset("seed001-acrobot-c51").unwrap());
+    }
+
+    /// A tuned preset is its untuned preset with the best trial's hyperparameters (only DQN settings differ)
+    /// and no stop rule, and its file is the search the README describes: trained on CartPole-v0, 1 000
+    /// episodes, 3 tuning seeds, scored on 100 greedy episodes.
+    #[test]
+    fn tuned_presets_are_their_search_results() {
+        for base in ["seed003-cartpole", "seed003-cartpole-mlp", "seed003-cartpole-mlp2"] {
+            let path = format!("{}/docs/seed003-cartpole-tuning/{base}.json", env!("CARGO_MANIFEST_DIR"));
+            let file: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+            let settings = &file["settings"];
+            assert_eq!(settings["preset"], base, "{path}");
+            assert_eq!(settings["env"], "decohere/CartPole-v0", "{path}");
+            assert_eq!((settings["episodes"].as_u64(), settings["seeds"].as_u64()), (Some(1000), Some(3)), "{path}");
+            assert_eq!(settings["eval_episodes"].as_u64(), Some(100), "{path}");
+            let untuned = train_preset(base).unwrap();
+            let tuned = train_preset(&format!("{base}-tuned")).unwrap();
+            tuned.validate().unwrap();
+            assert_eq!(tuned.stop, StopRule::Never);
+            assert_eq!(
+                TrainConfig { dqn: untuned.dqn.clone(), stop: untuned.stop, ..tuned.clone() },
+                untuned,
+                "{base}"
+            );
+            let params = &file["best"]["params"];
+            assert_eq!(Some(tuned.dqn.gamma), params["gamma"].as_f64(), "{base}");
+            assert_eq!(Some(tuned.dqn.batch_size as u64), params["batch_size"].as_u64(), "{base}");
+            assert_eq!(Some(tuned.dqn.double_dqn), params["double_dqn"].as_bool(), "{base}");
+        }
     }
 }

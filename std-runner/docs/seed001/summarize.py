@@ -5,7 +5,10 @@ greedy evaluation episodes after training, then per preset the mean over seeds w
 Writes summary.md and summary.csv beside this script and copies each run's summary.json and curve.csv into
 runs/ here, so the README's numbers have their raw files. Also draws curves.svg: per preset, the mean over
 seeds of the trailing 100-episode mean return against environment steps (log scale: the presets' budgets
-differ 100-fold), with the 95 % t-band over seeds. Standard library only."""
+differ 100-fold), with the 95 % t-band over seeds. Runs under noise (`NOISE=P run.sh …`, directories
+<preset>-p<P>-seed<S>) are tabulated again by noise level in summary.md's second table and noise.csv, with
+the noiseless preset as p = 0, and drawn in noise.svg (both metrics against p, and the learning curves per
+level). Standard library only."""
 
 import csv
 import json
@@ -100,6 +103,76 @@ def svg(curves, commit):
     return "\n".join(parts) + "\n"
 
 
+def noise_level(preset):
+    """(base preset, p) of a run group: `seed001-acrobot-vqc-p0.001` -> ("seed001-acrobot-vqc", 0.001)."""
+    base, sep, p = preset.rpartition("-p")
+    try:
+        return (base, float(p)) if sep else (preset, None)
+    except ValueError:
+        return preset, None
+
+
+def noise_svg(levels, commit):
+    """Left: both metrics (mean and 95 % t-interval over seeds) against p; right: per level, the trailing
+    100-episode mean return against environment steps, as in curves.svg but on a linear axis."""
+    w, h, top, bottom = 980, 420, 30, 50
+    lo_y, hi_y = -520.0, -50.0
+    colours = ["#1f77b4", "#2ca02c", "#ff7f0e", "#9467bd", "#d62728", "#8c564b", "#17becf"]
+    ps = [p for p, _ in levels]
+    panel = [(70, 400), (480, 830)]
+
+    def y(v):
+        return top + (hi_y - min(max(v, lo_y), hi_y)) / (hi_y - lo_y) * (h - top - bottom)
+
+    parts = [f'<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" font-family="sans-serif" font-size="12">',
+             f'<rect width="{w}" height="{h}" fill="white"/>',
+             f'<text x="70" y="18">Seed 001\'s 8-layer VQC on Acrobot-v1 under per-moment depolarizing p, 600 episodes: mean over seeds, 95 % t (commit {commit})</text>']
+    for left, right in panel:
+        for v in range(-500, -49, 50):
+            parts.append(f'<line x1="{left}" y1="{y(v):.1f}" x2="{right}" y2="{y(v):.1f}" stroke="#eee"/>')
+            parts.append(f'<text x="{left - 6}" y="{y(v) + 4:.1f}" text-anchor="end">{v}</text>')
+    # Left panel: the metrics against p (evenly spaced levels, labelled in %).
+    left, right = panel[0]
+    x = {p: left + 20 + i * (right - left - 40) / max(1, len(ps) - 1) for i, p in enumerate(ps)}
+    for p in ps:
+        parts.append(f'<text x="{x[p]:.1f}" y="{h - bottom + 16}" text-anchor="middle">{100 * p:g}</text>')
+    parts.append(f'<text x="{(left + right) / 2}" y="{h - 12}" text-anchor="middle">p (%)</text>')
+    for k, (name, c, dx) in enumerate((("last 100 training episodes", "#1f77b4", -4), ("100 greedy episodes", "#d62728", 4))):
+        pts = []
+        for p, rs in levels:
+            m, d = interval([r[k] for r in rs])
+            d = 0.0 if math.isnan(d) else d
+            pts.append((x[p] + dx, m))
+            parts.append(f'<line x1="{x[p] + dx:.1f}" y1="{y(m - d):.1f}" x2="{x[p] + dx:.1f}" y2="{y(m + d):.1f}" stroke="{c}" stroke-width="2"/>')
+        parts.append(f'<polyline points="{" ".join(f"{a:.1f},{y(b):.1f}" for a, b in pts)}" fill="none" stroke="{c}" stroke-width="2"/>')
+        ly = h - bottom - 34 + 16 * k  # the legend sits low, where only a collapsed agent's returns lie
+        parts.append(f'<line x1="{left + 10}" y1="{ly}" x2="{left + 30}" y2="{ly}" stroke="{c}" stroke-width="3"/>')
+        parts.append(f'<text x="{left + 36}" y="{ly + 4}">{name}</text>')
+    # Right panel: learning curves per level.
+    left, right = panel[1]
+    end = max(max(c[-1][0] for c in cs) for _, cs in ((p, [r[2] for r in rs]) for p, rs in levels))
+
+    def xs(v):
+        return left + v / end * (right - left)
+
+    for t in range(0, int(end) + 1, 50_000):
+        parts.append(f'<text x="{xs(t):.1f}" y="{h - bottom + 16}" text-anchor="middle">{t // 1000}k</text>')
+    parts.append(f'<text x="{(left + right) / 2}" y="{h - 12}" text-anchor="middle">environment steps</text>')
+    for i, (p, rs) in enumerate(levels):
+        c = colours[i % len(colours)]
+        b = band([r[2] for r in rs])
+        if not b:
+            continue
+        upper = " ".join(f"{xs(g):.1f},{y(m + d):.1f}" for g, m, d in b)
+        lower = " ".join(f"{xs(g):.1f},{y(m - d):.1f}" for g, m, d in reversed(b))
+        parts.append(f'<polygon points="{upper} {lower}" fill="{c}" fill-opacity="0.12" stroke="none"/>')
+        parts.append(f'<polyline points="{" ".join(f"{xs(g):.1f},{y(m):.1f}" for g, m, _ in b)}" fill="none" stroke="{c}" stroke-width="2"/>')
+        parts.append(f'<line x1="{right + 12}" y1="{top + 10 + 20 * i}" x2="{right + 32}" y2="{top + 10 + 20 * i}" stroke="{c}" stroke-width="3"/>')
+        parts.append(f'<text x="{right + 38}" y="{top + 14 + 20 * i}">p = {100 * p:g} % ({len(rs)})</text>')
+    parts.append("</svg>")
+    return "\n".join(parts) + "\n"
+
+
 def main():
     runs = pathlib.Path(sys.argv[1]) if len(sys.argv) > 1 else HERE.parents[2] / "results" / "seed001"
     rows, curves = {}, {}
@@ -118,12 +191,15 @@ def main():
         rows.setdefault(preset, []).append(
             (statistics.fmean(returns[-100:]), summary["eval"]["mean_return"], len(curve), steps, summary["wall_seconds"])
         )
+    noisy = {k for k in rows if noise_level(k)[1] is not None}
     lines = [
         "| preset | seeds | training episodes | env steps | last 100 training episodes: mean return | 100 greedy episodes: mean return | wall s per run (median) |",
         "|---|---|---|---|---|---|---|",
     ]
     out = [["preset", "seeds", "episodes", "steps", "last100_mean", "last100_ci95", "greedy_mean", "greedy_ci95", "wall_median_s"]]
     for preset, rs in rows.items():
+        if preset in noisy:
+            continue
         last, lci = interval([r[0] for r in rs])
         greedy, gci = interval([r[1] for r in rs])
         eps = statistics.median(r[2] for r in rs)
@@ -135,10 +211,36 @@ def main():
         out.append([preset, len(rs), eps, steps, f"{last:.3f}", f"{lci:.3f}", f"{greedy:.3f}", f"{gci:.3f}", f"{wall:.2f}"])
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, cwd=HERE).stdout.strip()
     head = [f"Seed 001 runs (`std-runner/docs/seed001/run.sh PRESET SEEDS`), summarised by `summarize.py` at commit {commit}; ± is the 95 % t-interval over seeds; raw files in `runs/`.", ""]
-    (HERE / "summary.md").write_text("\n".join(head + lines) + "\n")
-    (HERE / "curves.svg").write_text(svg(curves, commit))
+    # The noise study: per base preset, its noiseless runs as p = 0 and each level's runs.
+    noise_lines, noise_out, svgs = [], [], {}
+    for base in sorted({noise_level(k)[0] for k in noisy}):
+        levels = [(0.0, [r + (c,) for r, c in zip(rows.get(base, []), curves.get(base, []))])]
+        levels += sorted((noise_level(k)[1], [r + (c,) for r, c in zip(rows[k], curves[k])]) for k in noisy if noise_level(k)[0] == base)
+        levels = [(p, rs) for p, rs in levels if rs]
+        if not noise_lines:
+            noise_lines = ["", f"Under per-moment depolarizing noise of probability p (`NOISE=P run.sh PRESET SEEDS`, exact density-matrix estimator; p = 0 is the noiseless preset's runs above):", "",
+                           "| preset | p (%) | seeds | env steps (median) | last 100 training episodes: mean return | 100 greedy episodes: mean return | runs whose greedy policy never swings up (−500) | wall s per run (median) |",
+                           "|---|---|---|---|---|---|---|---|"]
+            noise_out = [["preset", "p", "seeds", "steps", "last100_mean", "last100_ci95", "greedy_mean", "greedy_ci95", "greedy_stuck_at_minus500", "wall_median_s"]]
+        for p, rs in levels:
+            last, lci = interval([r[0] for r in rs])
+            greedy, gci = interval([r[1] for r in rs])
+            steps = statistics.median(r[3] for r in rs)
+            wall = statistics.median(r[4] for r in rs)
+            stuck = sum(r[1] <= -499.5 for r in rs)
+            noise_lines.append(f"| `{base}` | {100 * p:g} | {len(rs)} | {steps:.0f} | {last:.1f} ± {lci:.1f} | {greedy:.1f} ± {gci:.1f} | {stuck} of {len(rs)} | {wall:.1f} |")
+            noise_out.append([base, p, len(rs), steps, f"{last:.3f}", f"{lci:.3f}", f"{greedy:.3f}", f"{gci:.3f}", stuck, f"{wall:.2f}"])
+        svgs[base] = noise_svg([(p, [(r[0], r[1], r[5]) for r in rs]) for p, rs in levels], commit)
+    (HERE / "summary.md").write_text("\n".join(head + lines + noise_lines) + "\n")
+    (HERE / "curves.svg").write_text(svg({k: v for k, v in curves.items() if k not in noisy}, commit))
+    for base, text in svgs.items():
+        (HERE / ("noise.svg" if len(svgs) == 1 else f"noise-{base}.svg")).write_text(text)
     with open(HERE / "summary.csv", "w", newline="") as f:
         csv.writer(f).writerows(out)
+    if noise_out:
+        with open(HERE / "noise.csv", "w", newline="") as f:
+            csv.writer(f).writerows(noise_out)
+    lines += noise_lines
     print("\n".join(lines))
 
 

@@ -14,7 +14,7 @@ use std::path::PathBuf;
 /// `decohere sweep`.
 #[derive(Args, Debug)]
 pub struct SweepArgs {
-    /// A named sweep: default, seed003, seed002, seed001, pg-vs-dqn, hardware-noise, bias-variance, tiny (see
+    /// A named sweep: default, seed003, seed002, seed001, pg-vs-dqn, hardware-noise, bias-variance, seed003-cartpole-tuned, tiny (see
     /// --list-presets).
     #[arg(long, default_value = "default")]
     pub preset: String,

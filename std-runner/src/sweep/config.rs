@@ -141,10 +141,11 @@ impl SweepConfig {
         for t in &self.tasks {
             t.base()?;
         }
-        // A cell of every task × placement × estimator, now: a combination no agent can train (trajectories
-        // under damping) is refused before the first cell runs rather than when its cell comes up. Whether an
-        // agent trains does not depend on the seed or on which p above zero, so one of each is enough (and
-        // the check stays small for sweeps of thousands of cells).
+        super::plan::plan(self)?; // every cell distinct
+                                  // A cell of every task × placement × estimator, now: a combination no agent can train (trajectories
+                                  // under damping) is refused before the first cell runs rather than when its cell comes up. Whether an
+                                  // agent trains does not depend on the seed or on which p above zero, so one of each is enough (and
+                                  // the check stays small for sweeps of thousands of cells).
         let above_zero =
             |ps: &[f64]| ps.iter().copied().find(|&p| p != 0.0).or(ps.first().copied()).into_iter().collect();
         let probe = SweepConfig {
@@ -184,5 +185,22 @@ mod tests {
                 .unwrap_err()
                 .0;
         assert!(e.contains("noise p = 2 is outside [0, 0.75]"), "{e}");
+    }
+
+    /// Two tasks giving the same cell (same label, env, model, p and seed) would share their results rows;
+    /// the sweep is refused with the tasks named, and a label tells them apart.
+    #[test]
+    fn tasks_that_give_the_same_cells_are_refused() {
+        let two = "name = \"t\"\nnoise = [0.0]\nseeds = [0]\n[[tasks]]\npreset = \"seed003-cartpole\"\n\
+                   [[tasks]]\npreset = \"seed003-cartpole\"\neval_env = \"CartPole-v0\"\n";
+        let e = SweepConfig::from_toml(two).unwrap_err().0;
+        assert!(e.starts_with("tasks 1 and 2 both give one cell (give one of them its own `label`): task 'seed003-cartpole' on CartPole-v0 at p = 0, seed 0"), "{e}");
+        SweepConfig::from_toml(&format!("{two}label = \"seed003-cartpole-eval-v0\"\n")).unwrap();
+        let e = SweepConfig::from_toml(
+            "name = \"t\"\nnoise = [0.001, 0.001]\nseeds = [0]\n[[tasks]]\npreset = \"smoke\"\n",
+        )
+        .unwrap_err()
+        .0;
+        assert!(e.starts_with("task 1 gives one cell twice (its noise grid or the seeds repeat a value)"), "{e}");
     }
 }

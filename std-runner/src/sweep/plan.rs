@@ -17,10 +17,13 @@ pub struct Cell {
     pub config: TrainConfig,
 }
 
-/// Every cell of the sweep, tasks outermost, then p, placement, estimator, seed.
+/// Every cell of the sweep, tasks outermost, then p, placement, estimator, seed. Refuses a sweep in which
+/// two tasks give the same cell (the same label, environment, algorithm, model and grid point): results are
+/// kept and resumed by key, so the second task's cells would silently take the first one's rows.
 pub fn plan(s: &SweepConfig) -> Result<Vec<Cell>> {
     let mut cells = Vec::new();
-    for task in &s.tasks {
+    let mut seen = std::collections::HashMap::new();
+    for (t, task) in s.tasks.iter().enumerate() {
         let base = task.base()?;
         let label = task.label()?;
         let quantum = base.model.kind().is_quantum();
@@ -49,6 +52,24 @@ pub fn plan(s: &SweepConfig) -> Result<Vec<Cell>> {
                     estimator,
                     seed,
                 };
+                let id = serde_json::to_string(&key).unwrap_or_default();
+                if let Some(first) = seen.insert(id, t) {
+                    let which = if first == t {
+                        format!("task {} gives one cell twice (its noise grid or the seeds repeat a value)", t + 1)
+                    } else {
+                        format!(
+                            "tasks {} and {} both give one cell (give one of them its own `label`)",
+                            first + 1,
+                            t + 1
+                        )
+                    };
+                    crate::bail!(
+                        "{which}: task '{}' on {} at p = {p}, seed {seed}; a sweep keeps and resumes its results by \
+                         these keys, so each cell must be distinct",
+                        key.task,
+                        key.env
+                    );
+                }
                 cells.push(Cell { index: cells.len(), key, config });
             }
         }

@@ -1,5 +1,5 @@
 //! Named sweeps: `default` (the README's main job), `seed003`, `seed002`, `seed001`, `pg-vs-dqn`,
-//! `hardware-noise`, `bias-variance`, and `tiny` for tests.
+//! `hardware-noise`, `bias-variance`, `seed003-cartpole-tuned`, and `tiny` for tests.
 
 use super::config::{SweepConfig, Task};
 use crate::bail;
@@ -29,6 +29,10 @@ pub const SWEEP_PRESETS: &[(&str, &str)] = &[
     (
         "seed001",
         "seed 001's studies on Acrobot-v1 (batch, width/depth, learning rate; quantum 600 episodes, C51 20 000 steps), 10 seeds, and its 8-layer VQC at p = 0–0.5 % (use --shard)",
+    ),
+    (
+        "seed003-cartpole-tuned",
+        "seed 003's CartPole rows with the tuned presets, its protocol: 20 seeds, 100 greedy episodes on v0 and on v1, solved at 95 % of the maximum length",
     ),
     ("tiny", "seconds-long sweep for tests"),
 ];
@@ -229,6 +233,25 @@ pub fn sweep_preset(name: &str) -> Result<SweepConfig> {
             seeds: (0..10).collect(),
             tasks: seed001_tasks()?,
         },
+        "seed003-cartpole-tuned" => {
+            // Seed 003's protocol: a cell is solved when its 100 greedy evaluation episodes average 95 % of the
+            // maximum length; each agent is evaluated on v0 (where it trained) and on v1 (generalisation), two
+            // tasks of the same training (the same seed trains the same agent, the evaluation differs).
+            let mut tasks = Vec::new();
+            for preset in ["seed003-cartpole-tuned", "seed003-cartpole-mlp-tuned", "seed003-cartpole-mlp2-tuned"] {
+                tasks.push(Task { label: Some(format!("{preset}-eval-v0")), eval_env: v0(), ..task(preset) });
+                tasks.push(task(preset));
+            }
+            SweepConfig {
+                name: "seed003-cartpole-tuned".into(),
+                noise: vec![0.0],
+                channel: ChannelKind::Depolarize,
+                placements: vec![Placement::PerMoment],
+                estimators: exact,
+                seeds: (0..20).collect(),
+                tasks,
+            }
+        }
         "tiny" => SweepConfig {
             name: "tiny".into(),
             noise: vec![0.0, 0.003],
