@@ -39,6 +39,22 @@ def preset_config(name: str) -> dict:
     return json.loads(_native.preset_config(name))
 
 
+def isa() -> dict:
+    """The vector-instruction path of the compiled engines' kernels: ``{"selected": …, "widest": …}``, each one
+    of ``baseline`` (SSE2 on x86-64), ``avx2``, ``avx512``; ``widest`` is the widest this CPU runs."""
+    selected, widest = _native.isa()
+    return {"selected": selected, "widest": widest}
+
+
+def select_isa(name: str) -> None:
+    """Selects the kernels' path for this process, as the CLI's ``--isa`` does: ``auto`` (the widest this CPU
+    runs), ``baseline``, ``avx2`` or ``avx512``. Every path gives the same bits, only speed differs; a path
+    this CPU lacks, or another name, raises ``ValueError``."""
+    if not isinstance(name, str):
+        raise ValueError(f"isa {name!r}: give one of auto, baseline, avx2, avx512")
+    _native.select_isa(name)
+
+
 def env_names() -> list:
     """Every decohere environment name with default options."""
     return _native.env_names()[0]

@@ -37,3 +37,26 @@ pub fn preset_config(name: &str) -> PyResult<String> {
     let cfg = decohere::presets::train_preset(name).py()?;
     serde_json::to_string(&cfg).map_err(|e| bad(format!("cannot write preset {name}: {e}")))
 }
+
+/// `(selected, widest)`: the vector-instruction path the compiled engines' kernels take now, and the widest
+/// this CPU runs (`baseline`, `avx2`, `avx512`).
+#[pyfunction]
+pub fn isa() -> (&'static str, &'static str) {
+    use decohere_core::fast::isa;
+    (isa::selected().name(), isa::detect().name())
+}
+
+/// Selects the kernels' path for the whole process, as the CLI's `--isa` does: `auto` (the widest this CPU
+/// runs), `baseline`, `avx2` or `avx512`. Every path gives the same bits; a path this CPU lacks is refused.
+#[pyfunction]
+pub fn select_isa(name: &str) -> PyResult<()> {
+    use decohere_core::fast::isa::{self, Isa};
+    let path = match name {
+        "auto" => isa::detect(),
+        _ => Isa::from_name(name).ok_or_else(|| {
+            let allowed: Vec<&str> = Isa::ALL.iter().map(|i| i.name()).collect();
+            bad(format!("isa '{name}' is not a kernel path: allowed are auto, {}", allowed.join(", ")))
+        })?,
+    };
+    isa::select(path).py()
+}

@@ -25,5 +25,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(cli::cli, m)?)?;
     m.add_function(wrap_pyfunction!(cli::presets, m)?)?;
     m.add_function(wrap_pyfunction!(cli::preset_config, m)?)?;
+    m.add_function(wrap_pyfunction!(cli::isa, m)?)?;
+    m.add_function(wrap_pyfunction!(cli::select_isa, m)?)?;
     Ok(())
 }

@@ -114,3 +114,31 @@ def test_bad_model_descriptions_are_refused_in_one_line():
     m = decohere.Model({"kind": "vqc"}, 4, 2)
     with pytest.raises(ValueError, match="dout has shape"):
         m.vjp(m.init_params(0), np.zeros((2, 4)), np.zeros((2, 3)))
+
+
+def test_every_kernel_path_gives_the_same_bits():
+    """``select_isa`` switches the compiled kernels' vector path; outputs and VJPs keep their bits on each
+    path this CPU runs, a path it lacks and an unknown name are refused in one line."""
+    m = decohere.VQC(6, layers=3, observables=["Z0Z1", "Z2Z3", "Z4Z5"])
+    p = m.init_params(3)
+    x = np.random.default_rng(1).normal(size=(8, 6))
+    g = np.ones((8, 3))
+    paths = ["baseline", "avx2", "avx512"]
+    widest = decohere.isa()["widest"]
+    try:
+        decohere.select_isa("baseline")
+        assert decohere.isa()["selected"] == "baseline"
+        want = (m.forward(p, x), m.vjp(p, x, g))
+        for path in paths[1 : paths.index(widest) + 1] + ["auto"]:
+            decohere.select_isa(path)
+            assert decohere.isa()["selected"] == (widest if path == "auto" else path)
+            got = (m.forward(p, x), m.vjp(p, x, g))
+            assert np.array_equal(got[0], want[0]), path
+            assert np.array_equal(got[1], want[1]), path
+        for path in paths[paths.index(widest) + 1 :]:
+            with pytest.raises(ValueError, match=f"this CPU cannot run the {path} kernels"):
+                decohere.select_isa(path)
+        with pytest.raises(ValueError, match="isa 'sse9' is not a kernel path: allowed are auto, baseline, avx2, avx512"):
+            decohere.select_isa("sse9")
+    finally:
+        decohere.select_isa("auto")

@@ -32,7 +32,7 @@ pub const SWEEP_PRESETS: &[(&str, &str)] = &[
     ),
     (
         "seed003-cartpole-tuned",
-        "seed 003's CartPole rows with the tuned presets, its protocol: 20 seeds, 100 greedy episodes on v0 and on v1, solved at 95 % of the maximum length",
+        "seed 003's CartPole rows and noise study (p = 0–1 %) with the tuned presets, its protocol: 20 seeds, 100 greedy episodes on v0 and on v1, solved at 95 % of the maximum length",
     ),
     ("tiny", "seconds-long sweep for tests"),
 ];
@@ -236,7 +236,8 @@ pub fn sweep_preset(name: &str) -> Result<SweepConfig> {
         "seed003-cartpole-tuned" => {
             // Seed 003's protocol: a cell is solved when its 100 greedy evaluation episodes average 95 % of the
             // maximum length; each agent is evaluated on v0 (where it trained) and on v1 (generalisation), two
-            // tasks of the same training (the same seed trains the same agent, the evaluation differs).
+            // tasks of the same training (the same seed trains the same agent, the evaluation differs). Its
+            // noise study: the tuned quantum agent retrained under each p (the classical ones have no noise).
             let mut tasks = Vec::new();
             for preset in ["seed003-cartpole-tuned", "seed003-cartpole-mlp-tuned", "seed003-cartpole-mlp2-tuned"] {
                 tasks.push(Task { label: Some(format!("{preset}-eval-v0")), eval_env: v0(), ..task(preset) });
@@ -244,7 +245,7 @@ pub fn sweep_preset(name: &str) -> Result<SweepConfig> {
             }
             SweepConfig {
                 name: "seed003-cartpole-tuned".into(),
-                noise: vec![0.0],
+                noise: DEFAULT_P.to_vec(),
                 channel: ChannelKind::Depolarize,
                 placements: vec![Placement::PerMoment],
                 estimators: exact,
@@ -294,6 +295,9 @@ mod tests {
         let hw = super::super::plan::plan(&sweep_preset("hardware-noise").unwrap()).unwrap();
         assert_eq!(hw.len(), 2 * 5 * 10 + 2 * 10);
         assert!(hw.iter().filter(|c| c.key.model.is_quantum()).all(|c| c.key.placement == Placement::Hardware));
+        // The tuned VQC × 9 p × 20 seeds and the two tuned MLPs × 20 seeds, each evaluated on v0 and on v1.
+        let tuned = super::super::plan::plan(&sweep_preset("seed003-cartpole-tuned").unwrap()).unwrap();
+        assert_eq!(tuned.len(), 2 * (9 * 20 + 2 * 20));
     }
 
     /// The sweep files the README cites (std-runner/sweeps/) parse, and expand to the cells they say.
