@@ -228,7 +228,8 @@ def main():
             steps = statistics.median(r[3] for r in rs)
             wall = statistics.median(r[4] for r in rs)
             stuck = sum(r[1] <= -499.5 for r in rs)
-            noise_lines.append(f"| `{base}` | {100 * p:g} | {len(rs)} | {steps:.0f} | {last:.1f} ± {lci:.1f} | {greedy:.1f} ± {gci:.1f} | {stuck} of {len(rs)} | {wall:.1f} |")
+            pm = lambda m, h: f"{m:.1f}" if math.isnan(h) else f"{m:.1f} ± {h:.1f}"  # one seed: no interval
+            noise_lines.append(f"| `{base}` | {100 * p:g} | {len(rs)} | {steps:.0f} | {pm(last, lci)} | {pm(greedy, gci)} | {stuck} of {len(rs)} | {wall:.1f} |")
             noise_out.append([base, p, len(rs), steps, f"{last:.3f}", f"{lci:.3f}", f"{greedy:.3f}", f"{gci:.3f}", stuck, f"{wall:.2f}"])
         svgs[base] = noise_svg([(p, [(r[0], r[1], r[5]) for r in rs]) for p, rs in levels], commit)
     (HERE / "summary.md").write_text("\n".join(head + lines + noise_lines) + "\n")
