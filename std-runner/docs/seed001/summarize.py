@@ -63,6 +63,14 @@ def band(runs, points=120):
     return out
 
 
+def band_paths(b, x, y, colour, opacity):
+    """The SVG of one band from `band`: the shaded interval, then the mean's line over it."""
+    upper = " ".join(f"{x(g):.1f},{y(m + d):.1f}" for g, m, d in b)
+    lower = " ".join(f"{x(g):.1f},{y(m - d):.1f}" for g, m, d in reversed(b))
+    return [f'<polygon points="{upper} {lower}" fill="{colour}" fill-opacity="{opacity}" stroke="none"/>',
+            f'<polyline points="{" ".join(f"{x(g):.1f},{y(m):.1f}" for g, m, _ in b)}" fill="none" stroke="{colour}" stroke-width="2"/>']
+
+
 def svg(curves, commit):
     w, h, left, right, top, bottom = 760, 420, 70, 230, 30, 50
     lo_y, hi_y = -520.0, -50.0
@@ -91,10 +99,7 @@ def svg(curves, commit):
         b = band(runs)
         if not b:
             continue
-        upper = " ".join(f"{x(g):.1f},{y(m + d):.1f}" for g, m, d in b)
-        lower = " ".join(f"{x(g):.1f},{y(m - d):.1f}" for g, m, d in reversed(b))
-        parts.append(f'<polygon points="{upper} {lower}" fill="{c}" fill-opacity="0.2" stroke="none"/>')
-        parts.append(f'<polyline points="{" ".join(f"{x(g):.1f},{y(m):.1f}" for g, m, _ in b)}" fill="none" stroke="{c}" stroke-width="2"/>')
+        parts += band_paths(b, x, y, c, 0.2)
         ly = top + 10 + 34 * i
         parts.append(f'<line x1="{w - right + 12}" y1="{ly}" x2="{w - right + 36}" y2="{ly}" stroke="{c}" stroke-width="3"/>')
         parts.append(f'<text x="{w - right + 42}" y="{ly + 4}">{preset.removeprefix("seed001-acrobot-")}</text>')
@@ -163,10 +168,7 @@ def noise_svg(levels, commit):
         b = band([r[2] for r in rs])
         if not b:
             continue
-        upper = " ".join(f"{xs(g):.1f},{y(m + d):.1f}" for g, m, d in b)
-        lower = " ".join(f"{xs(g):.1f},{y(m - d):.1f}" for g, m, d in reversed(b))
-        parts.append(f'<polygon points="{upper} {lower}" fill="{c}" fill-opacity="0.12" stroke="none"/>')
-        parts.append(f'<polyline points="{" ".join(f"{xs(g):.1f},{y(m):.1f}" for g, m, _ in b)}" fill="none" stroke="{c}" stroke-width="2"/>')
+        parts += band_paths(b, xs, y, c, 0.12)
         parts.append(f'<line x1="{right + 12}" y1="{top + 10 + 20 * i}" x2="{right + 32}" y2="{top + 10 + 20 * i}" stroke="{c}" stroke-width="3"/>')
         parts.append(f'<text x="{right + 38}" y="{top + 14 + 20 * i}">p = {100 * p:g} % ({len(rs)})</text>')
     parts.append("</svg>")
