@@ -14,8 +14,8 @@ use std::path::PathBuf;
 /// `decohere sweep`.
 #[derive(Args, Debug)]
 pub struct SweepArgs {
-    /// A named sweep: default, seed003, seed002, seed001, pg-vs-dqn, hardware-noise, bias-variance, seed003-cartpole-tuned, tiny (see
-    /// --list-presets).
+    /// A named sweep: default, seed003, seed002, seed001, pg-vs-dqn, hardware-noise, bias-variance,
+    /// seed003-cartpole-tuned, tiny (see --list-presets).
     #[arg(long, default_value = "default")]
     pub preset: String,
     /// A TOML sweep file instead of a preset.

@@ -141,11 +141,12 @@ impl SweepConfig {
         for t in &self.tasks {
             t.base()?;
         }
-        super::plan::plan(self)?; // every cell distinct
-                                  // A cell of every task × placement × estimator, now: a combination no agent can train (trajectories
-                                  // under damping) is refused before the first cell runs rather than when its cell comes up. Whether an
-                                  // agent trains does not depend on the seed or on which p above zero, so one of each is enough (and
-                                  // the check stays small for sweeps of thousands of cells).
+        // Every cell distinct (two tasks giving one cell would share its results row).
+        super::plan::plan(self)?;
+        // A cell of every task × placement × estimator, now: a combination no agent can train (trajectories
+        // under damping) is refused before the first cell runs rather than when its cell comes up. Whether an
+        // agent trains does not depend on the seed or on which p above zero, so one of each is enough (and
+        // the check stays small for sweeps of thousands of cells).
         let above_zero =
             |ps: &[f64]| ps.iter().copied().find(|&p| p != 0.0).or(ps.first().copied()).into_iter().collect();
         let probe = SweepConfig {
