@@ -200,6 +200,10 @@ const MAX_ERROR_BARS: usize = 25;
 /// The font family every text uses; [`ensure_fonts`] registers the embedded DejaVu Sans under it.
 const FONT: &str = "sans-serif";
 
+/// The title's font size in pixels, and the least it shrinks to for a long title.
+const CAPTION: u32 = 26;
+const MIN_CAPTION: u32 = 12;
+
 /// Matplotlib's `tab10` palette: ten colours chosen to be told apart, familiar from ML plots.
 const PALETTE: [RGBColor; 10] = [
     RGBColor(0x1f, 0x77, 0xb4),
@@ -690,6 +694,16 @@ impl Ranged for TickedAxis {
     }
 }
 
+/// The title's font size: [`CAPTION`] px, or less when the title (a sweep's long task label, say) would
+/// otherwise run past the picture's edges, down to [`MIN_CAPTION`] px.
+fn caption_size<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, title: &str) -> u32 {
+    let room = f64::from(WIDTH - 40); // the chart's margins
+    match root.estimate_text_size(title, &(FONT, CAPTION).into_text_style(root)) {
+        Ok((w, _)) if f64::from(w) > room => ((f64::from(CAPTION) * room / f64::from(w)) as u32).max(MIN_CAPTION),
+        _ => CAPTION,
+    }
+}
+
 /// Draws `fig` onto `root`.
 fn draw<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
@@ -700,7 +714,7 @@ fn draw<DB: DrawingBackend>(
     let x_axis = TickedAxis::new(frame.x, &frame.x_ticks);
     let y_axis = TickedAxis::new(frame.y, &frame.y_ticks);
     let mut chart = ChartBuilder::on(root)
-        .caption(fig.title, (FONT, 26))
+        .caption(fig.title, (FONT, caption_size(root, fig.title)))
         .margin(20)
         .x_label_area_size(55)
         .y_label_area_size(85)
@@ -989,6 +1003,20 @@ mod tests {
     }
 
     #[test]
+    fn a_long_title_shrinks_to_fit_and_a_short_one_keeps_its_size() {
+        ensure_fonts().unwrap();
+        let mut pixels = vec![0u8; WIDTH as usize * HEIGHT as usize * 3];
+        let root = BitMapBackend::with_buffer(&mut pixels, (WIDTH, HEIGHT)).into_drawing_area();
+        assert_eq!(caption_size(&root, "solved vs p"), CAPTION);
+        let long = "seed003-cartpole-mlp2-tuned-eval-v0-exact-per-moment: return of the last 10 episodes, seed mean, \
+                    95 % bootstrap band";
+        let size = caption_size(&root, long);
+        assert!((MIN_CAPTION..CAPTION).contains(&size), "{size}");
+        let (w, _) = root.estimate_text_size(long, &(FONT, size).into_text_style(&root)).unwrap();
+        assert!(w <= WIDTH - 40, "{w} px at {size} px");
+    }
+
+    #[test]
     fn line_chart_writes_both_files() {
         let dir = test_dir("line");
         let stem = dir.join("sweep");
@@ -1214,6 +1242,9 @@ mod tests {
             .map(|i| Series::new(format!("series {i}"), (0..8).map(|x| Point::new(x as f64, (x * i) as f64)).collect()))
             .collect();
         line_chart(&dir.join("many-series"), &chart("Fourteen series", &many)).unwrap();
+        let long = "seed003-cartpole-mlp2-tuned-eval-v0-exact-per-moment: return of the last 10 episodes, seed \
+                    mean, 95 % bootstrap band";
+        line_chart(&dir.join("long-title"), &chart(long, &series)).unwrap();
         let nan = f64::NAN;
         let edges = [
             Series::new("single point", vec![Point::with_interval(0.5, 3.0, 2.0, 4.0)]),
