@@ -345,11 +345,7 @@ mod tests {
             let tuned = train_preset(&format!("{base}-tuned")).unwrap();
             tuned.validate().unwrap();
             assert_eq!(tuned.stop, StopRule::Never);
-            assert_eq!(
-                TrainConfig { dqn: untuned.dqn.clone(), stop: untuned.stop, ..tuned.clone() },
-                untuned,
-                "{base}"
-            );
+            assert_eq!(TrainConfig { dqn: untuned.dqn, stop: untuned.stop, ..tuned.clone() }, untuned, "{base}");
             let params = &file["best"]["params"];
             assert_eq!(Some(tuned.dqn.gamma), params["gamma"].as_f64(), "{base}");
             assert_eq!(Some(tuned.dqn.batch_size as u64), params["batch_size"].as_u64(), "{base}");
