@@ -52,8 +52,7 @@ pub fn plan(s: &SweepConfig) -> Result<Vec<Cell>> {
                     estimator,
                     seed,
                 };
-                let id = serde_json::to_string(&key).unwrap_or_default();
-                if let Some(first) = seen.insert(id, t) {
+                if let Some(first) = seen.insert(key.id(), t) {
                     let which = if first == t {
                         format!("task {} gives one cell twice (its noise grid or the seeds repeat a value)", t + 1)
                     } else {
