@@ -89,6 +89,12 @@ pub enum Error {
         /// The most allowed.
         max: usize,
     },
+    /// A noisy exact or shot estimate of a model compiled without a density matrix (a statevector-only VQC,
+    /// too big for one): only noiseless exact and trajectory estimates run there.
+    NoDensityMatrix {
+        /// The model's qubits.
+        qubits: usize,
+    },
     /// Vector instructions this CPU cannot run were asked for (`fast::isa::select`).
     UnsupportedIsa {
         /// The path asked for ("avx512", …).
@@ -138,6 +144,11 @@ impl core::fmt::Display for Error {
                 write!(f, "{qubits} qubits requested, at most {max} allowed")
             }
             Error::NoForwardPass => write!(f, "backward pass without a forward pass: run forward first"),
+            Error::NoDensityMatrix { qubits } => write!(
+                f,
+                "a {qubits}-qubit model has no density matrix (statevector only): under noise use the estimator \
+                 trajectories:R; exact and shots:S run there only without noise (exact) or not at all (shots)"
+            ),
             Error::UnsupportedIsa { isa, best } => write!(
                 f,
                 "this CPU cannot run the {isa} kernels: the widest it runs is {best} (paths, narrowest first: \

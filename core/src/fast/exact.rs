@@ -84,7 +84,7 @@ impl<P: Default, E: Default> Programs<P, E> {
 }
 
 /// The programs and workspace of the engine in use (built on first use).
-enum Engine<T, const D: usize, const K: usize, const CAP: usize> {
+enum Engine<T, const D: usize, const K: usize, const CAP: usize, const R: usize> {
     None,
     State {
         programs: Programs<StateProgram<T, CAP>, FastStateTape<T, D, K>>,
@@ -92,9 +92,9 @@ enum Engine<T, const D: usize, const K: usize, const CAP: usize> {
         batch: BatchStateTape<T, D, K, CAP, LANES>,
     },
     Pauli {
-        programs: Programs<PauliProgram<T, CAP>, PauliTape<T, D, K>>,
+        programs: Programs<PauliProgram<T, CAP>, PauliTape<T, R, K>>,
         /// Up to [`LANES`] samples at once, bit-identical to `programs.tape` on each.
-        batch: BatchPauliTape<T, D, K, CAP, LANES>,
+        batch: BatchPauliTape<T, R, K, CAP, LANES>,
     },
 }
 
@@ -112,10 +112,14 @@ macro_rules! with_programs {
 /// Exact expectations and gradients of one circuit by a fast engine. Results agree with the reference
 /// tapes to rounding (1e-12 in f64); circuits whose program does not fit the capacities are reported as not
 /// handled, for the caller's reference engine. Two compiled programs (for the last two parameter vectors)
-/// and a workspace of `(K + 2)·D²` reals: about `2·600·CAP` bytes plus that in f64.
-pub struct ExactEngine<T, const D: usize, const K: usize, const CAP: usize> {
+/// and a workspace of `(K + 2)·R²` reals: about `2·600·CAP` bytes plus that in f64.
+///
+/// `R` is the dimension the Pauli-basis engine is compiled for: `D` (the default), or 2 for a statevector-only
+/// engine of a circuit too big for a density matrix, whose Pauli programs then never fit (its caller must not
+/// select [`Kind::Pauli`]; [`Vqc`](crate::model::vqc::Vqc) refuses the noise models that would).
+pub struct ExactEngine<T, const D: usize, const K: usize, const CAP: usize, const R: usize = D> {
     kind: Kind,
-    engine: Engine<T, D, K, CAP>,
+    engine: Engine<T, D, K, CAP, R>,
     /// The slot used last (the other is replaced first).
     recent: usize,
     /// The slot of the last forward pass, for its backward pass, and whether it was a batch.
@@ -124,7 +128,7 @@ pub struct ExactEngine<T, const D: usize, const K: usize, const CAP: usize> {
     unsupported: Option<NoiseModel<T>>,
 }
 
-impl<T: Real, const D: usize, const K: usize, const CAP: usize> ExactEngine<T, D, K, CAP> {
+impl<T: Real, const D: usize, const K: usize, const CAP: usize, const R: usize> ExactEngine<T, D, K, CAP, R> {
     /// An engine of `kind` without programs (they are built on first use).
     pub fn new(kind: Kind) -> Self {
         ExactEngine { kind, engine: Engine::None, recent: 0, last: None, unsupported: None }
@@ -196,7 +200,7 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> ExactEngine<T, D
                 batch.forward(&programs.progs[slot], observables, out, keep)?;
             }
             Engine::Pauli { programs, batch } => {
-                if BatchPauliTape::<T, D, K, CAP, LANES>::CHECKPOINTS == 0 {
+                if BatchPauliTape::<T, R, K, CAP, LANES>::CHECKPOINTS == 0 {
                     // Too few checkpoint slots to share with a batch: one at a time.
                     return Ok(false);
                 }

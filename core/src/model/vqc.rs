@@ -35,8 +35,11 @@ use crate::Real;
 /// The same observable may be listed twice (the softmax-PQC's one `Z0Z1Z2Z3` shared by both actions with
 /// weights (+1, −1)): each listed observable is one output, and the gradient sums over them.
 ///
-/// The struct holds its simulation workspace (`(K + 3)·D²` complex numbers): keep big ones in a `Box` or a
-/// static.
+/// The struct holds its simulation workspace (`(K + 3)·R²` complex numbers and about `4K` statevectors): keep
+/// big ones in a `Box` or a static. `R` is the dimension of its density matrices: `D` (the default), or 2
+/// for a **statevector-only** VQC on more qubits than a density matrix fits in memory (14 qubits: 4 GiB per
+/// matrix in f64). That one evaluates noiseless circuits exactly and noisy ones by trajectories, and refuses
+/// the estimators that need a density matrix ([`Error::NoDensityMatrix`]): exact under noise and shots.
 ///
 /// Which engine evaluates it is decided when it is built and again whenever the noise, the estimator or
 /// [`Vqc::set_reference_engines`] changes, never per call. With the `fast` feature the exact expectations (of
@@ -51,7 +54,7 @@ use crate::Real;
 /// [`crate::fast::exact::LANES`] samples side by side, with the same bits as one at a time. Shot gradients are
 /// parameter shift with every shifted value estimated from shots; the exact values come from one reverse sweep
 /// per observable ([`DensityTape::shift_gradient`]).
-pub struct Vqc<T, const D: usize, const K: usize, const CAP: usize> {
+pub struct Vqc<T, const D: usize, const K: usize, const CAP: usize, const R: usize = D> {
     shape: VqcShape,
     readout: Readout,
     circuit: Circuit<T, CAP>,
@@ -68,7 +71,7 @@ pub struct Vqc<T, const D: usize, const K: usize, const CAP: usize> {
     reference: bool,
     /// The engine, as [`Engine::choose`] decided from `noise`, `estimator` and `reference`.
     engine: Engine,
-    ws: Workspace<T, D, K, CAP>,
+    ws: Workspace<T, D, K, CAP, R>,
 }
 
 /// Where exact expectations (and their reverse-mode gradients) come from.
@@ -145,16 +148,16 @@ impl Engine {
 
 /// The simulation workspaces, apart from the model's description so that a [`Problem`] borrowing that runs on
 /// them.
-struct Workspace<T, const D: usize, const K: usize, const CAP: usize> {
-    dm: DensityTape<T, D, K>,
+struct Workspace<T, const D: usize, const K: usize, const CAP: usize, const R: usize> {
+    dm: DensityTape<T, R, K>,
     sv: StateTape<T, D>,
     #[cfg(feature = "fast")]
     traj: TrajectoryTape<T, D, K, CAP>,
     #[cfg(feature = "fast")]
-    fast: ExactEngine<T, D, K, CAP>,
+    fast: ExactEngine<T, D, K, CAP, R>,
 }
 
-impl<T: Real, const D: usize, const K: usize, const CAP: usize> Workspace<T, D, K, CAP> {
+impl<T: Real, const D: usize, const K: usize, const CAP: usize, const R: usize> Workspace<T, D, K, CAP, R> {
     /// `⟨O_k⟩` of one sample by `engine` (`out`: one per observable).
     fn expectations(
         &mut self,
@@ -262,7 +265,13 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> Workspace<T, D, 
     }
 }
 
-impl<T: Real, const D: usize, const K: usize, const CAP: usize> Vqc<T, D, K, CAP> {
+impl<T: Real, const D: usize, const K: usize, const CAP: usize, const R: usize> Vqc<T, D, K, CAP, R> {
+    /// The density matrices are the circuit's (`R = D`) or absent (`R = 2`, statevector only).
+    const VALID: () = assert!(R == D || R == 2, "R must be D (with density matrices) or 2 (statevector only)");
+
+    /// Whether this VQC has density matrices to evaluate noise exactly and take shots on.
+    pub const HAS_DENSITY: bool = R == D;
+
     /// A VQC Q-function ([`Readout::Rescaled`]) on the re-uploading circuit `shape` (qubits must be `log2(D)`),
     /// one observable per action, noise and estimator.
     pub fn new(
@@ -282,6 +291,7 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> Vqc<T, D, K, CAP
         noise: NoiseModel<T>,
         estimator: Estimator,
     ) -> Result<Self> {
+        let () = Self::VALID;
         let qubits = shape.qubits();
         if qubits != crate::sim::state::qubits_of(D) {
             return Err(Error::LengthMismatch { got: qubits, expected: crate::sim::state::qubits_of(D) });
@@ -300,6 +310,7 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> Vqc<T, D, K, CAP
             Estimator::Shots { readout, .. } => crate::error::check_probability("readout", readout, 1.0)?,
             _ => {}
         }
+        Self::check_density(&noise, estimator)?;
         let circuit = shape.build::<T, CAP>()?;
         let mut obs = [PauliString::IDENTITY; MAX_OBSERVABLES];
         obs[..observables.len()].copy_from_slice(observables);
@@ -368,6 +379,7 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> Vqc<T, D, K, CAP
     /// Changes the noise model (evaluation under other noise than training).
     pub fn set_noise(&mut self, noise: NoiseModel<T>) -> Result<()> {
         noise.validate()?;
+        Self::check_density(&noise, self.estimator)?;
         self.noise = noise;
         self.choose();
         Ok(())
@@ -389,8 +401,24 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> Vqc<T, D, K, CAP
         if matches!(estimator, Estimator::Trajectories { count: 0 } | Estimator::Shots { count: 0, .. }) {
             return Err(Error::ZeroCount);
         }
+        Self::check_density(&self.noise, estimator)?;
         self.estimator = estimator;
         self.choose();
+        Ok(())
+    }
+
+    /// Refuses, for a statevector-only VQC, what only a density matrix evaluates: an exact estimate under
+    /// noise, and shots (their parameter-shift gradients sweep the density-matrix tape). Every other estimate
+    /// runs on statevectors, whichever engine [`Engine::choose`] then picks, so none reaches the absent tapes.
+    fn check_density(noise: &NoiseModel<T>, estimator: Estimator) -> Result<()> {
+        let needs = match estimator {
+            Estimator::Exact => !noise.is_noiseless(),
+            Estimator::Shots { .. } => true,
+            Estimator::Trajectories { .. } => false,
+        };
+        if needs && !Self::HAS_DENSITY {
+            return Err(Error::NoDensityMatrix { qubits: crate::sim::state::qubits_of(D) });
+        }
         Ok(())
     }
 
@@ -409,7 +437,7 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> Vqc<T, D, K, CAP
         &'a mut self,
         params: &'a [T],
         inputs: &'a [T],
-    ) -> (Problem<'a, T, CAP>, &'a mut Workspace<T, D, K, CAP>) {
+    ) -> (Problem<'a, T, CAP>, &'a mut Workspace<T, D, K, CAP, R>) {
         let problem = Problem {
             circuit: &self.circuit,
             params: &params[..self.circuit.param_len()],
@@ -509,7 +537,7 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> Vqc<T, D, K, CAP
     }
 }
 
-impl<T: Real, const D: usize, const K: usize, const CAP: usize> Model<T> for Vqc<T, D, K, CAP> {
+impl<T: Real, const D: usize, const K: usize, const CAP: usize, const R: usize> Model<T> for Vqc<T, D, K, CAP, R> {
     fn input_len(&self) -> usize {
         self.shape.qubits()
     }
