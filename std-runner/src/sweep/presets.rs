@@ -24,7 +24,7 @@ pub const SWEEP_PRESETS: &[(&str, &str)] = &[
     ),
     (
         "bias-variance",
-        "FrozenLake and CartPole-v0 at p = 0, 0.15, 0.3, 1 % with exact, trajectories:100, shots:1000; 10 seeds (≈ 2 core-hours: use --shard)",
+        "FrozenLake and CartPole-v0 at p = 0, 0.15, 0.3, 1 % with exact, trajectories:100, shots:1000; 10 seeds (≈ 4 core-hours: use --shard)",
     ),
     (
         "seed001",
@@ -201,9 +201,9 @@ pub fn sweep_preset(name: &str) -> Result<SweepConfig> {
             channel: ChannelKind::Depolarize,
             placements: vec![Placement::PerMoment],
             estimators: ["exact", "trajectories:100", "shots:1000"].iter().filter_map(|s| s.parse().ok()).collect(),
-            // Ten seeds, enough to read the FrozenLake rows. A sampled-estimator cell trains up to 3 min on one
-            // core (FrozenLake with shots:1000); the committed run's cell-seconds are in
-            // `docs/bias-variance-timings.jsonl`, about 2 core-hours in all: shard it on a small machine.
+            // Ten seeds, enough to read the FrozenLake rows. A sampled-estimator FrozenLake cell trains up to 12 min
+            // on a busy core; the committed run's cell-seconds are in `docs/bias-variance-timings.jsonl` (2.8
+            // core-hours for seeds 3-9 on two busy cores): shard it on a small machine.
             seeds: (0..10).collect(),
             tasks: vec![task("seed003-frozenlake"), Task { eval_env: v0(), ..task("seed003-cartpole") }],
         },
