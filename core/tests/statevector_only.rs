@@ -113,6 +113,43 @@ fn big_stack(f: impl FnOnce() + Send + 'static) {
     std::thread::Builder::new().stack_size(256 << 20).spawn(f).unwrap().join().unwrap();
 }
 
+/// The outputs of `q` at `params` and the gradient of `Σ_k weights[k]·out_k`, the generator seeded by `seed`.
+fn weighted_gradient(q: &mut Lane, params: &[f64], obs: &[f64], weights: &[f64; 4], seed: u64) -> ([f64; 4], Vec<f64>) {
+    let (mut out, mut g) = ([0.0; 4], vec![0.0; params.len()]);
+    q.forward_vjp(params, obs, &mut out, &mut |_, d: &mut [f64]| d.copy_from_slice(weights), &mut g, &mut seeded(seed))
+        .unwrap();
+    (out, g)
+}
+
+/// `Σ_k weights[k]·out_k` of a forward pass, the generator seeded by `seed`.
+fn weighted_loss(q: &mut Lane, params: &[f64], obs: &[f64], weights: &[f64; 4], seed: u64) -> f64 {
+    let mut out = [0.0; 4];
+    q.forward(params, obs, &mut out, &mut seeded(seed)).unwrap();
+    out.iter().zip(weights).map(|(o, w)| o * w).sum()
+}
+
+/// Central differences of [`weighted_loss`] against `grad` on the parameters `at`, to 1e-7 of its largest entry.
+fn check_finite_differences(
+    q: &mut Lane,
+    params: &[f64],
+    obs: &[f64],
+    weights: &[f64; 4],
+    seed: u64,
+    grad: &[f64],
+    at: &[usize],
+) {
+    let scale = grad.iter().fold(1e-3f64, |m, g| m.max(g.abs()));
+    for &i in at {
+        let h = 1e-5;
+        let mut p = params.to_vec();
+        p[i] += h;
+        let fp = weighted_loss(q, &p, obs, weights, seed);
+        p[i] -= 2.0 * h;
+        let fd = (fp - weighted_loss(q, &p, obs, weights, seed)) / (2.0 * h);
+        assert!((grad[i] - fd).abs() <= 1e-7 * scale, "param {i}: gradient {} against fd {fd}", grad[i]);
+    }
+}
+
 #[test]
 fn fourteen_qubits_compiled_equals_reference_and_finite_differences() {
     big_stack(|| {
@@ -123,20 +160,6 @@ fn fourteen_qubits_compiled_equals_reference_and_finite_differences() {
         q.init(&mut params, &mut rng).unwrap();
         let obs: Vec<f64> = (0..14).map(|_| uniform(&mut rng, -2.0, 2.0)).collect();
         let weights = [0.7, -0.3, 1.1, 0.4];
-        let grad = |q: &mut Lane, reference: bool| {
-            q.set_reference_engines(reference);
-            let (mut out, mut g) = ([0.0; 4], vec![0.0; params.len()]);
-            q.forward_vjp(
-                &params,
-                &obs,
-                &mut out,
-                &mut |_, d: &mut [f64]| d.copy_from_slice(&weights),
-                &mut g,
-                &mut seeded(0),
-            )
-            .unwrap();
-            (out, g)
-        };
         #[cfg(feature = "fast")]
         {
             // The compiled statevector engine takes this circuit (its program fits CAP), so the comparison below
@@ -155,28 +178,17 @@ fn fourteen_qubits_compiled_equals_reference_and_finite_differences() {
             q.expectations(&params, &obs, &mut expectations, &mut seeded(0)).unwrap();
             assert_eq!(out, expectations, "the model's expectations are the compiled engine's");
         }
-        let (fast_out, fast) = grad(&mut q, false);
-        let (ref_out, reference) = grad(&mut q, true);
+        q.set_reference_engines(false);
+        let (fast_out, fast) = weighted_gradient(&mut q, &params, &obs, &weights, 0);
+        q.set_reference_engines(true);
+        let (ref_out, reference) = weighted_gradient(&mut q, &params, &obs, &weights, 0);
         for (a, b) in fast_out.iter().zip(&ref_out).chain(fast.iter().zip(&reference)) {
             assert!((a - b).abs() <= 1e-12, "compiled {a} against reference {b}");
         }
-        // Central differences on parameters of every group: λ, θ of the first and last layer, and w.
-        let loss = |q: &mut Lane, p: &[f64]| {
-            let mut out = [0.0; 4];
-            q.forward(p, &obs, &mut out, &mut seeded(0)).unwrap();
-            out.iter().zip(&weights).map(|(o, w)| o * w).sum::<f64>()
-        };
+        // Parameters of every group: λ, θ of the first and last layer, and w.
         q.set_reference_engines(false);
-        let scale = fast.iter().fold(1e-3f64, |m, g| m.max(g.abs()));
-        for i in [0, 13, 69, 70, 71, 150, 250, 321, 322, 325] {
-            let h = 1e-5;
-            let mut p = params.clone();
-            p[i] += h;
-            let fp = loss(&mut q, &p);
-            p[i] -= 2.0 * h;
-            let fd = (fp - loss(&mut q, &p)) / (2.0 * h);
-            assert!((fast[i] - fd).abs() <= 1e-7 * scale, "param {i}: exact {} against fd {fd}", fast[i]);
-        }
+        let at = [0, 13, 69, 70, 71, 150, 250, 321, 322, 325];
+        check_finite_differences(&mut q, &params, &obs, &weights, 0, &fast, &at);
     });
 }
 
@@ -185,37 +197,14 @@ fn fourteen_qubit_trajectories_train_through_their_paulis() {
     big_stack(|| {
         // With the generator fixed, a Pauli-noise trajectory estimate is a smooth function of the parameters
         // (which Paulis occur does not depend on them), so its gradient is checked by finite differences too.
-        let estimator = Estimator::Trajectories { count: 3 };
-        let mut q = lane(depolarize(), estimator);
+        let mut q = lane(depolarize(), Estimator::Trajectories { count: 3 });
         let mut params = vec![0.0; q.param_len()];
         q.init(&mut params, &mut seeded(5)).unwrap();
         let obs: Vec<f64> = (0..14).map(|i| 0.2 * i as f64 - 1.3).collect();
         let weights = [1.0, 0.5, -0.5, 0.25];
-        let (mut out, mut g) = ([0.0; 4], vec![0.0; params.len()]);
-        q.forward_vjp(
-            &params,
-            &obs,
-            &mut out,
-            &mut |_, d: &mut [f64]| d.copy_from_slice(&weights),
-            &mut g,
-            &mut seeded(9),
-        )
-        .unwrap();
-        let loss = |q: &mut Lane, p: &[f64]| {
-            let mut out = [0.0; 4];
-            q.forward(p, &obs, &mut out, &mut seeded(9)).unwrap();
-            out.iter().zip(&weights).map(|(o, w)| o * w).sum::<f64>()
-        };
-        assert_eq!(loss(&mut q, &params), out.iter().zip(&weights).map(|(o, w)| o * w).sum::<f64>());
-        let scale = g.iter().fold(1e-3f64, |m, x| m.max(x.abs()));
-        for i in [1, 40, 100, 200, 300, 323] {
-            let h = 1e-5;
-            let mut p = params.clone();
-            p[i] += h;
-            let fp = loss(&mut q, &p);
-            p[i] -= 2.0 * h;
-            let fd = (fp - loss(&mut q, &p)) / (2.0 * h);
-            assert!((g[i] - fd).abs() <= 1e-7 * scale, "param {i}: trajectory gradient {} against fd {fd}", g[i]);
-        }
+        let (out, g) = weighted_gradient(&mut q, &params, &obs, &weights, 9);
+        let loss: f64 = out.iter().zip(&weights).map(|(o, w)| o * w).sum();
+        assert_eq!(weighted_loss(&mut q, &params, &obs, &weights, 9), loss, "the forward pass replays the same Paulis");
+        check_finite_differences(&mut q, &params, &obs, &weights, 9, &g, &[1, 40, 100, 200, 300, 323]);
     });
 }
