@@ -174,6 +174,10 @@ fn fourteen_qubits_compiled_equals_reference_and_finite_differences() {
             };
             let mut out = [0.0; 4];
             assert!(engine.forward(&problem, &mut out).unwrap(), "the compiled engine refused the 14-qubit circuit");
+            // The Pauli-basis engine of a statevector-only size has no room for the circuit: an error, not a panic.
+            let mut pauli = Box::new(ExactEngine::<f64, 16384, 4, 512, 2>::new(Kind::Pauli));
+            let noisy = Problem { noise: depolarize(), ..problem };
+            assert!(pauli.forward(&noisy, &mut [0.0; 4]).is_err(), "a 14-qubit circuit on a 1-qubit Pauli tape");
             let mut expectations = [0.0; 4];
             q.expectations(&params, &obs, &mut expectations, &mut seeded(0)).unwrap();
             assert_eq!(out, expectations, "the model's expectations are the compiled engine's");

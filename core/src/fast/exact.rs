@@ -115,8 +115,9 @@ macro_rules! with_programs {
 /// and a workspace of `(K + 2)·R²` reals: about `2·600·CAP` bytes plus that in f64.
 ///
 /// `R` is the dimension the Pauli-basis engine is compiled for: `D` (the default), or 2 for a statevector-only
-/// engine of a circuit too big for a density matrix, whose Pauli programs then never fit (its caller must not
-/// select [`Kind::Pauli`]; [`Vqc`](crate::model::vqc::Vqc) refuses the noise models that would).
+/// engine of a circuit too big for a density matrix, whose one-qubit Pauli tape refuses every program of that
+/// circuit with an error (its caller should not select [`Kind::Pauli`]; [`Vqc`](crate::model::vqc::Vqc)
+/// refuses the noise models that would).
 pub struct ExactEngine<T, const D: usize, const K: usize, const CAP: usize, const R: usize = D> {
     kind: Kind,
     engine: Engine<T, D, K, CAP, R>,
