@@ -54,6 +54,29 @@ def test_vjp_matches_central_differences(noise):
         assert abs(fd - g[k]) < 1e-7 * max(1.0, abs(fd)), (k, fd, g[k])
 
 
+def test_a_14_qubit_model_is_statevector_only():
+    """Seed 003's lane-change size: noiseless exact and noisy by trajectories, gradients against central
+    differences; what needs a 14-qubit density matrix (exact under noise, shots) is refused in one line."""
+    m = decohere.VQC(14, layers=2, observables=["Z0", "Z1", "Z2", "Z3"])
+    assert m.param_len == 2 * 14 + 3 * 14 * 3 + 4
+    p = m.init_params(6)
+    rng = np.random.default_rng(7)
+    x, dout = rng.normal(size=(2, 14)), rng.normal(size=(2, 4))
+    g = m.vjp(p, x, dout)
+    h = 1e-6
+    for k in rng.choice(m.param_len, size=6, replace=False):
+        e = np.zeros_like(p)
+        e[k] = h
+        fd = (np.sum(dout * m.forward(p + e, x)) - np.sum(dout * m.forward(p - e, x))) / (2 * h)
+        assert abs(fd - g[k]) < 1e-7 * max(1.0, abs(fd)), (k, fd, g[k])
+    t = decohere.VQC(14, layers=2, observables=["Z0", "Z1", "Z2", "Z3"], noise=0.003, estimator="trajectories:3")
+    assert np.all(np.abs(t.expectations(p, x)) <= 1.0)
+    for kw in [{"noise": 0.003}, {"estimator": "shots:100"}]:
+        with pytest.raises(ValueError) as e:
+            decohere.VQC(14, layers=2, observables=["Z0", "Z1"], **kw)
+        assert "a 14-qubit model has no density matrix" in str(e.value) and "\n" not in str(e.value)
+
+
 def test_float32_model_returns_float32_and_rounds_like_rust():
     m64, m32 = vqc(noise=0.003), vqc(noise=0.003, precision="float32")
     p = m64.init_params(5)

@@ -95,6 +95,9 @@ def main():
     case("CLI", "zero size", smoke + ["--layers", "0"] + o, "layers = 0", out)
     case("CLI", "too large for the simulator", ["train", "--env", "GridWorld-16x16:onehot", "--model", "vqc"] + o,
          "256 qubits", out)
+    case("CLI", "needs a density matrix past 10 qubits",
+         ["train", "--env", "FrozenLake-v1:onehot", "--model", "vqc", "--noise", "0.003"] + o,
+         "16-qubit model has no density matrix", out)
     case("CLI", "unknown environment", ["train", "--env", "CartPole-v9"] + o, "CartPole-v9", out)
     case("CLI", "algorithm that cannot act on the space", ["train", "--preset", "pendulum-ppo", "--algo", "dqn"] + o,
          "Pendulum-v1", out)

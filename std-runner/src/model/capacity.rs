@@ -3,8 +3,12 @@
 
 /// The most re-uploading layers (the gate and parameter capacities are sized for it).
 pub const MAX_LAYERS: usize = 14;
-/// The most qubits a VQC may have: density matrices beyond 10 qubits (16 MiB each) are not compiled in.
-pub const MAX_VQC_QUBITS: usize = 10;
+/// The most qubits of a model with density matrices (every kind): a 10-qubit density matrix is 16 MiB in f64,
+/// a 12-qubit one 256 MiB per copy, and the tapes hold several.
+pub const MAX_DENSITY_QUBITS: usize = 10;
+/// The most qubits a VQC may have. Past [`MAX_DENSITY_QUBITS`] it is statevector only (the core's
+/// `Vqc<T, D, K, CAP, 2>`): exact when noiseless, trajectories under noise; a 16-qubit statevector is 1 MiB.
+pub const MAX_VQC_QUBITS: usize = 16;
 /// The widest hidden layer of an MLP (seed 004's actor-critic: 128).
 pub const MLP_WIDTH: usize = 128;
 /// The longest MLP input (one-hot positions of a 16×16 GridWorld).

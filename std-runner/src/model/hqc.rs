@@ -4,7 +4,7 @@
 //! value (its own Glorot row, as a separate Keras layer). Seed 002: 4 qubits, 7 layers, 164 parameters for
 //! REINFORCE, 169 with the value head.
 
-use super::capacity::{MAX_LAYERS, MAX_VQC_QUBITS, QUANTUM_PARAMS};
+use super::capacity::{MAX_DENSITY_QUBITS, MAX_LAYERS, QUANTUM_PARAMS};
 use super::qubits::{by_qubits, OBS};
 use super::{BuildContext, ModelFamily, ModelFlags, ModelOps, ModelVisitor};
 use crate::bail;
@@ -87,8 +87,8 @@ impl ModelFamily for HqcSpec {
         if self.layers == 0 || self.layers > MAX_LAYERS {
             bail!("layers = {} is not allowed: use 1..={MAX_LAYERS}", self.layers);
         }
-        if !(1..=MAX_VQC_QUBITS).contains(&inputs) {
-            bail!("an HQC needs one qubit per observation value: {inputs} asked for, 1..={MAX_VQC_QUBITS} are compiled in");
+        if !(1..=MAX_DENSITY_QUBITS).contains(&inputs) {
+            bail!("an HQC needs one qubit per observation value: {inputs} asked for, 1..={MAX_DENSITY_QUBITS} are compiled in");
         }
         super::bounds::check(&self.bounds, inputs)?;
         if outputs == 0 || outputs > 16 {
@@ -192,7 +192,7 @@ const fn gate_capacity(n: usize) -> usize {
 const fn param_capacity(n: usize) -> usize {
     MAX_LAYERS * (4 * n + n * (n - 1) / 2) + 16 * (n + 1)
 }
-const _: () = assert!(param_capacity(MAX_VQC_QUBITS) <= QUANTUM_PARAMS);
+const _: () = assert!(param_capacity(MAX_DENSITY_QUBITS) <= QUANTUM_PARAMS);
 
 /// The compiled model: the head on the raw ⟨Z_i⟩, behind the input scaling.
 type Compiled<T, const D: usize, const K: usize, const CAP: usize> = ScaledInput<T, DenseHead<Vqc<T, D, K, CAP>>>;

@@ -19,7 +19,7 @@ pub mod mlp;
 pub mod softmax_pqc;
 pub mod vqc;
 
-pub use capacity::{MAX_LAYERS, MAX_VQC_QUBITS, MLP_MAX_INPUTS, MLP_WIDTH};
+pub use capacity::{MAX_DENSITY_QUBITS, MAX_LAYERS, MAX_VQC_QUBITS, MLP_MAX_INPUTS, MLP_WIDTH};
 pub use family::{BuildContext, ModelFamily, ModelVisitor};
 pub use flags::ModelFlags;
 pub use ops::ModelOps;

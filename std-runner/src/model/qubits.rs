@@ -1,14 +1,21 @@
 //! The run-time qubit count → `D = 2^n` dispatch that every quantum model kind shares: [`by_qubits!`]
-//! expands to the match over `1..=MAX_VQC_QUBITS`, with `K` density-matrix checkpoints (fewer for big
+//! expands to the match over the sizes compiled in, with `K` density-matrix checkpoints (fewer for big
 //! matrices, trading recomputation for memory) and the kind's own gate and parameter capacities.
 
 /// Observation capacity of quantum-model agents: at most [`MAX_VQC_QUBITS`](super::MAX_VQC_QUBITS) values.
 pub const OBS: usize = 16;
 
 /// `by_qubits!(compiled::<T, V>, spec, ctx, visitor, gate_capacity)` calls
-/// `compiled::<T, V, { 1 << n }, K, { gate_capacity(n) }>(spec, ctx, visitor)` for `n = ctx.inputs`, or fails
-/// naming the allowed qubit counts. Every size hands its model on with the one parameter capacity
-/// [`QUANTUM_PARAMS`](super::capacity::QUANTUM_PARAMS).
+/// `compiled::<T, V, { 1 << n }, K, { gate_capacity(n) }>(spec, ctx, visitor)` for `n = ctx.inputs` in
+/// `1..=MAX_DENSITY_QUBITS`, or fails naming the allowed qubit counts. Every size hands its model on with
+/// the one parameter capacity [`QUANTUM_PARAMS`](super::capacity::QUANTUM_PARAMS).
+///
+/// `by_qubits!(compiled::<T, V>, spec, ctx, visitor, gate_capacity, statevector)` also compiles the
+/// statevector-only sizes up to [`MAX_VQC_QUBITS`](super::MAX_VQC_QUBITS): `compiled` then takes a sixth
+/// parameter, the density-matrix dimension `R` (`D` through 10 qubits, 2 past them). Their `K` is 4: it
+/// sizes only the compiled statevector tape's checkpoints there, each one statevector (1 MiB at 16 qubits).
+/// Each size costs build time (its engines are monomorphised once per precision; the algorithms are not,
+/// they learn a boxed model), so only the kinds that can use the big sizes ask for them.
 ///
 /// Each `compiled` must be `#[inline(never)]`. Its model lives inline on the stack until it is boxed (a
 /// 10-qubit density-matrix model is tens of MiB), and if the ten arms are inlined into one function LLVM
@@ -17,14 +24,26 @@ pub const OBS: usize = 16;
 /// only in a non-incremental build (fewer, larger codegen units inline more), so it depends on build
 /// settings, not on the code path taken; one frame per size bounds it by the largest model.
 macro_rules! by_qubits {
-    ($compiled:ident::<$T:ty, $V:ty>, $spec:expr, $ctx:expr, $visitor:expr, $gates:ident) => {
-        $crate::model::qubits::by_qubits!(@arms $compiled, $T, $V, $spec, $ctx, $visitor, $gates,
-            1 => 64, 2 => 64, 3 => 64, 4 => 64, 5 => 64, 6 => 64, 7 => 32, 8 => 16, 9 => 8, 10 => 4)
+    ($compiled:ident::<$T:ty, $V:ty>, $spec:expr, $ctx:expr, $visitor:expr, $gates:ident $(, $statevector:ident)?) => {
+        $crate::model::qubits::by_qubits!(@arms ($compiled, $T, $V, $spec, $ctx, $visitor, $gates) [$($statevector)?]
+            density: 1 => 64, 2 => 64, 3 => 64, 4 => 64, 5 => 64, 6 => 64, 7 => 32, 8 => 16, 9 => 8, 10 => 4;
+            statevector: 11, 12, 13, 14, 15, 16)
     };
-    (@arms $compiled:ident, $T:ty, $V:ty, $spec:expr, $ctx:expr, $visitor:expr, $gates:ident,
-        $($n:literal => $k:literal),*) => {
+    (@arms ($compiled:ident, $T:ty, $V:ty, $spec:expr, $ctx:expr, $visitor:expr, $gates:ident) []
+        density: $($n:literal => $k:literal),*; statevector: $($m:literal),*) => {
         match $ctx.inputs {
             $($n => $compiled::<$T, $V, { 1 << $n }, $k, { $gates($n) }>($spec, $ctx, $visitor),)*
+            n => $crate::bail!(
+                "a quantum model on {n} qubits is not compiled in: allowed are 1..={}",
+                $crate::model::MAX_DENSITY_QUBITS
+            ),
+        }
+    };
+    (@arms ($compiled:ident, $T:ty, $V:ty, $spec:expr, $ctx:expr, $visitor:expr, $gates:ident) [statevector]
+        density: $($n:literal => $k:literal),*; statevector: $($m:literal),*) => {
+        match $ctx.inputs {
+            $($n => $compiled::<$T, $V, { 1 << $n }, $k, { $gates($n) }, { 1 << $n }>($spec, $ctx, $visitor),)*
+            $($m => $compiled::<$T, $V, { 1 << $m }, 4, { $gates($m) }, 2>($spec, $ctx, $visitor),)*
             n => $crate::bail!(
                 "a quantum model on {n} qubits is not compiled in: allowed are 1..={}",
                 $crate::model::MAX_VQC_QUBITS

@@ -3,7 +3,7 @@
 //! `z_a = w_a·⟨O_a⟩` (the tutorial's one observable shared by the actions, weights initialised +1, −1, …);
 //! the algorithm's softmax makes it a policy.
 
-use super::capacity::{MAX_LAYERS, MAX_VQC_QUBITS, QUANTUM_PARAMS};
+use super::capacity::{MAX_DENSITY_QUBITS, MAX_LAYERS, QUANTUM_PARAMS};
 use super::qubits::{by_qubits, OBS};
 use super::vqc::{parse_observable, VqcParams};
 use super::{BuildContext, ModelFamily, ModelFlags, ModelOps, ModelVisitor};
@@ -147,7 +147,7 @@ const fn gate_capacity(n: usize) -> usize {
 const fn param_capacity(n: usize) -> usize {
     MAX_LAYERS * n + (MAX_LAYERS + 1) * 3 * n + 16
 }
-const _: () = assert!(param_capacity(MAX_VQC_QUBITS) <= QUANTUM_PARAMS);
+const _: () = assert!(param_capacity(MAX_DENSITY_QUBITS) <= QUANTUM_PARAMS);
 
 /// The compiled model: the VQC behind the input scaling.
 type Compiled<T, const D: usize, const K: usize, const CAP: usize> = ScaledInput<T, Vqc<T, D, K, CAP>>;
