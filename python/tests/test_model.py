@@ -11,6 +11,16 @@ def vqc(**kw):
     return decohere.VQC(4, layers=3, observables=["Z0Z1", "Z2Z3"], **kw)
 
 
+def assert_vjp_matches_central_differences(m, p, x, dout, indices, h=1e-6):
+    """The VJP's entries at `indices` against central differences of `sum(dout * forward)`."""
+    g = m.vjp(p, x, dout)
+    for k in indices:
+        e = np.zeros_like(p)
+        e[k] = h
+        fd = (np.sum(dout * m.forward(p + e, x)) - np.sum(dout * m.forward(p - e, x))) / (2 * h)
+        assert abs(fd - g[k]) < 1e-7 * max(1.0, abs(fd)), (k, fd, g[k])
+
+
 def test_shapes_and_batches_equal_single_rows():
     m = vqc(noise=0.003)
     p = m.init_params(1)
@@ -45,13 +55,7 @@ def test_vjp_matches_central_differences(noise):
     p = m.init_params(3)
     rng = np.random.default_rng(4)
     x, dout = rng.normal(size=(3, 4)), rng.normal(size=(3, 2))
-    g = m.vjp(p, x, dout)
-    h = 1e-6
-    for k in rng.choice(m.param_len, size=12, replace=False):
-        e = np.zeros_like(p)
-        e[k] = h
-        fd = (np.sum(dout * m.forward(p + e, x)) - np.sum(dout * m.forward(p - e, x))) / (2 * h)
-        assert abs(fd - g[k]) < 1e-7 * max(1.0, abs(fd)), (k, fd, g[k])
+    assert_vjp_matches_central_differences(m, p, x, dout, rng.choice(m.param_len, size=12, replace=False))
 
 
 def test_a_14_qubit_model_is_statevector_only():
@@ -62,13 +66,7 @@ def test_a_14_qubit_model_is_statevector_only():
     p = m.init_params(6)
     rng = np.random.default_rng(7)
     x, dout = rng.normal(size=(2, 14)), rng.normal(size=(2, 4))
-    g = m.vjp(p, x, dout)
-    h = 1e-6
-    for k in rng.choice(m.param_len, size=6, replace=False):
-        e = np.zeros_like(p)
-        e[k] = h
-        fd = (np.sum(dout * m.forward(p + e, x)) - np.sum(dout * m.forward(p - e, x))) / (2 * h)
-        assert abs(fd - g[k]) < 1e-7 * max(1.0, abs(fd)), (k, fd, g[k])
+    assert_vjp_matches_central_differences(m, p, x, dout, rng.choice(m.param_len, size=6, replace=False))
     t = decohere.VQC(14, layers=2, observables=["Z0", "Z1", "Z2", "Z3"], noise=0.003, estimator="trajectories:3")
     assert np.all(np.abs(t.expectations(p, x)) <= 1.0)
     for kw in [{"noise": 0.003}, {"estimator": "shots:100"}]:
