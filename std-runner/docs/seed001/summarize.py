@@ -175,6 +175,36 @@ def noise_svg(levels, commit):
     return "\n".join(parts) + "\n"
 
 
+def paired(base, levels):
+    """The noise effect seed by seed: each noisy run minus the same seed's noiseless run (the seeds' spread
+    is larger than any effect of p, and pairing removes it), per level and pooled over the noisy levels
+    (each seed's mean over the levels it has). Markdown lines, empty when no seed has both."""
+    clean = {r[5]: r for r in dict(levels).get(0.0, [])}
+    table = []
+    pooled = {}
+    for p, rs in levels:
+        if p == 0.0:
+            continue
+        pairs = [(r[0] - clean[r[5]][0], r[1] - clean[r[5]][1]) for r in rs if r[5] in clean]
+        for r in rs:
+            if r[5] in clean:
+                pooled.setdefault(r[5], []).append((r[0] - clean[r[5]][0], r[1] - clean[r[5]][1]))
+        if pairs:
+            table.append((f"{100 * p:g}", pairs))
+    if not table:
+        return []
+    table.append(("all noisy levels, each seed's mean", [tuple(statistics.fmean(d[i] for d in ds) for i in (0, 1)) for ds in pooled.values()]))
+    out = ["", f"The same, paired by seed: noisy run minus the same seed's noiseless run (`{base}`), mean over seeds with its 95 % t-interval; negative is worse under noise:", "",
+           "| p (%) | seeds | Δ last 100 training episodes | worse in | Δ 100 greedy episodes | worse in |", "|---|---|---|---|---|---|"]
+    for label, pairs in table:
+        cells = []
+        for i in (0, 1):
+            m, h = interval([d[i] for d in pairs])
+            cells += [f"{m:+.1f}" if math.isnan(h) else f"{m:+.1f} ± {h:.1f}", f"{sum(d[i] < 0 for d in pairs)} of {len(pairs)}"]
+        out.append(f"| {label} | {len(pairs)} | " + " | ".join(cells) + " |")
+    return out
+
+
 def main():
     runs = pathlib.Path(sys.argv[1]) if len(sys.argv) > 1 else HERE.parents[2] / "results" / "seed001"
     rows, curves = {}, {}
@@ -191,7 +221,8 @@ def main():
         preset = run.name.rsplit("-seed", 1)[0]
         curves.setdefault(preset, []).append(trailing(returns, [int(r["steps"]) for r in curve]))
         rows.setdefault(preset, []).append(
-            (statistics.fmean(returns[-100:]), summary["eval"]["mean_return"], len(curve), steps, summary["wall_seconds"])
+            (statistics.fmean(returns[-100:]), summary["eval"]["mean_return"], len(curve), steps, summary["wall_seconds"],
+             int(run.name.rsplit("-seed", 1)[1]))
         )
     noisy = {k for k in rows if noise_level(k)[1] is not None}
     lines = [
@@ -214,7 +245,7 @@ def main():
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, cwd=HERE).stdout.strip()
     head = [f"Seed 001 runs (`std-runner/docs/seed001/run.sh PRESET SEEDS`), summarised by `summarize.py` at commit {commit}; ± is the 95 % t-interval over seeds; raw files in `runs/`.", ""]
     # The noise study: per base preset, its noiseless runs as p = 0 and each level's runs.
-    noise_lines, noise_out, svgs = [], [], {}
+    noise_lines, noise_out, svgs, paired_lines = [], [], {}, []
     for base in sorted({noise_level(k)[0] for k in noisy}):
         levels = [(0.0, [r + (c,) for r, c in zip(rows.get(base, []), curves.get(base, []))])]
         levels += sorted((noise_level(k)[1], [r + (c,) for r, c in zip(rows[k], curves[k])]) for k in noisy if noise_level(k)[0] == base)
@@ -233,7 +264,9 @@ def main():
             pm = lambda m, h: f"{m:.1f}" if math.isnan(h) else f"{m:.1f} ± {h:.1f}"  # one seed: no interval
             noise_lines.append(f"| `{base}` | {100 * p:g} | {len(rs)} | {steps:.0f} | {pm(last, lci)} | {pm(greedy, gci)} | {stuck} of {len(rs)} | {wall:.1f} |")
             noise_out.append([base, p, len(rs), steps, f"{last:.3f}", f"{lci:.3f}", f"{greedy:.3f}", f"{gci:.3f}", stuck, f"{wall:.2f}"])
-        svgs[base] = noise_svg([(p, [(r[0], r[1], r[5]) for r in rs]) for p, rs in levels], commit)
+        svgs[base] = noise_svg([(p, [(r[0], r[1], r[6]) for r in rs]) for p, rs in levels], commit)
+        paired_lines += paired(base, levels)
+    noise_lines += paired_lines
     (HERE / "summary.md").write_text("\n".join(head + lines + noise_lines) + "\n")
     (HERE / "curves.svg").write_text(svg({k: v for k, v in curves.items() if k not in noisy}, commit))
     for base, text in svgs.items():
