@@ -210,9 +210,10 @@ def main():
     rows, curves = {}, {}
     for run in sorted(runs.glob("*-seed*"), key=lambda p: (p.name.rsplit("-seed", 1)[0], int(p.name.rsplit("-seed", 1)[1]))):
         kept = HERE / "runs" / run.name
-        kept.mkdir(parents=True, exist_ok=True)
-        for f in ("summary.json", "curve.csv"):
-            shutil.copy(run / f, kept / f)
+        if kept.resolve() != run.resolve():  # re-summarising the committed runs/ itself copies nothing
+            kept.mkdir(parents=True, exist_ok=True)
+            for f in ("summary.json", "curve.csv"):
+                shutil.copy(run / f, kept / f)
         summary = json.loads((run / "summary.json").read_text())
         with open(run / "curve.csv") as f:
             curve = list(csv.DictReader(f))
