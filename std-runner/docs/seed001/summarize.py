@@ -21,14 +21,21 @@ import sys
 
 HERE = pathlib.Path(__file__).resolve().parent
 # Two-sided 95 % Student t quantiles by degrees of freedom.
-T95 = {1: 12.706, 2: 4.303, 3: 3.182, 4: 2.776, 5: 2.571, 6: 2.447, 7: 2.365, 8: 2.306, 9: 2.262, 10: 2.228}
+T95 = {1: 12.706, 2: 4.303, 3: 3.182, 4: 2.776, 5: 2.571, 6: 2.447, 7: 2.365, 8: 2.306, 9: 2.262, 10: 2.228,
+       11: 2.201, 12: 2.179, 13: 2.160, 14: 2.145, 15: 2.131, 16: 2.120, 17: 2.110, 18: 2.101, 19: 2.093,
+       20: 2.086, 25: 2.060, 30: 2.042, 40: 2.021, 60: 2.000, 120: 1.980}
+
+
+def t95(df):
+    """The quantile for df degrees of freedom, or for the nearest tabulated df below it (a wider interval)."""
+    return T95[max(k for k in T95 if k <= df)] if df >= 1 else float("nan")
 
 
 def interval(xs):
     m = statistics.fmean(xs)
     if len(xs) < 2:
         return m, float("nan")
-    return m, T95.get(len(xs) - 1, 1.96) * statistics.stdev(xs) / math.sqrt(len(xs))
+    return m, t95(len(xs) - 1) * statistics.stdev(xs) / math.sqrt(len(xs))
 
 
 def trailing(returns, steps, window=100):
@@ -202,13 +209,49 @@ def paired(base, levels):
             m, h = interval([d[i] for d in pairs])
             cells += [f"{m:+.1f}" if math.isnan(h) else f"{m:+.1f} ± {h:.1f}", f"{sum(d[i] < 0 for d in pairs)} of {len(pairs)}"]
         out.append(f"| {label} | {len(pairs)} | " + " | ".join(cells) + " |")
+    fits = [slope(levels, i) for i in (0, 1)]
+    if all(f is not None for f in fits):
+        (b0, h0, n, k), (b1, h1, _, _) = fits
+        out += ["", f"Trend in p, within seeds (return = seed's own level + β·p, least squares over {n} runs of {k} seeds, "
+                f"p = 0 included; β per 0.1 percentage point of p with its 95 % t-interval, {n - k - 1} degrees of freedom): "
+                f"last 100 training episodes β = {b0:+.1f} ± {h0:.1f}, 100 greedy episodes β = {b1:+.1f} ± {h1:.1f}."]
     return out
+
+
+def slope(levels, metric):
+    """Least-squares slope of a metric against p (in units of 0.1 %) with a free intercept per seed — the within-seed trend,
+    which the seeds' own spread does not enter — and its 95 % t half-width; None without enough runs. Only
+    seeds with runs at two or more levels contribute."""
+    by_seed = {}
+    for p, rs in levels:
+        for r in rs:
+            by_seed.setdefault(r[5], []).append((1000 * p, r[metric]))
+    by_seed = {s: v for s, v in by_seed.items() if len({p for p, _ in v}) > 1}
+    n = sum(len(v) for v in by_seed.values())
+    k = len(by_seed)
+    if n - k - 1 < 1:
+        return None
+    sxx = sxy = 0.0
+    for v in by_seed.values():
+        pm, ym = statistics.fmean(p for p, _ in v), statistics.fmean(y for _, y in v)
+        sxx += sum((p - pm) ** 2 for p, _ in v)
+        sxy += sum((p - pm) * (y - ym) for p, y in v)
+    beta = sxy / sxx
+    sse = 0.0
+    for v in by_seed.values():
+        pm, ym = statistics.fmean(p for p, _ in v), statistics.fmean(y for _, y in v)
+        sse += sum((y - ym - beta * (p - pm)) ** 2 for p, y in v)
+    se = math.sqrt(sse / (n - k - 1) / sxx)
+    return beta, t95(n - k - 1) * se, n, k
 
 
 def main():
     runs = pathlib.Path(sys.argv[1]) if len(sys.argv) > 1 else HERE.parents[2] / "results" / "seed001"
     rows, curves = {}, {}
     for run in sorted(runs.glob("*-seed*"), key=lambda p: (p.name.rsplit("-seed", 1)[0], int(p.name.rsplit("-seed", 1)[1]))):
+        if not (run / "summary.json").exists():  # still training (or killed): its summary is written last
+            print(f"skipping {run}: no summary.json yet", file=sys.stderr)
+            continue
         kept = HERE / "runs" / run.name
         if kept.resolve() != run.resolve():  # re-summarising the committed runs/ itself copies nothing
             kept.mkdir(parents=True, exist_ok=True)
