@@ -13,7 +13,7 @@ import statistics
 import subprocess
 import sys
 
-from summarize import band, band_paths, interval
+from summarize import band, band_paths, interval, trailing
 
 HERE = pathlib.Path(__file__).resolve().parent
 
@@ -109,20 +109,12 @@ def main():
         out.append([study, setting, params, len(rs), f"{lm:.3f}", f"{lh:.3f}", f"{dl[0]:.3f}", f"{dl[1]:.3f}",
                     f"{gm:.3f}", f"{gh:.3f}", f"{dg[0]:.3f}", f"{dg[1]:.3f}", stuck, f"{lo:.1f}", f"{hi:.1f}", wall])
         # Trailing 100-episode mean against the episode (each episode counts 1, so band's grid is episodes).
-        curves.setdefault(study, []).append((setting, [trailing_by_episode(c) for c, _, _ in rs.values()]))
+        curves.setdefault(study, []).append((setting, [trailing(c, [1] * len(c)) for c, _, _ in rs.values()]))
     (HERE / "studies.md").write_text("\n".join(lines) + "\n")
     with open(HERE / "studies.csv", "w", newline="") as f:
         csv.writer(f).writerows(out)
     (HERE / "studies.svg").write_text(draw(curves, commit))
     print("\n".join(lines))
-
-
-def trailing_by_episode(returns, window=100):
-    out, acc = [], 0.0
-    for i, r in enumerate(returns):
-        acc += r - (returns[i - window] if i >= window else 0.0)
-        out.append((i + 1, acc / min(i + 1, window)))
-    return out
 
 
 def draw(curves, commit):
