@@ -336,10 +336,14 @@ fn pauli_batch_is_one_at_a_time<T: Real, const D: usize, const K: usize>(
             single.backward(&prog, &problem, &weights[l * k..(l + 1) * k], &mut g1).unwrap();
         }
         let (mut e2, mut g2) = (vec![T::zero(); count * k], vec![T::one(); params.len()]);
-        batch.bind(&prog, c, params, &inputs, stride, count).unwrap();
-        batch.forward(&prog, &mut single, obs, &mut e2).unwrap();
-        batch.backward(&prog, &single, c, &inputs, stride, obs, &weights, &mut g2).unwrap();
         let bits = |v: &[T]| v.iter().map(|x| x.as_f64().to_bits()).collect::<Vec<_>>();
+        batch.bind(&prog, c, params, &inputs, stride, count).unwrap();
+        // Without checkpoints (a target forward): the same expectations, and no gradient to take.
+        batch.forward(&prog, &mut single, obs, &mut e2, false).unwrap();
+        assert_eq!(bits(&e2), bits(&e1), "{what}: pauli batch of {count} expectations without checkpoints");
+        assert!(batch.backward(&prog, &single, c, &inputs, stride, obs, &weights, &mut g2).is_err());
+        batch.forward(&prog, &mut single, obs, &mut e2, true).unwrap();
+        batch.backward(&prog, &single, c, &inputs, stride, obs, &weights, &mut g2).unwrap();
         assert_eq!(bits(&e2), bits(&e1), "{what}: pauli batch of {count} expectations, {K} checkpoints");
         assert_eq!(bits(&g2), bits(&g1), "{what}: pauli batch of {count} gradient, {K} checkpoints");
         // A second backward needs a second forward, and the single tape's slots now hold the batch's.
@@ -353,7 +357,7 @@ fn pauli_batch_is_one_at_a_time<T: Real, const D: usize, const K: usize>(
     let inputs = vec![T::zero(); L * ni];
     let mut e = vec![T::zero(); L * k];
     small_batch.bind(&prog, c, params, &inputs, ni, L).unwrap();
-    assert!(small_batch.forward(&prog, &mut small, obs, &mut e).is_err());
+    assert!(small_batch.forward(&prog, &mut small, obs, &mut e, true).is_err());
     // Bad batches are errors, not panics.
     let inputs = vec![T::zero(); 8 * (ni + 1)];
     assert!(batch.bind(&prog, c, params, &inputs, ni + 1, 0).is_err());

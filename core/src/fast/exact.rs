@@ -180,7 +180,7 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize, const R: usize> 
     /// [`ExactEngine::forward`] for `count ≤ LANES` samples at once (the problem's `inputs`: one after another,
     /// `stride` values each; `out`: `observables.len()` values per sample) on the selected engine,
     /// bit-identical to one at a time; `Ok(false)` when not handled here. `keep`: keep the states for
-    /// [`ExactEngine::backward_batch`] (the Pauli engine keeps its checkpoints either way).
+    /// [`ExactEngine::backward_batch`].
     pub fn forward_batch(
         &mut self,
         problem: &Problem<'_, T, CAP>,
@@ -206,7 +206,7 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize, const R: usize> 
                     return Ok(false);
                 }
                 batch.bind(&programs.progs[slot], circuit, params, inputs, stride, count)?;
-                batch.forward(&programs.progs[slot], &mut programs.tape, observables, out)?;
+                batch.forward(&programs.progs[slot], &mut programs.tape, observables, out, keep)?;
             }
             Engine::None => return Ok(false),
         }

@@ -290,14 +290,17 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize, const L: usize> 
         }
     }
 
-    /// Runs the bound samples from |0…0⟩, keeping checkpoints in `store` (whose single-sample state it
-    /// overwrites), and writes `⟨O_k⟩` of sample `l` to `out[l·k + k']`.
+    /// Runs the bound samples from |0…0⟩ and writes `⟨O_k⟩` of sample `l` to `out[l·k + k']`; `keep`: keep
+    /// checkpoints in `store` (whose single-sample state it overwrites) for [`BatchPauliTape::backward`].
+    /// Without `keep` (a DQN update's target forwards) the checkpoints are not written: copying the lanes out
+    /// costs a tenth of a forward pass, and nothing would read them.
     pub fn forward(
         &mut self,
         prog: &PauliProgram<T, CAP>,
         store: &mut PauliTape<T, D, K>,
         observables: &[PauliString],
         out: &mut [T],
+        keep: bool,
     ) -> Result<()> {
         self.ready = false;
         self.check(prog, observables, out)?;
@@ -315,7 +318,7 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize, const L: usize> 
         self.c[0] = [o; D];
         let mut j = 0;
         for (i, &step) in steps.iter().enumerate() {
-            if prog.needs_state(step) {
+            if keep && prog.needs_state(step) {
                 if j % self.segment == 0 {
                     Self::scatter(&self.c, store, j / self.segment);
                     self.checkpoint_step[j / self.segment] = i;
@@ -332,7 +335,7 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize, const L: usize> 
                 out[l * k + kk] = e.0[l];
             }
         }
-        self.ready = true;
+        self.ready = keep;
         Ok(())
     }
 
