@@ -292,8 +292,8 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize, const L: usize> 
 
     /// Runs the bound samples from |0…0⟩ and writes `⟨O_k⟩` of sample `l` to `out[l·k + k']`; `keep`: keep
     /// checkpoints in `store` (whose single-sample state it overwrites) for [`BatchPauliTape::backward`].
-    /// Without `keep` (a DQN update's target forwards) the checkpoints are not written: copying the lanes out
-    /// costs a tenth of a forward pass, and nothing would read them.
+    /// Without `keep` (a DQN update's target forwards) the checkpoints are not written: nothing would read them,
+    /// and copying them out of the lanes was 3–8 % of a batched noisy DQN update (`--bench noisy -- batched`).
     pub fn forward(
         &mut self,
         prog: &PauliProgram<T, CAP>,
