@@ -5,7 +5,8 @@
 //! 002's HQC (7 layers, all-pairs trainable CZ, policy and value heads; 169 parameters): a 100-step episode
 //! of act + observe, then its update (3 epochs over the episode), under the same two noise settings. And
 //! one C51 update of seed 001's classical network (6 → 3 × 256 ReLU → 3 actions × 51 atoms, batch 64), with
-//! uniform and with prioritized replay.
+//! uniform and with prioritized replay. And the `seed003` sweep's dearest cell's update: the 8-qubit GridWorld
+//! VQC, noiseless, batch 16 (`dqn_update_batch16_gridworld8q_*`).
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use decohere_core::model::dense_head::DenseHead;
@@ -69,6 +70,31 @@ fn update<T: Real>(c: &mut Criterion, name: &str) {
         }
         c.bench_function(&format!("dqn_update_batch16_{kind}_{name}"), |b| b.iter(|| agent.update().unwrap()));
     }
+}
+
+/// The dearest cell of the `seed003` sweep: one DQN update (batch 16) of its 8-qubit GridWorld VQC (12×12 grid, 5
+/// layers, 4 actions, noiseless on the statevector), with the runner's 8-qubit capacities (`K = 16` slots for
+/// 40+ steps, so the tape steps one state in place and the reverse pass undoes the gates).
+fn update_8q(c: &mut Criterion) {
+    let shape = Reupload { qubits: 8, layers: 5, encoding: Encoding::Tanh };
+    let obs: Vec<_> = (0..4).map(PauliString::z).collect();
+    // Statevector only (`R = 2`): the runner's 8-qubit model also holds a density matrix this update never
+    // touches, too big for the bench thread's stack.
+    let q = Vqc::<f64, 256, 16, 256, 2>::new(shape, &obs, NoiseModel::Noiseless, Estimator::Exact).unwrap();
+    let mut cfg = DqnConfig::TFQ;
+    cfg.memory = 1000;
+    let mut agent = Box::new(Dqn::<f64, _, 256, 8, 1000>::new(q, cfg, 3).unwrap());
+    let mut rng = seeded(2);
+    for i in 0..200 {
+        // Binary observations, as seed 003 encodes a grid cell.
+        let mut bit = || if uniform::<f64, _>(&mut rng, 0.0, 1.0) < 0.5 { 0.0 } else { 1.0 };
+        let s: [f64; 8] = std::array::from_fn(|_| bit());
+        let n: [f64; 8] = std::array::from_fn(|_| bit());
+        agent.observe(&s, i % 4, if i % 50 == 0 { 1.0 } else { 0.0 }, &n, i % 50 == 0).unwrap();
+    }
+    c.bench_function("dqn_update_batch16_gridworld8q_statevector_noiseless_f64", |b| {
+        b.iter(|| agent.update().unwrap())
+    });
 }
 
 fn noise<T: Real>(noisy: bool) -> NoiseModel<T> {
@@ -135,6 +161,7 @@ fn benches(c: &mut Criterion) {
     per_sample::<f32>(c, "f32");
     update::<f64>(c, "f64");
     update::<f32>(c, "f32");
+    update_8q(c);
     ppo_episode::<f64>(c, "f64");
     c51_update(c);
 }

@@ -298,7 +298,7 @@ fn batch_is_one_at_a_time_generic<T: Real, const D: usize, const K: usize, const
         assert_eq!(bits(&g2), bits(&g1), "{what}: batch of {count} gradient, {K} slots");
         // A second backward needs a second forward.
         assert!(batch.backward(&prog, c, &inputs, stride, obs, &weights, &mut g2).is_err());
-        // Forward only (two buffers instead of one state per step): the same expectations, and no gradient.
+        // Forward only (one state stepped in place): the same expectations, and no gradient.
         let mut e3 = vec![T::zero(); count * k];
         batch.forward(&prog, obs, &mut e3, false).unwrap();
         assert_eq!(bits(&e3), bits(&e1), "{what}: batch of {count} expectations, forward only");
@@ -386,11 +386,45 @@ fn batches_beyond_64_amplitudes_are_one_at_a_time() {
     // Seven qubits: diagonal passes without the CZ sign mask (the density tapes would be too big here).
     for seed in 0..4 {
         let mut rng = seeded(500 + seed);
-        let (c, params, _) = random_circuit::<f64>(7, 30 + 5 * seed as usize, &mut rng);
-        let (obs, _) = observables(7, &mut rng);
-        batch_is_one_at_a_time::<f64, 128, 16>(&format!("seed {seed} n 7"), &c, &params, &obs, &mut rng);
-        batch_is_one_at_a_time::<f64, 128, 1>(&format!("seed {seed} n 7"), &c, &params, &obs, &mut rng);
+        let (c, params, inputs) = random_circuit::<f64>(7, 30 + 5 * seed as usize, &mut rng);
+        let (obs, w) = observables(7, &mut rng);
+        let what = format!("seed {seed} n 7");
+        against_the_state_tape::<128>(&what, &c, &params, &inputs, &obs, &w);
+        batch_is_one_at_a_time::<f64, 128, 16>(&what, &c, &params, &obs, &mut rng);
+        batch_is_one_at_a_time::<f64, 128, 1>(&what, &c, &params, &obs, &mut rng);
     }
+}
+
+/// The fast statevector engine on a circuit past 64 amplitudes (where diagonal runs walk only the amplitudes
+/// they touch) against the reference `StateTape`, keeping every state and undoing them (a state stepped in
+/// place, walked back in the reverse pass): the same expectations bit for bit, gradients within 1e-12.
+fn against_the_state_tape<const D: usize>(
+    what: &str,
+    c: &Circuit<f64, CAP>,
+    params: &[f64],
+    inputs: &[f64],
+    obs: &[PauliString],
+    w: &[f64],
+) {
+    let problem = Problem::noiseless(c, params, inputs, obs);
+    let mut reference = Box::new(StateTape::<f64, D>::new());
+    let (mut e_ref, mut g_ref) = (vec![0.0; obs.len()], vec![0.0; params.len()]);
+    reference.forward(&problem, &mut e_ref).unwrap();
+    reference.backward(&problem, w, &mut g_ref).unwrap();
+    let mut sp = Box::new(StateProgram::<f64, CAP>::compile(c, params).unwrap());
+    sp.bind(c, params, inputs).unwrap();
+    let mut kept = Box::new(FastStateTape::<f64, D, 256>::new());
+    let mut undone = Box::new(FastStateTape::<f64, D, 1>::new());
+    let mut e = [vec![0.0; obs.len()], vec![0.0; obs.len()]];
+    for (tape, e) in [(&mut kept, &mut e[0]), (&mut undone, &mut e[1])] {
+        tape.forward(&sp, obs, e).unwrap();
+        close(&format!("{what} expectations"), e, &e_ref, 1e-12);
+        let mut g = vec![0.0; params.len()];
+        tape.backward(&sp, &problem, w, &mut g).unwrap();
+        close(&format!("{what} gradient"), &g, &g_ref, 1e-12);
+    }
+    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    assert_eq!(bits(&e[0]), bits(&e[1]), "{what}: kept and in-place forward passes differ");
 }
 
 #[test]

@@ -882,6 +882,23 @@ fn block_backward<T: Real, const D: usize, const L: usize>(
     )
 }
 
+/// [`block_backward`], and `ψ ← U†ψ` in the same pass: what [`step_in_place`] does after it, the same bits,
+/// in one walk over the two states instead of two (the tape that keeps no checkpoints walks ψ back so).
+fn block_backward_undo<T: Real, const D: usize, const L: usize>(
+    psi: &mut State<T, D, L>,
+    lambda: &mut State<T, D, L>,
+    m: usize,
+    u: Matrix<'_, T, L>,
+    want: bool,
+) -> [Lanes<T, L>; 3] {
+    let mut store = None;
+    let u = u.per_lane(&mut store);
+    vectorized::<Lanes<T, L>, _>(
+        #[inline(always)]
+        || by_mask!(m, M, D, block_backward_undo_m::<T, D, L, M>(psi, lambda, m, u, want)),
+    )
+}
+
 // Inlined into each vector path's copy of its caller.
 #[inline(always)]
 fn block_backward_m<T: Real, const D: usize, const L: usize, const M: usize>(
@@ -937,6 +954,67 @@ fn block_backward_m<T: Real, const D: usize, const L: usize, const M: usize>(
     [wx[0] + wx[1], wy[0] + wy[1], wz[0] + wz[1]]
 }
 
+// Inlined into each vector path's copy of its caller.
+#[inline(always)]
+fn block_backward_undo_m<T: Real, const D: usize, const L: usize, const M: usize>(
+    psi: &mut State<T, D, L>,
+    lambda: &mut State<T, D, L>,
+    m: usize,
+    u: &LaneMat<T, L>,
+    want: bool,
+) -> [Lanes<T, L>; 3] {
+    let m = if M == 0 { m } else { M };
+    let [[v00r, v00i], [v01r, v01i], [v10r, v10i], [v11r, v11i]] = dagger(u);
+    // Two partial sums (alternating pairs), so the reduction does not serialise the loop.
+    let z = Lanes::splat(T::zero());
+    let (mut wx, mut wy, mut wz) = ([z; 2], [z; 2], [z; 2]);
+    let mut alt = 0;
+    let [pr, pi] = psi;
+    let [lr, li] = lambda;
+    let chunks = pr
+        .chunks_exact_mut(2 * m)
+        .zip(pi.chunks_exact_mut(2 * m))
+        .zip(lr.chunks_exact_mut(2 * m))
+        .zip(li.chunks_exact_mut(2 * m));
+    for (((cpr, cpi), clr), cli) in chunks {
+        let (p0r, p1r) = cpr.split_at_mut(m);
+        let (p0i, p1i) = cpi.split_at_mut(m);
+        let (l0r, l1r) = clr.split_at_mut(m);
+        let (l0i, l1i) = cli.split_at_mut(m);
+        let it = p0r
+            .iter_mut()
+            .zip(p0i.iter_mut())
+            .zip(p1r.iter_mut())
+            .zip(p1i.iter_mut())
+            .zip(l0r.iter_mut().zip(l0i.iter_mut()).zip(l1r.iter_mut()).zip(l1i.iter_mut()));
+        for ((((a_r, a_i), b_r), b_i), (((c_r, c_i), d_r), d_i)) in it {
+            let (ar, ai, br, bi) = (*a_r, *a_i, *b_r, *b_i);
+            let (cr, ci, dr, di) = (*c_r, *c_i, *d_r, *d_i);
+            if want {
+                // ψ = (a, b), λ = (c, d): S01 = a·conj(d), S10 = b·conj(c), S00 = a·conj(c), S11 = b·conj(d).
+                let (s01r, s01i) = (ar * dr + ai * di, ai * dr - ar * di);
+                let (s10r, s10i) = (br * cr + bi * ci, bi * cr - br * ci);
+                let s00i = ai * cr - ar * ci;
+                let s11i = bi * dr - br * di;
+                wx[alt] = wx[alt] + (s01i + s10i);
+                wy[alt] = wy[alt] + (s01r - s10r);
+                wz[alt] = wz[alt] + (s00i - s11i);
+                alt ^= 1;
+            }
+            *c_r = v00r * cr - v00i * ci + v01r * dr - v01i * di;
+            *c_i = v00r * ci + v00i * cr + v01r * di + v01i * dr;
+            *d_r = v10r * cr - v10i * ci + v11r * dr - v11i * di;
+            *d_i = v10r * ci + v10i * cr + v11r * di + v11i * dr;
+            // ψ ← U†ψ: `block_apply_m`'s expressions with U† (so `step_in_place` would give these bits).
+            *a_r = v00r * ar - v00i * ai + v01r * br - v01i * bi;
+            *a_i = v00r * ai + v00i * ar + v01r * bi + v01i * br;
+            *b_r = v10r * ar - v10i * ai + v11r * br - v11i * bi;
+            *b_i = v10r * ai + v10i * ar + v11r * bi + v11i * br;
+        }
+    }
+    [wx[0] + wx[1], wy[0] + wy[1], wz[0] + wz[1]]
+}
+
 /// `dst ← U·src` on qubit bit `m`.
 fn block_apply<T: Real, const D: usize, const L: usize>(
     src: &State<T, D, L>,
@@ -949,6 +1027,19 @@ fn block_apply<T: Real, const D: usize, const L: usize>(
     vectorized::<Lanes<T, L>, _>(
         #[inline(always)]
         || by_mask!(m, M, D, block_apply_m::<T, D, L, M>(src, dst, m, u)),
+    )
+}
+
+/// `ψ ← U·ψ` on qubit bit `m`: [`block_apply`]'s arithmetic without a second state, for the passes that keep
+/// no checkpoint (a copy of the state before each step cost as much as a third of the 8-qubit forward).
+fn block_apply_in_place<T: Real, const D: usize, const L: usize>(
+    psi: &mut State<T, D, L>,
+    m: usize,
+    u: &LaneMat<T, L>,
+) {
+    vectorized::<Lanes<T, L>, _>(
+        #[inline(always)]
+        || by_mask!(m, M, D, block_apply_in_place_m::<T, D, L, M>(psi, m, u)),
     )
 }
 
@@ -990,6 +1081,31 @@ fn block_apply_m<T: Real, const D: usize, const L: usize, const M: usize>(
     }
 }
 
+// Inlined into each vector path's copy of its caller.
+#[inline(always)]
+fn block_apply_in_place_m<T: Real, const D: usize, const L: usize, const M: usize>(
+    psi: &mut State<T, D, L>,
+    m: usize,
+    u: &LaneMat<T, L>,
+) {
+    let m = if M == 0 { m } else { M };
+    // `block_apply_m`'s expressions, reading each pair before writing it.
+    let [[u00r, u00i], [u01r, u01i], [u10r, u10i], [u11r, u11i]] = u;
+    let [re, im] = psi;
+    for (cr, ci) in re.chunks_exact_mut(2 * m).zip(im.chunks_exact_mut(2 * m)) {
+        let (a_r, b_r) = cr.split_at_mut(m);
+        let (a_i, b_i) = ci.split_at_mut(m);
+        let it = a_r.iter_mut().zip(a_i.iter_mut()).zip(b_r.iter_mut().zip(b_i.iter_mut()));
+        for ((xr, xi), (yr, yi)) in it {
+            let (ar, ai, br, bi) = (*xr, *xi, *yr, *yi);
+            *xr = *u00r * ar - *u00i * ai + *u01r * br - *u01i * bi;
+            *xi = *u00r * ai + *u00i * ar + *u01r * bi + *u01i * br;
+            *yr = *u10r * ar - *u10i * ai + *u11r * br - *u11i * bi;
+            *yi = *u10r * ai + *u10i * ar + *u11r * bi + *u11i * br;
+        }
+    }
+}
+
 /// Applies a run of diagonal gates (`inverse`: their inverse); `signed`: the CZ signs are already applied
 /// (a forward step does that while copying).
 fn diagonal<T: Real, const D: usize, const CAP: usize, const L: usize>(
@@ -1023,10 +1139,15 @@ fn diagonal<T: Real, const D: usize, const CAP: usize, const L: usize>(
                     None if masked => continue,
                     None => [Lanes::splat(-T::one()), Lanes::splat(T::zero())],
                 };
-                let m = bit(n, g.a as usize) | bit(n, g.b as usize);
-                for (j, (r, i)) in re.iter_mut().zip(im.iter_mut()).enumerate() {
-                    if j & m == m {
-                        [*r, *i] = cmul(ph, *r, *i);
+                // Only the amplitudes with both bits set: runs of `lo` of them, without a test per amplitude
+                // (a quarter of the loop, and no branch: a fifth of an 8-qubit training run went to the test).
+                let (ma, mb) = (bit(n, g.a as usize), bit(n, g.b as usize));
+                let (lo, hi) = (ma.min(mb), ma.max(mb));
+                for h in (hi..D).step_by(2 * hi) {
+                    for l in (h + lo..h + hi).step_by(2 * lo) {
+                        for (r, i) in re[l..l + lo].iter_mut().zip(im[l..l + lo].iter_mut()) {
+                            [*r, *i] = cmul(ph, *r, *i);
+                        }
                     }
                 }
             }
@@ -1123,8 +1244,9 @@ impl<T: Real, const CAP: usize> Sink<T, 1> for Accumulate<'_, T, CAP> {
 }
 
 /// The engine for `L` samples of one program: `K` state slots (the forward pass writes each step's state into
-/// the next, so the adjoint pass reads them instead of undoing gates; with fewer slots than steps it undoes
-/// them), the adjoint and a working state.
+/// the next, so the adjoint pass reads them instead of undoing gates; with fewer slots than steps, or when no
+/// gradient follows, it steps one state in place and the adjoint pass undoes the gates), the adjoint and a
+/// working state.
 struct Tape<T, const D: usize, const K: usize, const L: usize> {
     slots: [State<T, D, L>; K],
     psi: State<T, D, L>,
@@ -1133,8 +1255,6 @@ struct Tape<T, const D: usize, const K: usize, const L: usize> {
     observed: u32,
     executed: usize,
     stored: bool,
-    /// Whether a forward pass that kept nothing ended in `psi` (else in `lambda`).
-    in_psi: bool,
     ready: bool,
 }
 
@@ -1144,21 +1264,21 @@ impl<T: Real, const D: usize, const K: usize, const L: usize> Tape<T, D, K, L> {
     fn new() -> Self {
         let () = Self::VALID;
         let z = [[Lanes::splat(T::zero()); D]; 2];
-        Tape { slots: [z; K], psi: z, lambda: z, observed: 0, executed: 0, stored: false, in_psi: true, ready: false }
+        Tape { slots: [z; K], psi: z, lambda: z, observed: 0, executed: 0, stored: false, ready: false }
     }
 
     /// The final state of the last forward pass.
     fn state(&self) -> &State<T, D, L> {
-        match (self.stored, self.in_psi) {
-            (true, _) => &self.slots[self.executed],
-            (false, true) => &self.psi,
-            (false, false) => &self.lambda,
+        if self.stored {
+            &self.slots[self.executed]
+        } else {
+            &self.psi
         }
     }
 
     /// Runs the bound lanes from |0…0⟩ and writes `⟨O_a⟩` of lane `l < count` to `out[l·k + a]`.
-    /// `keep`: keep the states for [`Tape::backward`]; without, the pass works in two buffers (same values),
-    /// so it touches 2 states instead of one per step.
+    /// `keep`: keep the states for [`Tape::backward`] (in the slots if they are enough, else the final state,
+    /// which the backward pass undoes); without, the pass works in place in one state (same values).
     #[allow(clippy::too_many_arguments)]
     fn forward<const CAP: usize>(
         &mut self,
@@ -1202,8 +1322,6 @@ impl<T: Real, const D: usize, const K: usize, const L: usize> Tape<T, D, K, L> {
             len *= 2;
         }
         let mut j = 0;
-        // Without `keep`, the state moves between `psi` and `lambda` (free until a backward pass).
-        self.in_psi = true;
         for &s in rest {
             if !plan.runs(s, observed) {
                 continue;
@@ -1211,16 +1329,8 @@ impl<T: Real, const D: usize, const K: usize, const L: usize> Tape<T, D, K, L> {
             if self.stored {
                 let (done, next) = self.slots.split_at_mut(j + 1);
                 apply_step(plan, values, s, &done[j], &mut next[0]);
-            } else if !keep {
-                if self.in_psi {
-                    apply_step(plan, values, s, &self.psi, &mut self.lambda);
-                } else {
-                    apply_step(plan, values, s, &self.lambda, &mut self.psi);
-                }
-                self.in_psi = !self.in_psi;
             } else {
-                let src = self.psi;
-                apply_step(plan, values, s, &src, &mut self.psi);
+                step_in_place(plan, values, s, &mut self.psi, false);
             }
             j += 1;
         }
@@ -1283,10 +1393,9 @@ impl<T: Real, const D: usize, const K: usize, const L: usize> Tape<T, D, K, L> {
             }
             if self.stored {
                 // ψ after this step is the slot it wrote.
-                back_step(plan, values, s, &self.slots[j], &mut self.lambda, ops, sink)?;
+                back_step(plan, values, s, &mut self.slots[j], false, &mut self.lambda, ops, sink)?;
             } else {
-                back_step(plan, values, s, &self.psi, &mut self.lambda, ops, sink)?;
-                undo(plan, values, s, &mut self.psi);
+                back_step(plan, values, s, &mut self.psi, true, &mut self.lambda, ops, sink)?;
             }
             j -= 1;
         }
@@ -1295,8 +1404,7 @@ impl<T: Real, const D: usize, const K: usize, const L: usize> Tape<T, D, K, L> {
             self.psi = self.slots[0];
         }
         for &s in steps[..plan.initial].iter().rev() {
-            back_step(plan, values, s, &self.psi, &mut self.lambda, ops, sink)?;
-            undo(plan, values, s, &mut self.psi);
+            back_step(plan, values, s, &mut self.psi, true, &mut self.lambda, ops, sink)?;
         }
         Ok(())
     }
@@ -1341,22 +1449,28 @@ fn apply_step<T: Real, const D: usize, const CAP: usize, const L: usize>(
     }
 }
 
-/// `ψ ← step⁻¹ ψ`.
-fn undo<T: Real, const D: usize, const CAP: usize, const L: usize>(
+/// `ψ ← step ψ`, or `ψ ← step⁻¹ ψ` if `inverse`: [`apply_step`]'s values without a second state.
+fn step_in_place<T: Real, const D: usize, const CAP: usize, const L: usize>(
     plan: &Plan<T, CAP>,
     values: &Binding<T, CAP, L>,
     step: Step,
     psi: &mut State<T, D, L>,
+    inverse: bool,
 ) {
     let n = D.trailing_zeros() as usize;
     match step {
         Step::Block(bi) => {
             let b = plan.block(bi);
-            let u = dagger(&values.matrix(plan, b).lanes());
-            let src = *psi;
-            block_apply(&src, psi, bit(n, b.q as usize), Matrix::Lanes(&u));
+            let u = values.matrix(plan, b);
+            if inverse {
+                block_apply_in_place(psi, bit(n, b.q as usize), &dagger(&u.lanes()));
+            } else {
+                let mut store = None;
+                block_apply_in_place(psi, bit(n, b.q as usize), u.per_lane(&mut store));
+            }
         }
-        Step::Diagonal(r) => diagonal(plan, values, psi, plan.runs[r as usize], true, false),
+        // The CZ signs are exact (±1), so multiplying in place gives what `apply_step` does while copying.
+        Step::Diagonal(r) => diagonal(plan, values, psi, plan.runs[r as usize], inverse, false),
         Step::Cnot(a, b) => {
             let (cm, tm) = (bit(n, a as usize), bit(n, b as usize));
             cnot(&mut psi[0], cm, tm);
@@ -1365,12 +1479,15 @@ fn undo<T: Real, const D: usize, const CAP: usize, const L: usize>(
     }
 }
 
-/// The gradients of one step from ψ and λ after it, then `λ ← step† λ`.
+/// The gradients of one step from ψ and λ after it, then `λ ← step† λ`, and with `undo` `ψ ← step⁻¹ ψ` (the
+/// tape that kept no checkpoints walks ψ back this way).
+#[allow(clippy::too_many_arguments)]
 fn back_step<T: Real, const D: usize, const CAP: usize, const L: usize>(
     plan: &Plan<T, CAP>,
     values: &Binding<T, CAP, L>,
     step: Step,
-    psi: &State<T, D, L>,
+    psi: &mut State<T, D, L>,
+    undo: bool,
     lambda: &mut State<T, D, L>,
     ops: &[Op<T>],
     sink: &mut impl Sink<T, L>,
@@ -1379,7 +1496,13 @@ fn back_step<T: Real, const D: usize, const CAP: usize, const L: usize>(
     match step {
         Step::Block(bi) => {
             let b = plan.block(bi);
-            let w = block_backward(psi, lambda, bit(n, b.q as usize), values.matrix(plan, b), b.trainable);
+            let m = bit(n, b.q as usize);
+            let u = values.matrix(plan, b);
+            let w = if undo {
+                block_backward_undo(psi, lambda, m, u, b.trainable)
+            } else {
+                block_backward(psi, lambda, m, u, b.trainable)
+            };
             if !b.trainable {
                 return Ok(());
             }
@@ -1443,6 +1566,10 @@ fn back_step<T: Real, const D: usize, const CAP: usize, const L: usize>(
             cnot(&mut lambda[0], cm, tm);
             cnot(&mut lambda[1], cm, tm);
         }
+    }
+    // A block undid itself in its pass; a diagonal run's or CNOT's gradient read ψ after the step, so undo it now.
+    if undo && !matches!(step, Step::Block(_)) {
+        step_in_place(plan, values, step, psi, true);
     }
     Ok(())
 }

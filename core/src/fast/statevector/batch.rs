@@ -107,8 +107,8 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize, const L: usize> 
 
     /// Runs the bound samples from |0…0⟩ and writes `⟨O_k⟩` of sample `l` to `out[l·k + k']`.
     ///
-    /// `keep`: keep the states for [`BatchStateTape::backward`]. Without, the pass works in two buffers
-    /// (same values), so a forward-only batch touches 2 states instead of one per step.
+    /// `keep`: keep the states for [`BatchStateTape::backward`]. Without, the pass steps one state in place
+    /// (same values), so a forward-only batch writes no checkpoint.
     pub fn forward(
         &mut self,
         prog: &StateProgram<T, CAP>,
