@@ -413,18 +413,26 @@ fn against_the_state_tape<const D: usize>(
     reference.backward(&problem, w, &mut g_ref).unwrap();
     let mut sp = Box::new(StateProgram::<f64, CAP>::compile(c, params).unwrap());
     sp.bind(c, params, inputs).unwrap();
-    let mut kept = Box::new(FastStateTape::<f64, D, 256>::new());
-    let mut undone = Box::new(FastStateTape::<f64, D, 1>::new());
-    let mut e = [vec![0.0; obs.len()], vec![0.0; obs.len()]];
-    for (tape, e) in [(&mut kept, &mut e[0]), (&mut undone, &mut e[1])] {
-        tape.forward(&sp, obs, e).unwrap();
+    // Expectations and gradient of a tape with `K` slots.
+    fn run<const D: usize, const K: usize>(
+        sp: &StateProgram<f64, CAP>,
+        problem: &Problem<'_, f64, CAP>,
+        w: &[f64],
+    ) -> (Vec<f64>, Vec<f64>) {
+        let mut tape = Box::new(FastStateTape::<f64, D, K>::new());
+        let (mut e, mut g) = (vec![0.0; problem.observables.len()], vec![0.0; problem.params.len()]);
+        tape.forward(sp, problem.observables, &mut e).unwrap();
+        tape.backward(sp, problem, w, &mut g).unwrap();
+        (e, g)
+    }
+    let kept = run::<D, 256>(&sp, &problem, w);
+    let undone = run::<D, 1>(&sp, &problem, w);
+    for (e, g) in [&kept, &undone] {
         close(&format!("{what} expectations"), e, &e_ref, 1e-12);
-        let mut g = vec![0.0; params.len()];
-        tape.backward(&sp, &problem, w, &mut g).unwrap();
-        close(&format!("{what} gradient"), &g, &g_ref, 1e-12);
+        close(&format!("{what} gradient"), g, &g_ref, 1e-12);
     }
     let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-    assert_eq!(bits(&e[0]), bits(&e[1]), "{what}: kept and in-place forward passes differ");
+    assert_eq!(bits(&kept.0), bits(&undone.0), "{what}: kept and in-place forward passes differ");
 }
 
 #[test]
