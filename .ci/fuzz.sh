@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
 # Fuzzes decohere-core, and the runner's parsers, with cargo-fuzz (fuzz/, its own workspace) on the stable
-# toolchain. runner_parsers builds in cargo-fuzz's dev mode (unoptimised, still instrumented and sanitized): an
+# toolchain. runner_parsers builds in cargo-fuzz's dev mode (unoptimised, still coverage-instrumented): an
 # optimised instrumented build of the whole runner (20 monomorphised VQC sizes) takes over 20 minutes here, a
-# dev build one, and parsing is fast either way.
+# dev build about three, and parsing is fast either way. It builds without AddressSanitizer: ASan on the
+# unoptimised runner took rustc past the machine's 24 GiB (killed), against 8.3 GiB without. The runner forbids
+# unsafe code, and the core's unsafe kernels are fuzzed under ASan by gate_kernels and channels.
 #
 # cargo-fuzz passes nightly-only flags (-Zsanitizer=address, -Cpasses=sancov-module, …); RUSTC_BOOTSTRAP=1 lets
 # the stable compiler accept them. Each target first replays its saved reproducers (fuzz/regressions/<target>/),
@@ -36,7 +38,7 @@ echo "fuzz: $(cargo fuzz --version) ready after $(($(date +%s) - start)) s"
 # target needs the `runner` feature (the core targets do not build the runner).
 mode() {
     case "$1" in
-        runner_parsers) echo "--dev --features runner" ;;
+        runner_parsers) echo "--dev --sanitizer none --features runner" ;;
         *) echo --release ;;
     esac
 }
