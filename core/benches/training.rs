@@ -6,7 +6,8 @@
 //! of act + observe, then its update (3 epochs over the episode), under the same two noise settings. And
 //! one C51 update of seed 001's classical network (6 → 3 × 256 ReLU → 3 actions × 51 atoms, batch 64), with
 //! uniform and with prioritized replay. And the `seed003` sweep's dearest cell's update: the 8-qubit GridWorld
-//! VQC, noiseless, batch 16 (`dqn_update_batch16_gridworld8q_*`).
+//! VQC, noiseless, batch 16 (`dqn_update_batch16_gridworld8q_*`), and its dearest noisy cells' update: the
+//! 6-qubit GridWorld VQC under depolarize(0.003) (`dqn_update_batch16_gridworld6q_*`).
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use decohere_core::model::dense_head::DenseHead;
@@ -97,6 +98,33 @@ fn update_8q(c: &mut Criterion) {
     });
 }
 
+/// The `seed003` sweep's dearest noisy cells: one DQN update (batch 16) of the 6-qubit GridWorld VQC (6×6 grid,
+/// 5 layers, 4 actions) under per-moment depolarize(0.003) in the Pauli basis, with the runner's 6-qubit
+/// capacities (`K = 64` slots, 452 gates).
+fn update_6q_noisy(c: &mut Criterion) {
+    // The model is built on the stack before it is boxed (megabytes of checkpoints): build the agent on a
+    // thread with the runner's large agent stack, then time its updates here.
+    let build = std::thread::Builder::new().stack_size(256 << 20).spawn(|| {
+        let shape = Reupload { qubits: 6, layers: 5, encoding: Encoding::Tanh };
+        let obs: Vec<_> = (0..4).map(PauliString::z).collect();
+        let noise = NoiseModel::per_moment_depolarize(0.003).unwrap();
+        let q = Vqc::<f64, 64, 64, 452>::new(shape, &obs, noise, Estimator::Exact).unwrap();
+        let mut cfg = DqnConfig::TFQ;
+        cfg.memory = 1000;
+        let mut agent = Box::new(Dqn::<f64, _, 256, 6, 1000>::new(q, cfg, 3).unwrap());
+        let mut rng = seeded(2);
+        for i in 0..200 {
+            let mut bit = || if uniform::<f64, _>(&mut rng, 0.0, 1.0) < 0.5 { 0.0 } else { 1.0 };
+            let s: [f64; 6] = std::array::from_fn(|_| bit());
+            let n: [f64; 6] = std::array::from_fn(|_| bit());
+            agent.observe(&s, i % 4, if i % 50 == 0 { 1.0 } else { 0.0 }, &n, i % 50 == 0).unwrap();
+        }
+        agent
+    });
+    let mut agent = build.unwrap().join().unwrap();
+    c.bench_function("dqn_update_batch16_gridworld6q_pauli_p0.003_f64", |b| b.iter(|| agent.update().unwrap()));
+}
+
 fn noise<T: Real>(noisy: bool) -> NoiseModel<T> {
     if noisy {
         NoiseModel::per_moment_depolarize(T::of(0.003)).unwrap()
@@ -162,6 +190,7 @@ fn benches(c: &mut Criterion) {
     update::<f64>(c, "f64");
     update::<f32>(c, "f32");
     update_8q(c);
+    update_6q_noisy(c);
     ppo_episode::<f64>(c, "f64");
     c51_update(c);
 }

@@ -202,6 +202,9 @@ fn check_circuit<T: Real, const D: usize>(seed: u64, gates: usize, tol: f64) {
         // Every state kept, and one batch checkpoint (the rest recomputed).
         pauli_batch_is_one_at_a_time::<T, D, 64>(&what, &c, &params, &noise, &obs, &mut rng);
         pauli_batch_is_one_at_a_time::<T, D, 5>(&what, &c, &params, &noise, &obs, &mut rng);
+        // Two and three batch checkpoints: segments of several states, some kept in free slots, some not.
+        pauli_batch_is_one_at_a_time::<T, D, 8>(&what, &c, &params, &noise, &obs, &mut rng);
+        pauli_batch_is_one_at_a_time::<T, D, 12>(&what, &c, &params, &noise, &obs, &mut rng);
         // A program recompiled in place, and the cache key.
         assert!(prog.matches(&c, &params, &noise));
         let mut other = params.clone();
@@ -341,13 +344,13 @@ fn pauli_batch_is_one_at_a_time<T: Real, const D: usize, const K: usize>(
         // Without checkpoints (a target forward): the same expectations, and no gradient to take.
         batch.forward(&prog, &mut single, obs, &mut e2, false).unwrap();
         assert_eq!(bits(&e2), bits(&e1), "{what}: pauli batch of {count} expectations without checkpoints");
-        assert!(batch.backward(&prog, &single, c, &inputs, stride, obs, &weights, &mut g2).is_err());
+        assert!(batch.backward(&prog, &mut single, c, &inputs, stride, obs, &weights, &mut g2).is_err());
         batch.forward(&prog, &mut single, obs, &mut e2, true).unwrap();
-        batch.backward(&prog, &single, c, &inputs, stride, obs, &weights, &mut g2).unwrap();
+        batch.backward(&prog, &mut single, c, &inputs, stride, obs, &weights, &mut g2).unwrap();
         assert_eq!(bits(&e2), bits(&e1), "{what}: pauli batch of {count} expectations, {K} checkpoints");
         assert_eq!(bits(&g2), bits(&g1), "{what}: pauli batch of {count} gradient, {K} checkpoints");
         // A second backward needs a second forward, and the single tape's slots now hold the batch's.
-        assert!(batch.backward(&prog, &single, c, &inputs, stride, obs, &weights, &mut g2).is_err());
+        assert!(batch.backward(&prog, &mut single, c, &inputs, stride, obs, &weights, &mut g2).is_err());
         let problem = Problem::new(c, params, &inputs, noise, obs);
         assert!(single.backward(&prog, &problem, &weights[..k], &mut g2).is_err());
     }

@@ -240,7 +240,7 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize, const R: usize> 
             }
             Engine::Pauli { programs, batch } => batch.backward(
                 &programs.progs[slot],
-                &programs.tape,
+                &mut programs.tape,
                 circuit,
                 inputs,
                 stride,

@@ -100,6 +100,8 @@ struct Two<T> {
     kind: TwoKind,
     pre: [T; 2],
     post: T,
+    /// CZ steps only: how many CZs from this one on (in `twos`) its step runs (see [`cz_run`]); 1 otherwise.
+    run: u8,
 }
 
 impl<T: Real> Two<T> {
@@ -231,7 +233,7 @@ fn cap_err<const CAP: usize>(what: usize) -> Error {
 impl<T: Real, const CAP: usize> PauliProgram<T, CAP> {
     /// An empty (invalid) program, to compile into.
     pub fn new() -> Self {
-        let two = Two { a: 0, b: 0, kind: TwoKind::Identity, pre: [T::one(); 2], post: T::one() };
+        let two = Two { a: 0, b: 0, kind: TwoKind::Identity, pre: [T::one(); 2], post: T::one(), run: 1 };
         let block = Block {
             q: 0,
             general: false,
@@ -591,12 +593,24 @@ impl<T: Real, const CAP: usize> PauliProgram<T, CAP> {
         if self.n_twos >= CAP {
             return Err(cap_err::<CAP>(1));
         }
-        self.twos[self.n_twos] = Two { a: a as u8, b: b as u8, kind, pre: [pending[a], pending[b]], post };
+        self.twos[self.n_twos] = Two { a: a as u8, b: b as u8, kind, pre: [pending[a], pending[b]], post, run: 1 };
         pending[a] = T::one();
         pending[b] = T::one();
         let idx = self.n_twos as u16;
         self.n_twos += 1;
-        self.push_step(Step::Two(idx))?;
+        // A CZ straight after a run of CZs joins its step: nothing happens between them.
+        let last = self.n_steps.checked_sub(1).map(|i| self.steps.as_flattened()[i]);
+        match last {
+            Some(Step::Two(t)) if kind == TwoKind::Cz && self.twos[t as usize].kind == TwoKind::Cz => {
+                let first = &mut self.twos[t as usize];
+                if t as usize + first.run as usize == idx as usize && first.run < u8::MAX {
+                    first.run += 1;
+                } else {
+                    self.push_step(Step::Two(idx))?;
+                }
+            }
+            _ => self.push_step(Step::Two(idx))?,
+        }
         for q in [a, b] {
             open[q].clean = true;
             open[q].last_two = Some(idx);
@@ -1031,7 +1045,8 @@ fn monomial<T: Real, V: Arith<T>, const D: usize>(
 }
 
 /// Swaps the halves `z` and `z ⊕ m` of every row whose index has a bit of `rows` set (`M`: `m` as a constant,
-/// or 0).
+/// or 0). The step-by-step CZ that [`cz_run`] is checked against.
+#[cfg(test)]
 fn swap_columns<T: Copy, const D: usize, const M: usize>(c: &mut [[T; D]; D], m: usize, rows: usize) {
     let m = if M == 0 { m } else { M };
     for (x, row) in c.iter_mut().enumerate() {
@@ -1045,6 +1060,7 @@ fn swap_columns<T: Copy, const D: usize, const M: usize>(c: &mut [[T; D]; D], m:
     }
 }
 
+#[cfg(test)]
 fn swap_columns_dispatch<T: Copy, const D: usize>(c: &mut [[T; D]; D], m: usize, rows: usize) {
     match m {
         1 => swap_columns::<T, D, 1>(c, m, rows),
@@ -1056,7 +1072,9 @@ fn swap_columns_dispatch<T: Copy, const D: usize>(c: &mut [[T; D]; D], m: usize,
 }
 
 /// CZ with its folded factors: scale each entry by its row class's weight (by source slot), then move it.
-/// CZ keeps rows; a row with `x_lo` set flips `z_hi` and one with `x_hi` set flips `z_lo`.
+/// CZ keeps rows; a row with `x_lo` set flips `z_hi` and one with `x_hi` set flips `z_lo`. The one-CZ-at-a-time
+/// form [`cz_run`] is checked against.
+#[cfg(test)]
 fn cz<T: Real, V: Arith<T>, const D: usize>(c: &mut [[V; D]; D], hi: usize, lo: usize, two: &Two<T>, transpose: bool) {
     let rows = two.cz_weights();
     let mut w = [[V::lift(T::one()); D]; 4];
@@ -1085,19 +1103,73 @@ fn cz<T: Real, V: Arith<T>, const D: usize>(c: &mut [[V; D]; D], hi: usize, lo: 
     }
 }
 
-/// Applies a Clifford step: CZ row by row, others by 16-entry groups.
+/// The CZs of one step, `twos` in time order (`transpose`: their transposes in reverse order, as the adjoint
+/// meets them), row by row. CZ keeps rows, so each row goes through the whole run while it is in cache, with
+/// exactly the multiplications and moves [`cz`] makes CZ by CZ (the same bits): one sweep over the state for
+/// the run instead of three per CZ (a scaling and two column swaps), which were a third of a noisy 6-qubit
+/// GridWorld update.
+fn cz_run<T: Real, V: Arith<T>, const D: usize>(c: &mut [[V; D]; D], twos: &[Two<T>], n: usize, transpose: bool) {
+    /// CZs prepared at a time: their weights stay in registers and cache beside the row.
+    const CHUNK: usize = 8;
+    let one = V::lift(T::one());
+    let mut prep = [(0usize, 0usize, [[one; 4]; 4]); CHUNK];
+    let mut at = if transpose { twos.len() } else { 0 };
+    while if transpose { at > 0 } else { at < twos.len() } {
+        let len = if transpose { at.min(CHUNK) } else { (twos.len() - at).min(CHUNK) };
+        let chunk = if transpose { &twos[at - len..at] } else { &twos[at..at + len] };
+        for (k, p) in prep[..len].iter_mut().enumerate() {
+            // In the order the rows meet them.
+            let two = &chunk[if transpose { len - 1 - k } else { k }];
+            let (ma, mb) = (bit(n, two.a as usize), bit(n, two.b as usize));
+            let w = two.cz_weights();
+            *p = (ma.max(mb), ma.min(mb), w.map(|r| r.map(V::lift)));
+        }
+        for (x, row) in c.iter_mut().enumerate() {
+            for &(hi, lo, ref w) in &prep[..len] {
+                let f = &w[2 * (x & hi != 0) as usize + (x & lo != 0) as usize];
+                let class = |z: usize| 2 * (z & hi != 0) as usize + (z & lo != 0) as usize;
+                let mu = if x & lo != 0 { hi } else { 0 } | if x & hi != 0 { lo } else { 0 };
+                if mu == 0 {
+                    for (z, e) in row.iter_mut().enumerate() {
+                        *e = *e * f[class(z)];
+                    }
+                    continue;
+                }
+                // Pairs `z`, `y = z ⊕ μ` with the top bit of μ clear in `z`. Forward: new[y] = f(z)·old[z];
+                // transposed: new[z] = f(z)·old[y] (as `cz`'s scaling before or after its swaps).
+                let t = 1usize << (usize::BITS - 1 - mu.leading_zeros());
+                for base in (0..D).step_by(2 * t) {
+                    for z in base..base + t {
+                        let y = z ^ mu;
+                        let (a, b) = (row[z], row[y]);
+                        if transpose {
+                            row[z] = b * f[class(z)];
+                            row[y] = a * f[class(y)];
+                        } else {
+                            row[y] = a * f[class(z)];
+                            row[z] = b * f[class(y)];
+                        }
+                    }
+                }
+            }
+        }
+        if transpose {
+            at -= len;
+        } else {
+            at += len;
+        }
+    }
+}
+
+/// Applies the Clifford step starting at `twos[ti]`: its run of CZs row by row, another gate by 16-entry groups.
 #[inline]
-fn clifford<T: Real, V: Arith<T>, const D: usize>(
-    c: &mut [[V; D]; D],
-    ma: usize,
-    mb: usize,
-    two: &Two<T>,
-    transpose: bool,
-) {
+fn clifford<T: Real, V: Arith<T>, const D: usize>(c: &mut [[V; D]; D], twos: &[Two<T>], ti: usize, transpose: bool) {
+    let two = &twos[ti];
+    let n = qubits_of(D);
     if two.kind == TwoKind::Cz {
-        cz(c, ma.max(mb), ma.min(mb), two, transpose);
+        cz_run(c, &twos[ti..ti + two.run as usize], n, transpose);
     } else {
-        monomial(c, ma, mb, two, transpose);
+        monomial(c, bit(n, two.a as usize), bit(n, two.b as usize), two, transpose);
     }
 }
 
@@ -1265,7 +1337,7 @@ impl<T: Real, const D: usize, const K: usize> PauliTape<T, D, K> {
                         cphase::<T, T, D>(c, ma, mb, co, si);
                         scale_pair(c, ma | mb, two.post);
                     }
-                    _ => clifford(c, ma, mb, two, false),
+                    _ => clifford(c, &prog.twos, ti as usize, false),
                 }
             }
         }
@@ -1353,10 +1425,7 @@ impl<T: Real, const D: usize, const K: usize> PauliTape<T, D, K> {
                             }
                             cphase_step_backward(prog, two, op, &mut self.c, &mut self.lambda, &mut sink);
                         }
-                        _ => {
-                            let n = Self::QUBITS;
-                            clifford(&mut self.lambda, bit(n, two.a as usize), bit(n, two.b as usize), two, true)
-                        }
+                        _ => clifford(&mut self.lambda, &prog.twos, ti as usize, true),
                     }
                 }
             }
@@ -1588,5 +1657,90 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize> CompiledEngine<T
 impl<T: Real, const D: usize, const K: usize> Default for PauliTape<T, D, K> {
     fn default() -> Self {
         Self::new()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fast::lanes::Lanes;
+
+    /// A state and a run of noisy CZs (every pair order, both bit orders, runs longer than a chunk) from a
+    /// small deterministic generator.
+    fn case<const D: usize>(seed: u64, len: usize) -> ([[f64; D]; D], [Two<f64>; 20]) {
+        let mut r = seed;
+        let mut next = move || {
+            r ^= r << 13;
+            r ^= r >> 7;
+            r ^= r << 17;
+            (r >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut c = [[0.0; D]; D];
+        for e in c.as_flattened_mut() {
+            *e = 2.0 * next() - 1.0;
+        }
+        let n = qubits_of(D);
+        let mut twos = [Two { a: 0, b: 1, kind: TwoKind::Cz, pre: [1.0; 2], post: 1.0, run: 1 }; 20];
+        for t in twos[..len].iter_mut() {
+            let a = (next() * n as f64) as usize % n;
+            let b = (a + 1 + (next() * (n - 1) as f64) as usize % (n - 1)) % n;
+            *t = Two {
+                a: a as u8,
+                b: b as u8,
+                kind: TwoKind::Cz,
+                pre: [1.0 - 0.1 * next(), 1.0 - 0.1 * next()],
+                post: 1.0 - 0.05 * next(),
+                run: 1,
+            };
+        }
+        (c, twos)
+    }
+
+    fn one_by_one<V: Arith<f64>, const D: usize>(c: &mut [[V; D]; D], twos: &[Two<f64>], transpose: bool) {
+        let n = qubits_of(D);
+        let mut step = |t: &Two<f64>| {
+            let (ma, mb) = (bit(n, t.a as usize), bit(n, t.b as usize));
+            cz(c, ma.max(mb), ma.min(mb), t, transpose);
+        };
+        if transpose {
+            twos.iter().rev().for_each(&mut step);
+        } else {
+            twos.iter().for_each(&mut step);
+        }
+    }
+
+    fn check<const D: usize>() {
+        for (seed, len) in [(1, 1), (2, 3), (3, 8), (4, 9), (5, 20)] {
+            let (c0, twos) = case::<D>(seed, len);
+            for transpose in [false, true] {
+                let (mut a, mut b) = (c0, c0);
+                one_by_one(&mut a, &twos[..len], transpose);
+                cz_run(&mut b, &twos[..len], qubits_of(D), transpose);
+                let same = |x: &[[f64; D]; D], y: &[[f64; D]; D]| {
+                    x.as_flattened().iter().zip(y.as_flattened()).all(|(u, v)| u.to_bits() == v.to_bits())
+                };
+                assert!(same(&a, &b), "D = {D}, seed {seed}, {len} CZs, transpose {transpose}");
+                assert!(!same(&c0, &b), "the run moved nothing");
+                // The batch's lanes, each its own state.
+                let lanes = |c: &[[f64; D]; D]| c.map(|r| r.map(|v| Lanes::<f64, 4>([v, -v, 0.5 * v, v + 0.5])));
+                let (mut la, mut lb) = (lanes(&c0), lanes(&c0));
+                one_by_one(&mut la, &twos[..len], transpose);
+                cz_run(&mut lb, &twos[..len], qubits_of(D), transpose);
+                let lanes_same = la
+                    .as_flattened()
+                    .iter()
+                    .zip(lb.as_flattened())
+                    .all(|(u, v)| u.0.map(f64::to_bits) == v.0.map(f64::to_bits));
+                assert!(lanes_same, "lanes: D = {D}, seed {seed}, {len} CZs, transpose {transpose}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_run_of_czs_row_by_row_gives_the_bits_of_one_cz_at_a_time() {
+        check::<4>();
+        check::<8>();
+        check::<32>();
+        check::<64>();
     }
 }

@@ -115,9 +115,12 @@ impl<T: Real, const CAP: usize, const L: usize> Sink<T> for LaneSink<'_, T, CAP,
 pub struct BatchPauliTape<T, const D: usize, const K: usize, const CAP: usize, const L: usize> {
     c: State<T, D, L>,
     lambda: State<T, D, L>,
-    /// The step each batch checkpoint was taken before.
+    /// The step each batch checkpoint was taken before (during a reverse pass, also the states a segment's
+    /// re-walk keeps in the slots of segments already done).
     checkpoint_step: [usize; K],
     segment: usize,
+    /// The segment whose states the reverse pass has recomputed and kept (`usize::MAX`: none yet).
+    walked: usize,
     steps: usize,
     values: LaneBinding<T, CAP, L>,
     contrib: Contributions<T, CAP, L>,
@@ -144,6 +147,7 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize, const L: usize> 
             lambda: [[z; D]; D],
             checkpoint_step: [0; K],
             segment: 1,
+            walked: usize::MAX,
             steps: 0,
             values: LaneBinding {
                 cs: [[(T::one(), T::zero()); CAP]; L],
@@ -284,7 +288,7 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize, const L: usize> 
                         cphase::<T, _, D>(c, ma, mb, co, si);
                         scale_pair::<T, _, D>(c, ma | mb, two.post);
                     }
-                    _ => clifford::<T, _, D>(c, ma, mb, two, false),
+                    _ => clifford::<T, _, D>(c, &prog.twos, ti as usize, false),
                 }
             }
         }
@@ -346,7 +350,7 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize, const L: usize> 
     pub fn backward(
         &mut self,
         prog: &PauliProgram<T, CAP>,
-        store: &PauliTape<T, D, K>,
+        store: &mut PauliTape<T, D, K>,
         circuit: &Circuit<T, CAP>,
         inputs: &[T],
         stride: usize,
@@ -366,6 +370,7 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize, const L: usize> 
             return Err(Error::NoForwardPass);
         }
         self.seed_adjoint(prog, observables, weights);
+        self.walked = usize::MAX;
         self.contrib.len = 0;
         self.contrib.overflow = false;
         let steps = &prog.steps.as_flattened()[..prog.n_steps];
@@ -400,7 +405,7 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize, const L: usize> 
                             }
                             scale2::<T, _, D>(lambda, ma, mb, two.pre[0], two.pre[1]);
                         }
-                        _ => clifford::<T, _, D>(&mut self.lambda, ma, mb, two, true),
+                        _ => clifford::<T, _, D>(&mut self.lambda, &prog.twos, ti as usize, true),
                     }
                 }
             }
@@ -433,19 +438,45 @@ impl<T: Real, const D: usize, const K: usize, const CAP: usize, const L: usize> 
         }
     }
 
-    /// The state before step `i`, the `j`-th step that needs one, into `c`: its segment's checkpoint, and the
-    /// steps from there recomputed (the same values [`PauliTape`]'s `restore_state` gives each sample).
+    /// The state before step `i`, the `j`-th step that needs one, into `c` (the same values [`PauliTape`]'s
+    /// `restore_state` gives each sample). The reverse pass meets a segment's states last first: that one is
+    /// recomputed from the segment's checkpoint, and the walk keeps the states before it in the slots of the
+    /// segments already done (free now; the forward pass left `CHECKPOINTS - segments` more unused), so each
+    /// of the others is a copy, not a walk from the checkpoint again. Where the free slots run out, the
+    /// remaining states are recomputed from the last one kept. At 6 qubits (16 batch checkpoints for 36
+    /// states, segments of 3) a segment is walked once, 2 steps' worth, instead of 0 + 1 + 2; no memory beyond
+    /// the slots.
     fn restore_state(
         &mut self,
         prog: &PauliProgram<T, CAP>,
-        store: &PauliTape<T, D, K>,
+        store: &mut PauliTape<T, D, K>,
         steps: &[Step],
         i: usize,
         j: usize,
     ) {
-        let seg = j / self.segment;
-        Self::gather(store, seg, &mut self.c);
-        for &s in &steps[self.checkpoint_step[seg]..i] {
+        let (seg, pos) = (j / self.segment, j % self.segment);
+        // Position `p > 0` of segment `seg` may keep its state in slot `seg + p`.
+        let free = Self::CHECKPOINTS - 1 - seg;
+        if self.walked != seg {
+            self.walked = seg;
+            Self::gather(store, seg, &mut self.c);
+            let mut p = 0;
+            for k in self.checkpoint_step[seg]..i {
+                let s = steps[k];
+                if prog.needs_state(s) {
+                    if p > 0 && p <= free {
+                        Self::scatter(&self.c, store, seg + p);
+                        self.checkpoint_step[seg + p] = k;
+                    }
+                    p += 1;
+                }
+                Self::apply_step(prog, &self.values, &mut self.c, s);
+            }
+            return;
+        }
+        let kept = pos.min(free);
+        Self::gather(store, seg + kept, &mut self.c);
+        for &s in &steps[self.checkpoint_step[seg + kept]..i] {
             Self::apply_step(prog, &self.values, &mut self.c, s);
         }
     }
