@@ -73,6 +73,18 @@ fn update<T: Real>(c: &mut Criterion, name: &str) {
     }
 }
 
+/// 200 transitions into a GridWorld agent's replay: binary observations of `N` qubits (as seed 003 encodes a
+/// grid cell), 4 actions, a reward and an episode end every 50 steps.
+fn gridworld_replay<const N: usize>(mut observe: impl FnMut(&[f64; N], usize, f64, &[f64; N], bool)) {
+    let mut rng = seeded(2);
+    for i in 0..200 {
+        let mut bit = || if uniform::<f64, _>(&mut rng, 0.0, 1.0) < 0.5 { 0.0 } else { 1.0 };
+        let s: [f64; N] = std::array::from_fn(|_| bit());
+        let n: [f64; N] = std::array::from_fn(|_| bit());
+        observe(&s, i % 4, if i % 50 == 0 { 1.0 } else { 0.0 }, &n, i % 50 == 0);
+    }
+}
+
 /// The dearest cell of the `seed003` sweep: one DQN update (batch 16) of its 8-qubit GridWorld VQC (12×12 grid, 5
 /// layers, 4 actions, noiseless on the statevector), with the runner's 8-qubit capacities (`K = 16` slots for
 /// 40+ steps, so the tape steps one state in place and the reverse pass undoes the gates).
@@ -85,14 +97,9 @@ fn update_8q(c: &mut Criterion) {
     let mut cfg = DqnConfig::TFQ;
     cfg.memory = 1000;
     let mut agent = Box::new(Dqn::<f64, _, 256, 8, 1000>::new(q, cfg, 3).unwrap());
-    let mut rng = seeded(2);
-    for i in 0..200 {
-        // Binary observations, as seed 003 encodes a grid cell.
-        let mut bit = || if uniform::<f64, _>(&mut rng, 0.0, 1.0) < 0.5 { 0.0 } else { 1.0 };
-        let s: [f64; 8] = std::array::from_fn(|_| bit());
-        let n: [f64; 8] = std::array::from_fn(|_| bit());
-        agent.observe(&s, i % 4, if i % 50 == 0 { 1.0 } else { 0.0 }, &n, i % 50 == 0).unwrap();
-    }
+    gridworld_replay::<8>(|s, a, r, n, done| {
+        agent.observe(s, a, r, n, done).unwrap();
+    });
     c.bench_function("dqn_update_batch16_gridworld8q_statevector_noiseless_f64", |b| {
         b.iter(|| agent.update().unwrap())
     });
@@ -112,13 +119,9 @@ fn update_6q_noisy(c: &mut Criterion) {
         let mut cfg = DqnConfig::TFQ;
         cfg.memory = 1000;
         let mut agent = Box::new(Dqn::<f64, _, 256, 6, 1000>::new(q, cfg, 3).unwrap());
-        let mut rng = seeded(2);
-        for i in 0..200 {
-            let mut bit = || if uniform::<f64, _>(&mut rng, 0.0, 1.0) < 0.5 { 0.0 } else { 1.0 };
-            let s: [f64; 6] = std::array::from_fn(|_| bit());
-            let n: [f64; 6] = std::array::from_fn(|_| bit());
-            agent.observe(&s, i % 4, if i % 50 == 0 { 1.0 } else { 0.0 }, &n, i % 50 == 0).unwrap();
-        }
+        gridworld_replay::<6>(|s, a, r, n, done| {
+            agent.observe(s, a, r, n, done).unwrap();
+        });
         agent
     });
     let mut agent = build.unwrap().join().unwrap();
