@@ -1,7 +1,8 @@
 //! The same seed gives the same bits on every platform.
 //!
 //! Short training runs of the presets a study uses — noisy VQC deep-Q on FrozenLake, VQC and MLP deep-Q on
-//! CartPole, a softmax-PQC PPO agent, the Gaussian PPO agent on Pendulum, in f64 and f32 — and a hash of each
+//! CartPole, a softmax-PQC PPO agent, the Gaussian PPO agent on Pendulum, in f64 and f32, and noisy FrozenLake
+//! trained on 100 trajectories (TensorFlow Quantum's estimator) — and a hash of each
 //! one's final parameters and learning curve, compared with the committed value. The committed values were
 //! computed on x86-64 Linux; CI runs this test there and on aarch64 under qemu-user (`.ci/run`), so it fails
 //! if any maths a result depends on came from the platform (its C library's sin/cos/tanh, FMA contraction,
@@ -31,15 +32,16 @@ fn fnv1a(words: impl IntoIterator<Item = u64>) -> u64 {
     h
 }
 
-/// Trains `preset` for `episodes` episodes (no early stop) at depolarizing `p` per moment and returns the
-/// hash of its final parameters and every episode's return and mean loss.
-fn run(preset: &str, episodes: usize, p: f64, precision: Precision) -> u64 {
+/// Trains `preset` for `episodes` episodes (no early stop) at depolarizing `p` per moment with `estimator`
+/// and returns the hash of its final parameters and every episode's return and mean loss.
+fn run(preset: &str, episodes: usize, p: f64, precision: Precision, estimator: &str) -> u64 {
     let mut cfg: TrainConfig = train_preset(preset).unwrap();
     cfg.episodes = episodes;
     cfg.eval_episodes = 1;
     cfg.stop = decohere::config::StopRule::Never;
     cfg.noise = NoiseSpec { p, ..NoiseSpec::NONE };
     cfg.precision = precision;
+    cfg.estimator = estimator.parse().unwrap();
     cfg.seed = 7;
     with_agent_stack(move || {
         let mut agent = build(&cfg.agent_spec()).unwrap();
@@ -51,25 +53,26 @@ fn run(preset: &str, episodes: usize, p: f64, precision: Precision) -> u64 {
 }
 
 /// Each run and its committed hash.
-const EXPECTED: [(&str, usize, f64, Precision, u64); 7] = [
-    ("seed003-frozenlake", 30, 0.0015, Precision::F64, 0x1b051689a2bc2263),
-    ("seed003-frozenlake", 30, 0.0015, Precision::F32, 0x138b85114f5168ef),
-    ("seed003-cartpole", 12, 0.0, Precision::F64, 0x9375b1f34a7327ad),
-    ("seed003-cartpole-mlp", 40, 0.0, Precision::F64, 0x6ddd2ffb47cf9209),
-    ("seed003-cartpole-mlp", 40, 0.0, Precision::F32, 0xb0dac0f7c2be1b3e),
-    ("seed002-ppo", 8, 0.0, Precision::F64, 0x9598a17567c62883),
-    ("pendulum-ppo", 3, 0.0, Precision::F64, 0x6a669660cf17c0bd),
+const EXPECTED: [(&str, usize, f64, Precision, &str, u64); 8] = [
+    ("seed003-frozenlake", 30, 0.0015, Precision::F64, "exact", 0x1b051689a2bc2263),
+    ("seed003-frozenlake", 30, 0.0015, Precision::F32, "exact", 0x138b85114f5168ef),
+    ("seed003-frozenlake", 30, 0.0015, Precision::F64, "trajectories:100", 0x9b768f6eb7f052b0),
+    ("seed003-cartpole", 12, 0.0, Precision::F64, "exact", 0x9375b1f34a7327ad),
+    ("seed003-cartpole-mlp", 40, 0.0, Precision::F64, "exact", 0x6ddd2ffb47cf9209),
+    ("seed003-cartpole-mlp", 40, 0.0, Precision::F32, "exact", 0xb0dac0f7c2be1b3e),
+    ("seed002-ppo", 8, 0.0, Precision::F64, "exact", 0x9598a17567c62883),
+    ("pendulum-ppo", 3, 0.0, Precision::F64, "exact", 0x6a669660cf17c0bd),
 ];
 
 #[test]
 fn training_gives_the_committed_bits() {
     let mut wrong = Vec::new();
-    for (preset, episodes, p, precision, want) in EXPECTED {
-        let got = run(preset, episodes, p, precision);
-        println!("(\"{preset}\", {episodes}, {p:?}, Precision::{precision:?}, {got:#018x}),");
+    for (preset, episodes, p, precision, estimator, want) in EXPECTED {
+        let got = run(preset, episodes, p, precision, estimator);
+        println!("(\"{preset}\", {episodes}, {p:?}, Precision::{precision:?}, \"{estimator}\", {got:#018x}),");
         if got != want {
             wrong.push(format!(
-                "{preset} ({episodes} episodes, p = {p}, {precision:?}): {got:#018x}, committed {want:#018x}"
+                "{preset} ({episodes} episodes, p = {p}, {precision:?}, {estimator}): {got:#018x}, committed {want:#018x}"
             ));
         }
     }

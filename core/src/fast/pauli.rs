@@ -1045,8 +1045,7 @@ fn monomial<T: Real, V: Arith<T>, const D: usize>(
 }
 
 /// Swaps the halves `z` and `z ⊕ m` of every row whose index has a bit of `rows` set (`M`: `m` as a constant,
-/// or 0). The step-by-step CZ that [`cz_run`] is checked against.
-#[cfg(test)]
+/// or 0).
 fn swap_columns<T: Copy, const D: usize, const M: usize>(c: &mut [[T; D]; D], m: usize, rows: usize) {
     let m = if M == 0 { m } else { M };
     for (x, row) in c.iter_mut().enumerate() {
@@ -1060,7 +1059,6 @@ fn swap_columns<T: Copy, const D: usize, const M: usize>(c: &mut [[T; D]; D], m:
     }
 }
 
-#[cfg(test)]
 fn swap_columns_dispatch<T: Copy, const D: usize>(c: &mut [[T; D]; D], m: usize, rows: usize) {
     match m {
         1 => swap_columns::<T, D, 1>(c, m, rows),
@@ -1072,9 +1070,8 @@ fn swap_columns_dispatch<T: Copy, const D: usize>(c: &mut [[T; D]; D], m: usize,
 }
 
 /// CZ with its folded factors: scale each entry by its row class's weight (by source slot), then move it.
-/// CZ keeps rows; a row with `x_lo` set flips `z_hi` and one with `x_hi` set flips `z_lo`. The one-CZ-at-a-time
-/// form [`cz_run`] is checked against.
-#[cfg(test)]
+/// CZ keeps rows; a row with `x_lo` set flips `z_hi` and one with `x_hi` set flips `z_lo`.
+#[inline]
 fn cz<T: Real, V: Arith<T>, const D: usize>(c: &mut [[V; D]; D], hi: usize, lo: usize, two: &Two<T>, transpose: bool) {
     let rows = two.cz_weights();
     let mut w = [[V::lift(T::one()); D]; 4];
@@ -1161,13 +1158,31 @@ fn cz_run<T: Real, V: Arith<T>, const D: usize>(c: &mut [[V; D]; D], twos: &[Two
     }
 }
 
-/// Applies the Clifford step starting at `twos[ti]`: its run of CZs row by row, another gate by 16-entry groups.
+/// The CZs of one step one at a time with [`cz`] (`transpose`: their transposes in reverse order), the form
+/// [`cz_run`] is checked against.
+fn cz_steps<T: Real, V: Arith<T>, const D: usize>(c: &mut [[V; D]; D], twos: &[Two<T>], transpose: bool) {
+    let n = qubits_of(D);
+    for k in 0..twos.len() {
+        let t = &twos[if transpose { twos.len() - 1 - k } else { k }];
+        let (ma, mb) = (bit(n, t.a as usize), bit(n, t.b as usize));
+        cz(c, ma.max(mb), ma.min(mb), t, transpose);
+    }
+}
+
+/// Applies the Clifford step starting at `twos[ti]`: its run of CZs, another gate by 16-entry groups.
 #[inline]
 fn clifford<T: Real, V: Arith<T>, const D: usize>(c: &mut [[V; D]; D], twos: &[Two<T>], ti: usize, transpose: bool) {
     let two = &twos[ti];
     let n = qubits_of(D);
     if two.kind == TwoKind::Cz {
-        cz_run(c, &twos[ti..ti + two.run as usize], n, transpose);
+        let run = &twos[ti..ti + two.run as usize];
+        // Up to 4 qubits a row is too short for the run's per-entry classes to pay: three vectorised sweeps
+        // with constant masks per CZ are faster there (the same bits either way).
+        if D <= 16 {
+            cz_steps(c, run, transpose);
+        } else {
+            cz_run(c, run, n, transpose);
+        }
     } else {
         monomial(c, bit(n, two.a as usize), bit(n, two.b as usize), two, transpose);
     }
@@ -1696,25 +1711,12 @@ mod tests {
         (c, twos)
     }
 
-    fn one_by_one<V: Arith<f64>, const D: usize>(c: &mut [[V; D]; D], twos: &[Two<f64>], transpose: bool) {
-        let n = qubits_of(D);
-        let mut step = |t: &Two<f64>| {
-            let (ma, mb) = (bit(n, t.a as usize), bit(n, t.b as usize));
-            cz(c, ma.max(mb), ma.min(mb), t, transpose);
-        };
-        if transpose {
-            twos.iter().rev().for_each(&mut step);
-        } else {
-            twos.iter().for_each(&mut step);
-        }
-    }
-
     fn check<const D: usize>() {
         for (seed, len) in [(1, 1), (2, 3), (3, 8), (4, 9), (5, 20)] {
             let (c0, twos) = case::<D>(seed, len);
             for transpose in [false, true] {
                 let (mut a, mut b) = (c0, c0);
-                one_by_one(&mut a, &twos[..len], transpose);
+                cz_steps(&mut a, &twos[..len], transpose);
                 cz_run(&mut b, &twos[..len], qubits_of(D), transpose);
                 let same = |x: &[[f64; D]; D], y: &[[f64; D]; D]| {
                     x.as_flattened().iter().zip(y.as_flattened()).all(|(u, v)| u.to_bits() == v.to_bits())
@@ -1724,7 +1726,7 @@ mod tests {
                 // The batch's lanes, each its own state.
                 let lanes = |c: &[[f64; D]; D]| c.map(|r| r.map(|v| Lanes::<f64, 4>([v, -v, 0.5 * v, v + 0.5])));
                 let (mut la, mut lb) = (lanes(&c0), lanes(&c0));
-                one_by_one(&mut la, &twos[..len], transpose);
+                cz_steps(&mut la, &twos[..len], transpose);
                 cz_run(&mut lb, &twos[..len], qubits_of(D), transpose);
                 let lanes_same = la
                     .as_flattened()

@@ -19,7 +19,7 @@ use crate::sim::gate::Gate;
 use crate::sim::noise::NoiseModel;
 use crate::sim::pauli::MAX_OBSERVABLES;
 use crate::sim::problem::Problem;
-use crate::sim::rng::{uniform01, Rng};
+use crate::sim::rng::{threshold53, Rng};
 use crate::sim::state::QuantumState;
 use crate::sim::statevector::StateVector;
 use crate::sim::trajectory::{apply_record_word, draw_paulis};
@@ -206,15 +206,17 @@ impl<T: Real, const D: usize, const K: usize, const M: usize> TrajectoryTape<T, 
         // One Pauli channel after every moment: the same thresholds at every site, so compare directly.
         if let NoiseModel::PerMoment(ch) = noise {
             if let Some([_, px, py, pz]) = ch.pauli_probabilities() {
-                // Accumulated as `draw_pauli` accumulates them, so the comparisons are the same.
+                // Accumulated as `draw_pauli` accumulates them, and compared as integers (`threshold53`), so
+                // every comparison `uniform01 < c` has the same outcome.
                 let c1 = px.as_f64();
                 let (c2, c3) = (c1 + py.as_f64(), c1 + py.as_f64() + pz.as_f64());
+                let (t1, t2, t3) = (threshold53(c1), threshold53(c2), threshold53(c3));
                 for m in 0..circuit.moments() {
                     let mut word = 0u32;
                     for q in 0..circuit.qubits() {
-                        let u = uniform01(rng);
-                        if u < c3 {
-                            word |= (1 + u32::from(u >= c1) + u32::from(u >= c2)) << (2 * q);
+                        let k = rng.next_u64() >> 11;
+                        if k < t3 {
+                            word |= (1 + u32::from(k >= t1) + u32::from(k >= t2)) << (2 * q);
                         }
                     }
                     self.record[m] = word;

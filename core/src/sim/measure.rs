@@ -68,7 +68,7 @@ pub fn binomial<R: Rng + ?Sized>(n: u32, p: f64, rng: &mut R) -> u32 {
     if p >= 1.0 {
         return n;
     }
-    let t = libm::ceil(p * (1u64 << 53) as f64) as u64;
+    let t = crate::sim::rng::threshold53(p);
     let mut successes = 0u32;
     let mut left = n;
     while left > 0 {

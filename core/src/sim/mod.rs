@@ -1,6 +1,7 @@
 //! Simulation: scalars, complex numbers, gates, channels and noise models, circuits, statevectors and density
 //! matrices, measurement and Pauli trajectories. Nothing here knows about gradients, models or agents.
 
+mod amplitude_pairs;
 pub mod channel;
 pub mod circuit;
 pub mod complex;

@@ -19,6 +19,14 @@ pub fn uniform01<R: Rng + ?Sized>(rng: &mut R) -> f64 {
     (rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
 }
 
+/// The integer `t` with `uniform01 < p` exactly when the draw's 53-bit integer `k = next_u64() >> 11` is below
+/// `t`: `k·2⁻⁵³ < p` ⇔ `k < p·2⁵³` (scaling by a power of two is exact) ⇔ `k < ⌈p·2⁵³⌉`. For `0 ≤ p`
+/// (a probability, or a sum of them a rounding above 1).
+#[inline]
+pub(crate) fn threshold53(p: f64) -> u64 {
+    libm::ceil(p * (1u64 << 53) as f64) as u64
+}
+
 /// Uniform in [lo, hi).
 #[inline]
 pub fn uniform<T: Real, R: Rng + ?Sized>(rng: &mut R, lo: f64, hi: f64) -> T {

@@ -1,6 +1,7 @@
 //! Pure states: `StateVector<T, D>` with `D = 2^n` amplitudes, for noiseless runs and trajectories.
 
 use crate::error::{Error, Result};
+use crate::sim::amplitude_pairs;
 use crate::sim::complex::{zero, Mat2, C};
 use crate::sim::pauli::{i_power, PauliString};
 use crate::sim::state::{bit, pauli_phase, qubits_of, QuantumState};
@@ -129,38 +130,21 @@ impl<T: Real, const D: usize> QuantumState<T> for StateVector<T, D> {
 
     #[inline]
     fn single_raw(&mut self, q: usize, m: &Mat2<T>) {
-        let mask = bit(Self::QUBITS, q);
-        let [[m00, m01], [m10, m11]] = *m;
-        // Pairs (i, i|mask) lie in blocks of 2·mask: the low half and high half of each block.
-        for block in self.amps.chunks_exact_mut(2 * mask) {
-            let (lo, hi) = block.split_at_mut(mask);
-            for (a, b) in lo.iter_mut().zip(hi.iter_mut()) {
-                let (x, y) = (*a, *b);
-                *a = m00 * x + m01 * y;
-                *b = m10 * x + m11 * y;
-            }
-        }
+        amplitude_pairs::single(&mut self.amps, bit(Self::QUBITS, q), m);
     }
 
     #[inline]
     fn diagonal_raw(&mut self, q: usize, d0: C<T>, d1: C<T>) {
-        let mask = bit(Self::QUBITS, q);
-        for block in self.amps.chunks_exact_mut(2 * mask) {
-            let (lo, hi) = block.split_at_mut(mask);
-            for a in lo.iter_mut() {
-                *a = *a * d0;
-            }
-            for b in hi.iter_mut() {
-                *b = *b * d1;
-            }
-        }
+        amplitude_pairs::diagonal(&mut self.amps, bit(Self::QUBITS, q), d0, d1);
     }
 
     fn controlled_phase_raw(&mut self, a: usize, b: usize, phase: C<T>) {
         let m = bit(Self::QUBITS, a) | bit(Self::QUBITS, b);
+        // CZ negates: `−x` has the bits of `(−1 + 0i)·x` wherever that is not zero (see `amplitude_pairs`).
+        let cz = phase.re == -T::one() && phase.im == T::zero();
         for (j, amp) in self.amps.iter_mut().enumerate() {
             if j & m == m {
-                *amp = *amp * phase;
+                *amp = if cz { -*amp } else { *amp * phase };
             }
         }
     }
