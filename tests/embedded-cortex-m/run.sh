@@ -60,7 +60,7 @@ fi
 # The demo has its own workspace; each build its own target directory (the ELFs share names), and a global
 # CARGO_TARGET_DIR must not move them.
 # Panic locations put source paths into flash, so the footprint would depend on where the checkout and
-# CARGO_HOME are (40 B more in a clone at /work/ci-clone than at /work/main; the DQN firmware has ~550 B to
+# CARGO_HOME are (40 B more in a clone at /work/ci-clone than at /work/main; the DQN firmware has ~600 B to
 # spare): the builds map both to fixed names. (Cargo's `trim-paths` does this, but is not stable in this
 # toolchain.) The flags replace .cargo/config.toml's, so its linker script argument is repeated.
 rustflags=$(printf '%s\x1f%s\x1f%s' -Clink-arg=-Tlink.x "--remap-path-prefix=$root=/decohere" \

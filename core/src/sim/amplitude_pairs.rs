@@ -8,9 +8,16 @@
 //!   non-zero result bit for bit the same (adding or subtracting a zero is exact, and IEEE sums commute), so
 //!   only the sign of an exactly zero amplitude can differ, which no later product, sum or comparison
 //!   distinguishes.
+//!
+//! Both come with the `fast` feature. Microcontroller builds (without it) keep the one generic kernel with a
+//! runtime mask: the specialised copies cost flash, and the DQN firmware has about 0.6 KiB of its 64 KiB to
+//! spare (`tests/embedded-cortex-m/measured/footprint.txt`).
 
 use crate::sim::complex::{Mat2, C};
 use crate::Real;
+
+/// Whether the kernels are specialised (the `fast` feature; see the module's comment).
+pub(crate) const SPECIALISED: bool = cfg!(feature = "fast");
 
 /// How a single-qubit matrix's zero parts let it be applied.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -43,6 +50,9 @@ impl Structure {
 #[inline]
 pub(crate) fn single<T: Real, const D: usize>(amps: &mut [C<T>; D], mask: usize, m: &Mat2<T>) {
     let [[m00, m01], [m10, m11]] = *m;
+    if !SPECIALISED {
+        return pairs::<T, D, 0>(amps, mask, |x, y| (m00 * x + m01 * y, m10 * x + m11 * y));
+    }
     match Structure::of(m) {
         Structure::Real => {
             let (p, q, r, s) = (m00.re, m01.re, m10.re, m11.re);
@@ -64,6 +74,9 @@ pub(crate) fn single<T: Real, const D: usize>(amps: &mut [C<T>; D], mask: usize,
 /// Multiplies the amplitudes with qubit bit `mask` clear by `d0` and the others by `d1`.
 #[inline]
 pub(crate) fn diagonal<T: Real, const D: usize>(amps: &mut [C<T>; D], mask: usize, d0: C<T>, d1: C<T>) {
+    if !SPECIALISED {
+        return pairs::<T, D, 0>(amps, mask, |x, y| (x * d0, y * d1));
+    }
     for_pairs(amps, mask, |x, y| (x * d0, y * d1));
 }
 

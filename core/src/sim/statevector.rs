@@ -141,7 +141,7 @@ impl<T: Real, const D: usize> QuantumState<T> for StateVector<T, D> {
     fn controlled_phase_raw(&mut self, a: usize, b: usize, phase: C<T>) {
         let m = bit(Self::QUBITS, a) | bit(Self::QUBITS, b);
         // CZ negates: `−x` has the bits of `(−1 + 0i)·x` wherever that is not zero (see `amplitude_pairs`).
-        let cz = phase.re == -T::one() && phase.im == T::zero();
+        let cz = amplitude_pairs::SPECIALISED && phase.re == -T::one() && phase.im == T::zero();
         for (j, amp) in self.amps.iter_mut().enumerate() {
             if j & m == m {
                 *amp = if cz { -*amp } else { *amp * phase };
