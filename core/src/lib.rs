@@ -10,6 +10,43 @@
 //!
 //! Qubit 0 is the most significant bit of a basis index (Cirq's order); channels follow Cirq's conventions.
 
+/// Runs `$body` with the const `$M` equal to the qubit bit `$m` when it is small (where loop overheads would
+/// dominate), 0 (meaning: use the runtime value) otherwise. Shared by the compiled engines' block kernels and
+/// the statevector's pair kernels (`sim::amplitude_pairs`); defined before the modules so they all see it. A
+/// bit is below the dimension `$D`, so the arms for bits that cannot occur are left out at compile time
+/// (`const` guards: the compiler does not instantiate them), which spares the small circuits four of the six
+/// copies of each kernel.
+macro_rules! by_mask {
+    ($m:expr, $M:ident, $D:ident, $body:expr) => {
+        match $m {
+            1 => {
+                const $M: usize = 1;
+                $body
+            }
+            2 if const { 2 < $D } => {
+                const $M: usize = 2;
+                $body
+            }
+            4 if const { 4 < $D } => {
+                const $M: usize = 4;
+                $body
+            }
+            8 if const { 8 < $D } => {
+                const $M: usize = 8;
+                $body
+            }
+            16 if const { 16 < $D } => {
+                const $M: usize = 16;
+                $body
+            }
+            _ => {
+                const $M: usize = 0;
+                $body
+            }
+        }
+    };
+}
+
 // The layers, bottom to top: each module uses only the ones before it (`core/tests/layers.rs` checks it).
 // The comments keep rustfmt from sorting the list alphabetically.
 

@@ -83,15 +83,7 @@ pub(crate) fn diagonal<T: Real, const D: usize>(amps: &mut [C<T>; D], mask: usiz
 /// Runs `f` on every pair `(i, i | mask)`, the mask a constant when small.
 #[inline(always)]
 fn for_pairs<T: Real, const D: usize>(amps: &mut [C<T>; D], mask: usize, f: impl Fn(C<T>, C<T>) -> (C<T>, C<T>)) {
-    // A mask is below D, so arms that cannot occur are not instantiated (`const` guards).
-    match mask {
-        1 => pairs::<T, D, 1>(amps, mask, f),
-        2 if const { 2 < D } => pairs::<T, D, 2>(amps, mask, f),
-        4 if const { 4 < D } => pairs::<T, D, 4>(amps, mask, f),
-        8 if const { 8 < D } => pairs::<T, D, 8>(amps, mask, f),
-        16 if const { 16 < D } => pairs::<T, D, 16>(amps, mask, f),
-        _ => pairs::<T, D, 0>(amps, mask, f),
-    }
+    by_mask!(mask, M, D, pairs::<T, D, M>(amps, mask, f))
 }
 
 /// [`for_pairs`] with the mask `M` (0: the runtime `mask`). Pairs lie in blocks of `2·mask`: the low half and
