@@ -42,17 +42,26 @@ mode() {
         *) echo --release ;;
     esac
 }
+# Per-target RUSTFLAGS (cargo-fuzz appends its own), likewise the same for all three: runner_parsers parses
+# and validates but builds no model, so the runner's quantum models are compiled for 1–4 qubits only
+# (`--cfg decohere_small_models`, std-runner/src/model/qubits.rs), the bigger sizes being most of its build.
+flags() {
+    case "$1" in
+        runner_parsers) echo "--cfg decohere_small_models" ;;
+        *) echo "" ;;
+    esac
+}
 
 cd "$fuzz"
 t0=$(date +%s)
 for t in $targets; do
-    cargo fuzz build $(mode "$t") "${extra[@]}" "$t"
+    RUSTFLAGS="$(flags "$t")" cargo fuzz build $(mode "$t") "${extra[@]}" "$t"
 done
 echo "fuzz: built $targets in $(($(date +%s) - t0)) s"
 
 decode() {
     echo "fuzz: $1 failed on $fuzz/$2 ($(wc -c <"$2") bytes); decoded:"
-    cargo fuzz fmt $(mode "$1") "${extra[@]}" "$1" "$2" 2>&1 | sed -n '/Output of/,$p' || true
+    RUSTFLAGS="$(flags "$1")" cargo fuzz fmt $(mode "$1") "${extra[@]}" "$1" "$2" 2>&1 | sed -n '/Output of/,$p' || true
 }
 
 show_crashes() {
@@ -74,7 +83,7 @@ for t in $targets; do
     shopt -u nullglob
     for f in "${saved[@]}"; do
         echo "fuzz: $t: replaying saved input $f"
-        if ! cargo fuzz run $(mode "$t") "${extra[@]}" "$t" "$f" -- -timeout=30; then
+        if ! RUSTFLAGS="$(flags "$t")" cargo fuzz run $(mode "$t") "${extra[@]}" "$t" "$f" -- -timeout=30; then
             ok=0
             decode "$t" "$f"
         fi
@@ -82,7 +91,7 @@ for t in $targets; do
     if [ $ok = 1 ]; then
         echo "fuzz: $t: fuzzing for $seconds s"
         mkdir -p "corpus/$t"
-        if ! cargo fuzz run $(mode "$t") "${extra[@]}" "$t" -- -max_total_time="$seconds" -timeout=30 -print_final_stats=1; then
+        if ! RUSTFLAGS="$(flags "$t")" cargo fuzz run $(mode "$t") "${extra[@]}" "$t" -- -max_total_time="$seconds" -timeout=30 -print_final_stats=1; then
             ok=0
         fi
     fi

@@ -280,29 +280,6 @@ mod tests {
         assert!(e.0.contains("unknown preset 'nope'") && e.0.contains("tfq-tutorial"), "{e}");
     }
 
-    /// Seed 001's quantum agent: 3·(L+1)·6 rotations, 6·L input scalings and 3 output weights, for the layer
-    /// counts the thesis tried; its classical C51 network: 6 → 256 → 256 → 256 → 3 × 51.
-    #[test]
-    fn seed001_parameter_counts() {
-        crate::agent::with_agent_stack(|| {
-            for (layers, expected) in [(6, 165), (8, 213), (10, 261), (14, 357)] {
-                let mut c = train_preset("seed001-acrobot-vqc").unwrap();
-                c.model = VqcSpec { layers, ..VqcSpec::default() }.into();
-                let agent = crate::agent::build(&c.agent_spec()).unwrap();
-                assert_eq!(agent.param_len(), expected, "{layers} layers");
-                println!("seed001 VQC, {layers} layers: {} parameters", agent.param_len());
-            }
-            let c51 = crate::agent::build(&train_preset("seed001-acrobot-c51").unwrap().agent_spec()).unwrap();
-            assert_eq!(c51.param_len(), 7 * 256 + 2 * 257 * 256 + 257 * 153);
-            // C51 on the VQC: the model keeps its three ⟨Z⟩ and a dense 3 → 3 × 51 head goes on top.
-            let mut c = train_preset("seed001-acrobot-vqc").unwrap();
-            c.set_algo_spec(AlgoSpec::C51(C51Config::SEED001));
-            let agent = crate::agent::build(&c.agent_spec()).unwrap();
-            assert_eq!(agent.params().len(), 213);
-            assert_eq!(agent.algo_state()["categorical_head"].len(), 3 * 153 + 153);
-        });
-    }
-
     /// A step budget ends training at the episode where the steps run out, and says nothing about solving.
     #[test]
     fn a_step_budget_stops_at_its_steps() {

@@ -27,6 +27,9 @@ echo "aarch64: $(qemu-aarch64 --version | head -n 1)"
 
 export CARGO_TARGET_AARCH64_UNKNOWN_LINUX_GNU_LINKER=aarch64-linux-gnu-gcc
 export CARGO_TARGET_AARCH64_UNKNOWN_LINUX_GNU_RUNNER="qemu-aarch64 -L /usr/aarch64-linux-gnu"
+# Every run of same_bits.rs is a 3- or 4-qubit model: compiling the runner's models for 1–4 qubits only
+# (std-runner/src/model/qubits.rs) leaves those sizes' code as it is and takes most of the cross build away.
+export CARGO_TARGET_AARCH64_UNKNOWN_LINUX_GNU_RUSTFLAGS="--cfg decohere_small_models"
 t0=$(date +%s)
 cargo test -p decohere-tests --test same_bits --target "$target" -- --nocapture
 echo "aarch64: built and ran in $(( $(date +%s) - t0 )) s"

@@ -4,11 +4,13 @@
 //! the agent layer implements.
 
 mod bounds;
+mod boxed_model;
 pub mod capacity;
 mod dyn_model;
 mod family;
 mod flags;
 mod ops;
+pub use boxed_model::BoxedModel;
 pub use dyn_model::DynModel;
 mod qubits;
 mod registry;

@@ -26,29 +26,53 @@ pub const OBS: usize = 16;
 macro_rules! by_qubits {
     ($compiled:ident::<$T:ty, $V:ty>, $spec:expr, $ctx:expr, $visitor:expr, $gates:ident $(, $statevector:ident)?) => {
         $crate::model::qubits::by_qubits!(@arms ($compiled, $T, $V, $spec, $ctx, $visitor, $gates) [$($statevector)?]
-            density: 1 => 64, 2 => 64, 3 => 64, 4 => 64, 5 => 64, 6 => 64, 7 => 32, 8 => 16, 9 => 8, 10 => 4;
+            density: 1 => 64, 2 => 64, 3 => 64, 4 => 64;
+            big: 5 => 64, 6 => 64, 7 => 32, 8 => 16, 9 => 8, 10 => 4;
             statevector: 11, 12, 13, 14, 15, 16)
     };
     (@arms ($compiled:ident, $T:ty, $V:ty, $spec:expr, $ctx:expr, $visitor:expr, $gates:ident) []
-        density: $($n:literal => $k:literal),*; statevector: $($m:literal),*) => {
+        density: $($n:literal => $k:literal),*; big: $($b:literal => $bk:literal),*; statevector: $($m:literal),*) => {
         match $ctx.inputs {
             $($n => $compiled::<$T, $V, { 1 << $n }, $k, { $gates($n) }>($spec, $ctx, $visitor),)*
+            $(#[cfg(not(any(test, decohere_small_models)))]
+            $b => $compiled::<$T, $V, { 1 << $b }, $bk, { $gates($b) }>($spec, $ctx, $visitor),)*
             n => $crate::bail!(
                 "a quantum model on {n} qubits is not compiled in: allowed are 1..={}",
-                $crate::model::MAX_DENSITY_QUBITS
+                $crate::model::qubits::compiled_in($crate::model::MAX_DENSITY_QUBITS)
             ),
         }
     };
     (@arms ($compiled:ident, $T:ty, $V:ty, $spec:expr, $ctx:expr, $visitor:expr, $gates:ident) [statevector]
-        density: $($n:literal => $k:literal),*; statevector: $($m:literal),*) => {
+        density: $($n:literal => $k:literal),*; big: $($b:literal => $bk:literal),*; statevector: $($m:literal),*) => {
         match $ctx.inputs {
             $($n => $compiled::<$T, $V, { 1 << $n }, $k, { $gates($n) }, { 1 << $n }>($spec, $ctx, $visitor),)*
-            $($m => $compiled::<$T, $V, { 1 << $m }, 4, { $gates($m) }, 2>($spec, $ctx, $visitor),)*
+            $(#[cfg(not(any(test, decohere_small_models)))]
+            $b => $compiled::<$T, $V, { 1 << $b }, $bk, { $gates($b) }, { 1 << $b }>($spec, $ctx, $visitor),)*
+            $(#[cfg(not(any(test, decohere_small_models)))]
+            $m => $compiled::<$T, $V, { 1 << $m }, 4, { $gates($m) }, 2>($spec, $ctx, $visitor),)*
             n => $crate::bail!(
                 "a quantum model on {n} qubits is not compiled in: allowed are 1..={}",
-                $crate::model::MAX_VQC_QUBITS
+                $crate::model::qubits::compiled_in($crate::model::MAX_VQC_QUBITS)
             ),
         }
     };
 }
 pub(crate) use by_qubits;
+
+/// The most qubits of the small-models build (below).
+pub(crate) const SMALL_MODELS_QUBITS: usize = 4;
+
+/// The largest qubit count compiled in, for a kind whose full builds go to `max`.
+///
+/// A build with `--cfg decohere_small_models` (and the runner's own unit-test build) compiles every quantum
+/// kind for 1–4 qubits only. Each size's engines are monomorphised per kind and precision, and the sizes
+/// past four are most of the runner's build time; builds that only run small circuits use this: the unit
+/// tests (their bigger models are in `std-runner/tests/`, which link the full library) and the aarch64
+/// same-bits check (`tests/aarch64/run.sh`, whose runs are all 3–4 qubits).
+pub(crate) const fn compiled_in(max: usize) -> usize {
+    if cfg!(any(test, decohere_small_models)) {
+        SMALL_MODELS_QUBITS
+    } else {
+        max
+    }
+}

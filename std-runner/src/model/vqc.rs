@@ -270,68 +270,6 @@ mod tests {
         assert_eq!(s(d.observables(7, 4).unwrap()), ["Z0", "Z1", "Z2", "Z3"]);
     }
 
-    /// Builds a `qubits`-qubit VQC (2 actions, f64) under `noise` and `estimator` and returns its parameter
-    /// count and the Q-values of a random observation at random parameters.
-    fn build_and_run(qubits: usize, noise: &crate::spec::NoiseSpec, estimator: Estimator) -> Result<(usize, Vec<f64>)> {
-        use crate::model::ModelSpec;
-        use decohere_core::sim::rng::seeded;
-        struct Run;
-        impl ModelVisitor for Run {
-            type Output = (usize, Vec<f64>);
-            fn visit<T: Real, Q: ModelOps<T> + 'static, const P: usize, const O: usize>(
-                self,
-                mut model: Q,
-            ) -> Result<(usize, Vec<f64>)> {
-                let mut rng = seeded(7);
-                let mut params = vec![T::zero(); model.param_len()];
-                model.init(&mut params, &mut rng)?;
-                let obs: Vec<T> = (0..model.input_len()).map(|i| T::of(0.1 * i as f64 - 0.4)).collect();
-                let mut out = vec![T::zero(); model.output_len()];
-                model.forward(&params, &obs, &mut out, &mut rng)?;
-                Ok((model.param_len(), out.iter().map(|x| x.as_f64()).collect()))
-            }
-        }
-        let spec = ModelSpec::Vqc(VqcSpec { layers: 2, ..VqcSpec::default() });
-        spec.validate(qubits, 2)?;
-        let noise = *noise;
-        crate::agent::with_agent_stack(move || {
-            let ctx = crate::model::BuildContext {
-                inputs: qubits,
-                outputs: 2,
-                critic: false,
-                noise: &noise,
-                estimator,
-                precision: crate::spec::Precision::F64,
-            };
-            spec.build(&ctx, Run)
-        })
-    }
-
-    /// Past 10 qubits the VQC is compiled statevector only: it builds and runs noiseless and by trajectories
-    /// under noise, and refuses in one line what needs a density matrix (exact under noise, shots). The
-    /// core's `statevector_only` test checks these sizes' values and gradients against the reference.
-    #[test]
-    fn statevector_only_sizes_past_ten_qubits() {
-        use crate::spec::NoiseSpec;
-        let noisy = NoiseSpec { p: 0.003, ..NoiseSpec::NONE };
-        for n in [11, 16] {
-            let (params, q) = build_and_run(n, &NoiseSpec::NONE, Estimator::Exact).unwrap();
-            // λ: 2 layers × n; θ: (2 + 1) layers × n × 3 rotations; w: one per action.
-            assert_eq!(params, 2 * n + 9 * n + 2, "{n} qubits");
-            assert!(q.iter().all(|x| x.is_finite()), "{n} qubits: {q:?}");
-            let (_, t) = build_and_run(n, &noisy, Estimator::Trajectories { count: 2 }).unwrap();
-            assert!(t.iter().all(|x| x.is_finite()), "{n} qubits, trajectories: {t:?}");
-            for estimator in [Estimator::Exact, Estimator::Shots { count: 10, readout: 0.0 }] {
-                let noise = if estimator == Estimator::Exact { &noisy } else { &NoiseSpec::NONE };
-                let e = build_and_run(n, noise, estimator).unwrap_err();
-                assert!(e.0.contains(&format!("a {n}-qubit model has no density matrix")), "{e}");
-                assert!(!e.0.contains('\n'), "{e}");
-            }
-        }
-        let e = build_and_run(17, &NoiseSpec::NONE, Estimator::Exact).unwrap_err();
-        assert!(e.0.contains("17 qubits asked for, 1..=16 are compiled in"), "{e}");
-    }
-
     #[test]
     fn bad_shapes_are_named() {
         let e = VqcSpec { layers: 0, ..VqcSpec::default() }.validate(4, 2).unwrap_err();
