@@ -5,7 +5,7 @@
 use crate::errors::{bad, internal, OrValueError};
 use crate::worker::Worker;
 use decohere::error::Result;
-use decohere::model::{BuildContext, ModelOps, ModelSpec, ModelVisitor};
+use decohere::model::{BoxedModel, BuildContext, ModelOps, ModelSpec};
 use decohere::spec::{EstimatorSpec, NoiseSpec, Precision};
 use decohere_core::sim::rng::{seeded, DefaultRng};
 use decohere_core::Real;
@@ -96,18 +96,12 @@ impl<T: Real, Q: ModelOps<T>> DynModel for Compiled<T, Q> {
     }
 }
 
-/// Receives the compiled model from the registry and boxes it.
-struct Boxer {
-    seed: u64,
-}
-
-impl ModelVisitor for Boxer {
-    type Output = Box<dyn DynModel>;
-    fn visit<T: Real, Q: ModelOps<T> + 'static, const P: usize, const O: usize>(
-        self,
-        model: Q,
-    ) -> Result<Box<dyn DynModel>> {
-        Ok(Box::new(Compiled { model, rng: seeded(self.seed), _scalar: core::marker::PhantomData }))
+/// Wraps the registry's boxed model (built inside the runner crate: a visitor here would compile every
+/// circuit size's model code again in this crate, doubling the extension's build time).
+fn boxed(model: BoxedModel, seed: u64) -> Box<dyn DynModel> {
+    match model {
+        BoxedModel::F32(model) => Box::new(Compiled { model, rng: seeded(seed), _scalar: core::marker::PhantomData }),
+        BoxedModel::F64(model) => Box::new(Compiled { model, rng: seeded(seed), _scalar: core::marker::PhantomData }),
     }
 }
 
@@ -181,7 +175,7 @@ impl Model {
         spec.validate(inputs, outputs).py()?;
         let worker = Worker::spawn("model", move || {
             let ctx = BuildContext { inputs, outputs, critic, noise: &noise, estimator: estimator.0, precision };
-            spec.build(&ctx, Boxer { seed })
+            spec.build_boxed(&ctx).map(|m| boxed(m, seed))
         })
         .map_err(|e| match e {
             Ok(e) => crate::errors::value_error(e),
