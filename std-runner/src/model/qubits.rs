@@ -67,8 +67,9 @@ pub(crate) const SMALL_MODELS_QUBITS: usize = 4;
 /// A build with `--cfg decohere_small_models` (and the runner's own unit-test build) compiles every quantum
 /// kind for 1–4 qubits only. Each size's engines are monomorphised per kind and precision, and the sizes
 /// past four are most of the runner's build time; builds that only run small circuits use this: the unit
-/// tests (their bigger models are in `std-runner/tests/`, which link the full library) and the aarch64
-/// same-bits check (`tests/aarch64/run.sh`, whose runs are all 3–4 qubits).
+/// tests (their bigger models are in `std-runner/tests/`, which link the full library), the aarch64
+/// same-bits check (`tests/aarch64/run.sh`, whose runs are all 3–4 qubits) and the parser fuzz target
+/// (`.ci/fuzz.sh`, which builds no model). Released binaries and the Python package never set it.
 pub(crate) const fn compiled_in(max: usize) -> usize {
     if cfg!(any(test, decohere_small_models)) {
         SMALL_MODELS_QUBITS
