@@ -77,3 +77,28 @@ pub(crate) const fn compiled_in(max: usize) -> usize {
         max
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use crate::model::{BuildContext, ModelSpec};
+    use crate::spec::{NoiseSpec, Precision};
+    use decohere_core::Estimator;
+
+    /// The unit-test build's arms and `compiled_in` agree: the largest small size builds, the next is refused
+    /// naming it.
+    #[test]
+    fn the_small_build_stops_where_it_says() {
+        let ctx = |inputs| BuildContext {
+            inputs,
+            outputs: 2,
+            critic: false,
+            noise: &NoiseSpec::NONE,
+            estimator: Estimator::Exact,
+            precision: Precision::F64,
+        };
+        let n = super::SMALL_MODELS_QUBITS;
+        assert!(crate::agent::with_agent_stack(move || ModelSpec::vqc().build_boxed(&ctx(n)).is_ok()));
+        let e = crate::agent::with_agent_stack(move || ModelSpec::vqc().build_boxed(&ctx(n + 1)).err()).unwrap();
+        assert!(e.0.contains(&format!("{} qubits is not compiled in: allowed are 1..={n}", n + 1)), "{e}");
+    }
+}
